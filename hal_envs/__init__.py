@@ -1,0 +1,34 @@
+"""Gymnasium environments for hierarchical apprenticeship learning.
+
+Importing this package registers every environment id under the ``hal/`` namespace
+(Gymnasium 1.x has no plugin entry points, so registration happens on import).
+Entry points are strings, so importing ``hal_envs`` stays cheap: MuJoCo models and
+terrain are only built when an environment is made.
+
+The ground floor of the suite: nothing here imports ``hal_learn``, torch or SB3.
+"""
+
+from __future__ import annotations
+
+from gymnasium.envs.registration import register, registry
+
+__all__ = ["ENV_IDS"]
+
+#: Every environment id this package registers, in documentation order.
+ENV_IDS: list[str] = []
+
+
+def _register(env_id: str, entry_point: str, **kwargs) -> None:
+    # Re-importing (e.g. importlib.reload in a notebook) must not warn about re-registration.
+    if env_id not in registry:
+        register(id=env_id, entry_point=entry_point, **kwargs)
+    ENV_IDS.append(env_id)
+
+
+# --- gridworld (paper Section 4.1) ------------------------------------------------------
+_register("hal/MultiRoomGrid-v0", "hal_envs.gridworld.envs:MultiRoomGridEnv", max_episode_steps=2000)
+_register("hal/RoomGrid-v0", "hal_envs.gridworld.envs:RoomGridEnv", max_episode_steps=200)
+
+# --- quadruped planning MDPs (paper Section 4.2) -----------------------------------------
+
+# --- LittleDog in MuJoCo -----------------------------------------------------------------
