@@ -1,0 +1,1 @@
+"""Learners for hierarchical apprenticeship learning (Kolter, Abbeel & Ng, NIPS 2007)."""
