@@ -59,6 +59,14 @@ _ROW_KEYS_ERROR = ("id", "fn", "kwargs", "status", "error", "traceback", "second
 
 _RAY_HINT = "the 'ray' backend needs Ray: pip install 'hal-gym[ray]'"
 
+# How many failures the summary line names before it says "and N more".
+_SUMMARY_MAX_NAMED = 5
+
+_MAIN_GUARD_HINT = (
+    "the process backend starts workers with 'spawn', which re-imports the driver script in "
+    "every worker: put the sweep under `if __name__ == \"__main__\":` in that script"
+)
+
 
 def _dumps(value: Any) -> str:
     """Strict JSON (no NaN/inf, ASCII only) so any JSON reader can load the results file."""
@@ -364,9 +372,10 @@ def _error_outcome(message: str, tb: str = "", seconds: float = 0.0) -> dict[str
     }
 
 
-def _watch_parent(parent_pid: int) -> None:
-    """Pool-worker initializer: exit when the driver is gone (SIGKILLed drivers leave orphans
-    that would otherwise wait on the task queue forever)."""
+def _init_worker(parent_pid: int, ready: Any) -> None:
+    """Pool-worker initializer: say the worker booted, and exit when the driver is gone
+    (a SIGKILLed driver leaves orphans that would otherwise wait on the task queue forever)."""
+    ready.set()
 
     def watch() -> None:
         while True:
@@ -393,11 +402,15 @@ def _run_process(jobs: Sequence[Job], workers: int) -> Iterator[tuple[Job, dict[
     context = multiprocessing.get_context("spawn")
     queue = list(reversed(jobs))  # pop() from the end keeps the order of jobs
     while queue:
+        # Set by the first worker that gets as far as the initializer: a pool that breaks
+        # before any worker booted is a broken set-up (most often a driver script without a
+        # main guard), not a job that killed its worker, and retrying it would loop.
+        ready = context.Event()
         executor = cf.ProcessPoolExecutor(
             max_workers=workers,
             mp_context=context,
-            initializer=_watch_parent,
-            initargs=(os.getpid(),),
+            initializer=_init_worker,
+            initargs=(os.getpid(), ready),
         )
         in_flight: dict[cf.Future[dict[str, Any]], Job] = {}
         broken = False
@@ -421,6 +434,12 @@ def _run_process(jobs: Sequence[Job], workers: int) -> Iterator[tuple[Job, dict[
                         yield job, future.result()
                     except BrokenProcessPool:
                         broken = True
+                        if not ready.is_set():
+                            queue.append(job)  # never started: no row for it
+                            raise RuntimeError(
+                                "the process pool's workers died before any of them booted; "
+                                f"see their errors above. Most often: {_MAIN_GUARD_HINT}"
+                            ) from None
                         yield job, _error_outcome(
                             "WorkerDied: a worker process of the pool died (killed, out of "
                             "memory or crashed) while this job was in flight; it may not be "
@@ -463,6 +482,8 @@ def _run_ray(
     jobs: Sequence[Job], workers: int | None, address: str | None
 ) -> Iterator[tuple[Job, dict[str, Any]]]:
     ray = _import_ray()
+    if not jobs:  # nothing to do: do not start a cluster for it
+        return
     started_here = False
     if not ray.is_initialized():
         if address is None:
@@ -580,8 +601,13 @@ def _summary(
     head += f", {n_skipped} skipped (already done) in {s:.1f} s"
     if not failures:
         return head
-    named = "; ".join(f"{row['id']}: {_first_line(str(row.get('error', '')))}" for row in failures)
-    return f"{head}; failed: {named}"
+    named = "; ".join(
+        f"{row['id']}: {_first_line(str(row.get('error', '')))}"
+        for row in failures[:_SUMMARY_MAX_NAMED]
+    )
+    more = len(failures) - _SUMMARY_MAX_NAMED
+    tail = f"; and {more} more (see the results file)" if more > 0 else ""
+    return f"{head}; failed: {named}{tail}"
 
 
 def run_sweep(
@@ -616,6 +642,10 @@ def run_sweep(
     job whose pool worker died. Ctrl-C stops the workers and leaves every finished row on disk.
     """
     start = time.perf_counter()
+    if getattr(multiprocessing.current_process(), "_inheriting", False):
+        # We are a spawned worker re-importing a driver script that lacks a main guard; going
+        # on would move the driver's results file aside and start a sweep inside the worker.
+        raise RuntimeError(f"run_sweep called while a worker process boots: {_MAIN_GUARD_HINT}")
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}; choose one of {', '.join(BACKENDS)}")
     if workers is not None and (not isinstance(workers, int) or workers < 1):

@@ -107,6 +107,14 @@ def test_ray_backend_matches_inline(tmp_path, inline_reference):
     assert file_rows_untimed(path) == ref_rows
 
 
+def test_ray_missing_says_how_to_install(tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "ray", None)  # makes `import ray` fail
+    path = tmp_path / "rows.jsonl"
+    with pytest.raises(ImportError, match=r"pip install 'hal-gym\[ray\]'"):
+        run_sweep(squares(1), path, backend="ray", progress=False)
+    assert not path.exists()
+
+
 def test_results_are_the_jobs_own(inline_reference):
     result, _ = inline_reference
     assert result.results[2] == {"x": 2, "y": 4, "draw": random.Random(102).random()}
@@ -206,6 +214,22 @@ def test_ctrl_c_stops_and_keeps_finished_rows(tmp_path):
     assert all(row["status"] == "ok" for row in rows)
 
 
+def test_driver_script_without_main_guard_fails_fast_and_clearly(tmp_path):
+    script = tmp_path / "no_guard.py"
+    script.write_text(DRIVER)  # the sweep at module level: spawned workers re-run it
+    path = tmp_path / "rows.jsonl"
+    path.write_text('{"id":"keep me"}\n')
+    proc = subprocess.run(
+        [sys.executable, str(script), str(path)], env=driver_env(), capture_output=True,
+        text=True, timeout=60,
+    )
+    assert proc.returncode != 0
+    assert 'if __name__ == "__main__":' in proc.stderr.splitlines()[-1]
+    assert read_rows(path) == []  # the driver moved the old file aside, as resume=False does
+    (backup,) = tmp_path.glob("rows.jsonl.*.bak")  # and no worker moved anything else aside
+    assert read_rows(backup) == [{"id": "keep me"}]
+
+
 def test_dead_worker_is_recorded_and_the_sweep_goes_on(tmp_path, capsys):
     path = tmp_path / "rows.jsonl"
     jobs = [Job("die", f"{JOBS}:die", {})] + squares(3)
@@ -236,6 +260,15 @@ def test_failing_job_is_recorded_and_named(tmp_path, capsys):
     assert "4 ok, 2 failed" in err
     assert "fail/x=7: ValueError: boom 7" in err and "junk: TypeError" in err
     assert latest_rows(path)["fail/x=7"]["status"] == "error"
+
+
+def test_summary_names_a_few_failures_and_counts_the_rest(tmp_path, capsys):
+    jobs = [Job(f"fail/x={i}", f"{JOBS}:fail", {"x": i}) for i in range(7)]
+    result = run_sweep(jobs, tmp_path / "rows.jsonl", backend="inline", progress=False)
+    assert len(result.failures) == 7 and result.rows == ()
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert "fail/x=4: ValueError: boom 4" in err and "fail/x=5" not in err
+    assert err.endswith("and 2 more (see the results file)")
 
 
 def test_resume_skips_finished_and_retries_failed(tmp_path):
