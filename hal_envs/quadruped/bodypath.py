@@ -1,0 +1,205 @@
+"""The body-path MDP: the high level of the quadruped hierarchy (paper Section 4.2.1, eq. 2).
+
+"The high level controller is a body path planner, that plans an approximate trajectory for the
+robot's center of mass over the terrain." Its states are centre-of-mass positions on a
+``BODY_GRID`` (2 cm) grid over the board (heading fixed to +x: the crawl gait crabs when the path
+turns), its actions move one cell forward, left, right or back. "For each foot we consider all
+the footstep features within a 3 cm radius of the foot's home position, and aggregate these
+features to form the features for the body path planner": phi_body(s) is the mean, over the four
+feet and over the footstep candidates within ``AGGREGATE_RADIUS`` of each home position, of the
+footstep features, so the body path shares the weights w of the footstep level (the high-level
+reward is an average of low-level rewards, eq. 2). Cells where the trunk would hit the terrain
+or a home foot is out of reach are not states; moves into them leave the body where it is. The
+MDP is a deterministic :class:`hal_envs.tabular.TabularMDP` planned to the goal line by value
+iteration (exactly, by the tabular core's Dijkstra solver when all rewards are <= 0).
+"""
+
+from __future__ import annotations
+
+import weakref
+from dataclasses import dataclass
+from enum import IntEnum
+
+import numpy as np
+from scipy import ndimage
+
+from .. import tabular
+from . import kinematics as kin
+from .features import FOOTSTEP_FEATURE_NAMES, N_FEATURES, assemble_features, check_weights, support_features, terrain_features
+from .footstep import CANDIDATE_OFFSETS, HOME_XY, SUPPORT_AREA_REF, SUPPORT_INRADIUS_REF, body_height, foot_ground
+from .terrain import Board
+
+__all__ = [
+    "BODY_GRID",
+    "AGGREGATE_RADIUS",
+    "BodyAction",
+    "BodyPathModel",
+    "body_path_model",
+    "build_body_path_model",
+    "plan_body_path",
+]
+
+# Spacing of the centre-of-mass grid (m).
+BODY_GRID = 0.02
+# Footstep candidates within this distance of a home foot are aggregated (the paper's 3 cm).
+AGGREGATE_RADIUS = 0.03
+# Half extents of LittleDog's trunk box (m): length between the hips plus motor housings.
+TRUNK_HALF_LENGTH = 0.13
+TRUNK_HALF_WIDTH = 0.06
+TRUNK_HALF_HEIGHT = 0.03
+# The trunk's underside must stay this far above every terrain cell beneath it (m).
+TRUNK_CLEARANCE = 0.01
+
+
+class BodyAction(IntEnum):
+    """Moves of the centre of mass by one grid cell."""
+
+    FORWARD = 0  #: +x
+    LEFT = 1  #: +y
+    RIGHT = 2  #: -y
+    BACK = 3  #: -x
+
+
+#: Candidate offsets checked for reachability: every other candidate of the footstep grid.
+FEASIBILITY_OFFSETS = CANDIDATE_OFFSETS.reshape(7, 7, 2)[::2, ::2].reshape(-1, 2)
+
+_MOVES = np.array([[1, 0], [0, 1], [0, -1], [-1, 0]])
+
+#: Candidate offsets within AGGREGATE_RADIUS of home (the 3 x 3 centre of the candidate grid).
+AGGREGATE_OFFSETS = CANDIDATE_OFFSETS[np.linalg.norm(CANDIDATE_OFFSETS, axis=1) <= AGGREGATE_RADIUS + 1e-9]
+
+
+@dataclass(frozen=True, eq=False)
+class BodyPathModel:
+    """The body-path MDP of one board and its map between states and positions."""
+
+    board: Board
+    """The terrain."""
+    mdp: tabular.TabularMDP
+    """Deterministic MDP over feasible centre-of-mass cells; actions are ``BodyAction``."""
+    positions: np.ndarray
+    """(S, 2) x, y (m) of each state's centre of mass."""
+    cells: np.ndarray
+    """(S, 2) grid indices (ix, iy) of each state on the BODY_GRID lattice."""
+    grid_shape: tuple[int, int]
+    """Shape of the full lattice."""
+    state_index: np.ndarray
+    """grid_shape int array: state id of each lattice cell, -1 where infeasible."""
+
+    def state_at(self, x: float, y: float) -> int:
+        """The state nearest to (x, y) among feasible cells."""
+        d = np.sum((self.positions - np.array([x, y])) ** 2, axis=1)
+        return int(np.argmin(d))
+
+    def path_xy(self, states: np.ndarray) -> np.ndarray:
+        """(T, 2) positions of a state path."""
+        return self.positions[np.asarray(states, dtype=np.int64)]
+
+
+def _trunk_max_map(board: Board) -> np.ndarray:
+    """Highest terrain under the trunk footprint centred on each board cell."""
+    kx = 2 * int(round(TRUNK_HALF_LENGTH / board.resolution)) + 1
+    ky = 2 * int(round(TRUNK_HALF_WIDTH / board.resolution)) + 1
+    return ndimage.maximum_filter(board.heights, size=(kx, ky), mode="nearest")
+
+
+def build_body_path_model(board: Board) -> BodyPathModel:
+    """Build the body-path MDP of a board (vectorised over all cells)."""
+    nx = int(np.floor(board.length / BODY_GRID + 1e-9)) + 1
+    ny = int(np.floor(board.width / BODY_GRID + 1e-9)) + 1
+    gx = np.arange(nx) * BODY_GRID
+    gy = np.arange(ny) * BODY_GRID - (ny - 1) * BODY_GRID / 2
+    X, Y = np.meshgrid(gx, gy, indexing="ij")
+    # Every aggregated candidate of every home foot must be on the board.
+    reach = np.max(np.abs(AGGREGATE_OFFSETS), axis=0)
+    ok = (
+        (X + HOME_XY[:, 0].min() - reach[0] >= 0)
+        & (X + HOME_XY[:, 0].max() + reach[0] <= board.length)
+        & (Y + HOME_XY[:, 1].min() - reach[1] >= -board.width / 2)
+        & (Y + HOME_XY[:, 1].max() + reach[1] <= board.width / 2)
+    )
+    Xc, Yc = X[ok], Y[ok]
+    z = body_height(board, Xc, Yc)
+    trunk_top = _lookup_map(board, _trunk_max_map(board), Xc, Yc)
+    feasible = trunk_top <= z - TRUNK_HALF_HEIGHT - TRUNK_CLEARANCE
+    pose_pos = np.column_stack([Xc, Yc, z])
+    # Each foot needs some reachable foothold among its candidates (a foot can step over a
+    # narrow trough next to its home position). The body is level with yaw 0, so the body frame
+    # is a translation of the world frame.
+    for leg in range(4):
+        fx = Xc[:, None] + HOME_XY[leg, 0] + FEASIBILITY_OFFSETS[None, :, 0]
+        fy = Yc[:, None] + HOME_XY[leg, 1] + FEASIBILITY_OFFSETS[None, :, 1]
+        on = board.contains(fx, fy, margin=kin.FOOT_RADIUS)
+        foot = np.stack([fx, fy, foot_ground(board, fx, fy) + kin.FOOT_RADIUS], axis=-1)
+        feasible &= np.any(on & kin.is_reachable(leg, foot - pose_pos[:, None, :]), axis=1)
+    keep = np.flatnonzero(ok.ravel())[feasible]
+    state_index = np.full(nx * ny, -1, dtype=np.int64)
+    state_index[keep] = np.arange(keep.size)
+    state_index = state_index.reshape(nx, ny)
+    cells = np.column_stack(np.unravel_index(keep, (nx, ny)))
+    positions = np.column_stack([gx[cells[:, 0]], gy[cells[:, 1]]])
+    if keep.size == 0:
+        raise ValueError(f"board {board.name!r} has no feasible body positions")
+
+    # Features: mean over feet and over candidates within 3 cm of home (eq. 2).
+    tf = terrain_features(board)
+    fx = positions[:, None, None, 0] + HOME_XY[None, :, None, 0] + AGGREGATE_OFFSETS[None, None, :, 0]
+    fy = positions[:, None, None, 1] + HOME_XY[None, :, None, 1] + AGGREGATE_OFFSETS[None, None, :, 1]
+    terrain = tf.at(fx, fy).mean(axis=(1, 2))
+    dist = np.linalg.norm(AGGREGATE_OFFSETS, axis=1).mean()
+    # Support triangles of the all-feet-at-home stance, averaged over the four swing legs.
+    sup = np.mean(
+        [support_features(*[HOME_XY[l] for l in range(4) if l != swing], SUPPORT_AREA_REF, SUPPORT_INRADIUS_REF) for swing in range(4)],
+        axis=0,
+    )
+    phi = assemble_features(terrain, np.full(len(positions), dist), np.broadcast_to(sup, (len(positions), 2)))
+
+    nxt = np.empty((keep.size, len(_MOVES)), dtype=np.int64)
+    for a, (dx, dy) in enumerate(_MOVES):
+        cx = cells[:, 0] + dx
+        cy = cells[:, 1] + dy
+        inside = (cx >= 0) & (cx < nx) & (cy >= 0) & (cy < ny)
+        target = np.full(keep.size, -1, dtype=np.int64)
+        target[inside] = state_index[cx[inside], cy[inside]]
+        nxt[:, a] = np.where(target >= 0, target, np.arange(keep.size))
+    terminal = positions[:, 0] >= board.goal_x
+    if not terminal.any():
+        raise ValueError(f"board {board.name!r}: no feasible body position lies past goal_x = {board.goal_x}")
+    start = int(np.argmin(np.sum((positions - np.array([board.start_x, 0.0])) ** 2, axis=1)))
+    mdp = tabular.TabularMDP.from_next_states(
+        nxt, phi, start, terminal, feature_names=FOOTSTEP_FEATURE_NAMES, action_names=[a.name for a in BodyAction]
+    )
+    return BodyPathModel(board=board, mdp=mdp, positions=positions, cells=cells, grid_shape=(nx, ny), state_index=state_index)
+
+
+def _lookup_map(board: Board, grid: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    ix = np.clip(np.rint(x / board.resolution).astype(np.int64), 0, grid.shape[0] - 1)
+    iy = np.clip(np.rint((y + board.width / 2) / board.resolution).astype(np.int64), 0, grid.shape[1] - 1)
+    return grid[ix, iy]
+
+
+_CACHE: "weakref.WeakKeyDictionary[Board, BodyPathModel]" = weakref.WeakKeyDictionary()
+
+
+def body_path_model(board: Board) -> BodyPathModel:
+    """The board's body-path model, built once per board object and cached."""
+    model = _CACHE.get(board)
+    if model is None:
+        model = build_body_path_model(board)
+        _CACHE[board] = model
+    return model
+
+
+def plan_body_path(board: Board, weights: np.ndarray | None = None, *, reward: np.ndarray | None = None) -> np.ndarray:
+    """Optimal state path from the start to the goal line under R(s) = w . phi(s) (or a given
+    per-state ``reward``), by the tabular core: exact Dijkstra when R <= 0, else finite-horizon
+    value iteration."""
+    model = body_path_model(board)
+    if reward is None:
+        w = check_weights(weights)
+        r = model.mdp.features @ w
+    else:
+        r = tabular.check_reward(model.mdp, reward)
+    if not np.isfinite(tabular.shortest_path(model.mdp, np.minimum(r, 0.0)).values[model.mdp.start_state]):
+        raise ValueError(f"board {board.name!r}: the goal is not reachable from the start")
+    return tabular.best_path(model.mdp, r)

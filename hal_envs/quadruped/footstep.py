@@ -1,0 +1,451 @@
+"""The footstep MDP and its five-step-lookahead receding-horizon planner (paper Section 4.2.1).
+
+Given a body path (the high level's plan for the centre of mass), a static crawl gait moves one
+leg at a time in the fixed order ``kinematics.CRAWL_ORDER`` (HR, FR, HL, FL) while the body
+advances ``STEP_ADVANCE`` along the path per footstep. A state is the four foot positions, the
+body pose and the next leg; an action picks one of ``N_CANDIDATES`` candidate footholds on a
+7 x 7 grid at 2 cm spacing around that leg's home position (the foot's nominal position for the
+current pose, ``FOOT_LEAD`` ahead along the path). Candidates that are off the board, out of the
+leg's reach (at the pose where the foot lands and at the last pose it supports) or whose leg
+would hit the terrain are infeasible ("kinematic feasibility is required for all candidate foot
+locations and collision of the legs with obstacles is forbidden"). The reward of a step is
+w . phi(s'), phi the footstep features of :mod:`.features`. The planner is the paper's
+"five-step lookahead receding horizon search": a beam search over the next ``LOOKAHEAD``
+footholds maximising the summed reward, of which the first is committed, then repeated.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import ndimage
+
+from . import kinematics as kin
+from .features import (
+    IDX,
+    N_FEATURES,
+    N_TERRAIN,
+    TerrainFeatures,
+    assemble_features,
+    check_weights,
+    support_features,
+    terrain_features,
+    triangle_area,
+    triangle_inradius,
+)
+from .terrain import Board
+
+__all__ = [
+    "STEP_ADVANCE",
+    "FOOT_LEAD",
+    "CANDIDATE_SPACING",
+    "CANDIDATE_OFFSETS",
+    "N_CANDIDATES",
+    "LOOKAHEAD",
+    "BEAM_WIDTH",
+    "CRAWL_ORDER",
+    "SUPPORT_AREA_REF",
+    "SUPPORT_INRADIUS_REF",
+    "FootstepProblem",
+    "StepCandidates",
+    "FootstepPlan",
+    "make_problem",
+    "candidate_features",
+    "foothold_features",
+    "plan_footsteps",
+    "apply_footstep",
+    "body_height",
+]
+
+# Body advance along the path per footstep (m); four steps make a 10 cm gait cycle.
+STEP_ADVANCE = 0.025
+# How far ahead of its hip-relative home a foot is aimed (m): half a cycle, so that each foot
+# spends its stance symmetric about its home position.
+FOOT_LEAD = 2 * STEP_ADVANCE
+# Candidate footholds: a (2 * CANDIDATE_HALF + 1)^2 grid at this spacing around the aimed home (m).
+CANDIDATE_SPACING = 0.02
+CANDIDATE_HALF = 3  # 7 x 7 candidates, +-6 cm
+# Steps searched ahead by the receding-horizon planner (the paper's five-step lookahead).
+LOOKAHEAD = 5
+# Partial plans kept per depth of the lookahead search.
+BEAM_WIDTH = 8
+# Smoothing window of the 2 cm grid body path before the gait follows it (points).
+PATH_SMOOTHING = 7
+# Window (cells) of the height map averaged under each home foot to set the body height.
+BODY_HEIGHT_WINDOW = 11
+
+CRAWL_ORDER: tuple[int, ...] = tuple(int(l) for l in kin.CRAWL_ORDER)
+
+_g = np.arange(-CANDIDATE_HALF, CANDIDATE_HALF + 1) * CANDIDATE_SPACING
+#: (N_CANDIDATES, 2) xy offsets of the candidate footholds from the aimed home position (m).
+CANDIDATE_OFFSETS: np.ndarray = np.stack(np.meshgrid(_g, _g, indexing="ij"), axis=-1).reshape(-1, 2)
+CANDIDATE_OFFSETS.setflags(write=False)
+N_CANDIDATES = len(CANDIDATE_OFFSETS)
+#: Index of the candidate at the home position itself.
+HOME_CANDIDATE = N_CANDIDATES // 2
+
+HOME_XY = kin.HOME_FOOT_POSITIONS[:, :2]
+
+
+def _reference_support() -> tuple[float, float]:
+    """Mean area and inradius of the support triangles of the steady crawl gait on flat ground
+    (the references of the support-deficit features). Relative to the pose the next swing starts
+    from, the foot placed 1, 2, 3 steps ago sits FOOT_LEAD - 1, 2, 3 advances ahead of home."""
+    areas, radii = [], []
+    for k in range(4):
+        feet = HOME_XY.copy()
+        for age in (1, 2, 3):
+            leg = CRAWL_ORDER[(k - age) % 4]
+            feet[leg, 0] += FOOT_LEAD - age * STEP_ADVANCE
+        swing = CRAWL_ORDER[k]
+        tri = [feet[l] for l in range(4) if l != swing]
+        areas.append(float(triangle_area(*tri)))
+        radii.append(float(triangle_inradius(*tri)))
+    return float(np.mean(areas)), float(np.mean(radii))
+
+
+#: Support-triangle references (m^2, m) for the deficit features.
+SUPPORT_AREA_REF, SUPPORT_INRADIUS_REF = _reference_support()
+
+
+@dataclass(frozen=True, eq=False)
+class StepCandidates:
+    """The candidate footholds of one step, which depend only on the pose and the leg."""
+
+    leg: int
+    """The leg that swings (kinematics.Leg index)."""
+    home: np.ndarray
+    """(3,) aimed home position of the foot (ground point)."""
+    positions: np.ndarray
+    """(N_CANDIDATES, 3) candidate ground points x, y, z (z = terrain under the foot sphere)."""
+    terrain: np.ndarray
+    """(N_CANDIDATES, N_TERRAIN) terrain features at the candidates."""
+    home_distance: np.ndarray
+    """(N_CANDIDATES,) xy distance from the aimed home position (m)."""
+    feasible: np.ndarray
+    """(N_CANDIDATES,) bool: on the board, reachable and collision-free."""
+
+
+@dataclass(frozen=True, eq=False)
+class FootstepProblem:
+    """A crawl gait along one body path on one board: the footstep MDP's fixed part."""
+
+    board: Board
+    """The terrain."""
+    poses: np.ndarray
+    """(K + 1, 4) body poses x, y, z, yaw before each footstep; pose K is the end of the path."""
+    tangents: np.ndarray
+    """(K + 1, 2) unit direction of travel at each pose."""
+    initial_feet: np.ndarray
+    """(4, 3) foot ground points at the start (all feet at home under pose 0)."""
+    body_path: np.ndarray
+    """(P, 2) the body path as given (before smoothing)."""
+    _cache: dict = field(default_factory=dict, repr=False, compare=False)
+
+    @property
+    def n_steps(self) -> int:
+        """K: the number of footsteps of a crossing."""
+        return len(self.poses) - 1
+
+    def leg(self, k: int) -> int:
+        return CRAWL_ORDER[k % 4]
+
+    def pose(self, k: int) -> kin.BodyPose:
+        x, y, z, yaw = self.poses[min(k, self.n_steps)]
+        return kin.BodyPose(float(x), float(y), float(z), float(yaw))
+
+    @property
+    def features(self) -> TerrainFeatures:
+        return terrain_features(self.board)
+
+    def candidates(self, k: int) -> StepCandidates:
+        """The candidates of step k (cached)."""
+        sc = self._cache.get(k)
+        if sc is None:
+            sc = _step_candidates(self, k)
+            self._cache[k] = sc
+        return sc
+
+
+_GROUND_CACHE: dict[int, tuple[Board, np.ndarray, np.ndarray]] = {}
+
+
+def _ground_maps(board: Board) -> tuple[np.ndarray, np.ndarray]:
+    """(foot ground, smoothed ground) maps: the highest cell under a foot sphere (3 x 3 max) and
+    the 11 cm mean height used for the body height."""
+    hit = _GROUND_CACHE.get(id(board))
+    if hit is not None and hit[0] is board:
+        return hit[1], hit[2]
+    foot = ndimage.maximum_filter(board.heights, size=3, mode="nearest")
+    smooth = ndimage.uniform_filter(board.heights, size=BODY_HEIGHT_WINDOW, mode="nearest")
+    if len(_GROUND_CACHE) > 16:
+        _GROUND_CACHE.clear()
+    _GROUND_CACHE[id(board)] = (board, foot, smooth)
+    return foot, smooth
+
+
+def _lookup(board: Board, grid: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    ix = np.clip(np.rint(np.asarray(x) / board.resolution).astype(np.int64), 0, grid.shape[0] - 1)
+    iy = np.clip(np.rint((np.asarray(y) + board.width / 2) / board.resolution).astype(np.int64), 0, grid.shape[1] - 1)
+    return grid[ix, iy]
+
+
+def foot_ground(board: Board, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Height (m) on which a foot sphere at (x, y) rests: the highest cell within 1 cm."""
+    return _lookup(board, _ground_maps(board)[0], x, y)
+
+
+def body_height(board: Board, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Trunk-centre height for a body at (x, y): the mean smoothed ground under the four home
+    feet plus the nominal body height (the gait keeps the trunk level)."""
+    smooth = _ground_maps(board)[1]
+    x = np.asarray(x, dtype=np.float64)
+    y = np.asarray(y, dtype=np.float64)
+    g = _lookup(board, smooth, x[..., None] + HOME_XY[:, 0], y[..., None] + HOME_XY[:, 1])
+    return g.mean(axis=-1) + kin.NOMINAL_BODY_HEIGHT
+
+
+def _smooth_and_resample(path: np.ndarray, spacing: float) -> tuple[np.ndarray, np.ndarray]:
+    """Moving-average smoothing (endpoints kept) and arc-length resampling at ``spacing``."""
+    p = np.asarray(path, dtype=np.float64)
+    if len(p) >= 3:
+        k = min(PATH_SMOOTHING, len(p) - (len(p) % 2 == 0))
+        pad = k // 2
+        padded = np.concatenate([np.repeat(p[:1], pad, 0), p, np.repeat(p[-1:], pad, 0)])
+        kernel = np.ones(k) / k
+        p = np.stack([np.convolve(padded[:, i], kernel, mode="valid") for i in range(2)], axis=1)
+    seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
+    keep = np.concatenate([[True], seg > 1e-9])
+    p = p[keep]
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+    if s[-1] <= 0:
+        return p[:1].copy(), np.array([[1.0, 0.0]])
+    n = int(np.ceil(s[-1] / spacing - 1e-9))
+    t = np.minimum(np.arange(n + 1) * spacing, s[-1])
+    out = np.stack([np.interp(t, s, p[:, 0]), np.interp(t, s, p[:, 1])], axis=1)
+    d = np.gradient(out, axis=0) if len(out) > 1 else np.array([[1.0, 0.0]])
+    norm = np.linalg.norm(d, axis=1, keepdims=True)
+    tangents = np.where(norm > 1e-12, d / np.maximum(norm, 1e-12), np.array([1.0, 0.0]))
+    return out, tangents
+
+
+def make_problem(board: Board, body_path: np.ndarray) -> FootstepProblem:
+    """The footstep MDP for a crawl along ``body_path`` ((P, 2) x, y in metres) on ``board``.
+
+    Raises ValueError if the path is malformed or leaves the board (every home foot of every
+    pose must lie on it).
+    """
+    p = np.asarray(body_path, dtype=np.float64)
+    if p.ndim != 2 or p.shape[1] != 2 or len(p) < 2:
+        raise ValueError(f"body path must be an array of shape (P >= 2, 2) of x, y points, got shape {p.shape}")
+    if not np.all(np.isfinite(p)):
+        raise ValueError("body path contains NaN or infinite points")
+    feet = p[:, None, :] + HOME_XY[None]
+    on = board.contains(feet[..., 0], feet[..., 1]).all(axis=1)
+    if not on.all():
+        i = int(np.flatnonzero(~on)[0])
+        raise ValueError(
+            f"body path leaves the board at point {i} ({p[i, 0]:.3f}, {p[i, 1]:.3f}) m: the home feet "
+            f"must lie on the {board.length:.2f} x {board.width:.2f} m board"
+        )
+    xy, tangents = _smooth_and_resample(p, STEP_ADVANCE)
+    z = body_height(board, xy[:, 0], xy[:, 1])
+    poses = np.column_stack([xy, z, np.zeros(len(xy))])
+    home = np.column_stack([xy[0] + HOME_XY, np.zeros(4)])
+    home[:, 2] = foot_ground(board, home[:, 0], home[:, 1])
+    return FootstepProblem(board=board, poses=poses, tangents=tangents, initial_feet=home, body_path=p.copy())
+
+
+def _aimed_home(problem: FootstepProblem, k: int, leg: int) -> np.ndarray:
+    x, y = problem.poses[min(k, problem.n_steps), :2]
+    return np.array([x, y]) + HOME_XY[leg] + FOOT_LEAD * problem.tangents[min(k, problem.n_steps)]
+
+
+def _step_candidates(problem: FootstepProblem, k: int) -> StepCandidates:
+    board = problem.board
+    leg = problem.leg(k)
+    home_xy = _aimed_home(problem, k, leg)
+    xy = home_xy + CANDIDATE_OFFSETS
+    z = foot_ground(board, xy[:, 0], xy[:, 1])
+    pos = np.column_stack([xy, z])
+    on = board.contains(xy[:, 0], xy[:, 1], margin=kin.FOOT_RADIUS)
+    centre = pos + np.array([0.0, 0.0, kin.FOOT_RADIUS])
+    feasible = on.copy()
+    # Reachable where the foot lands and at the last pose it supports before its next swing.
+    for kk in (k, min(k + 3, problem.n_steps)):
+        pose = problem.pose(kk)
+        feasible &= kin.is_reachable(leg, kin.world_to_body(pose, centre))
+    if feasible.any():
+        idx = np.flatnonzero(feasible)
+        hit = kin.leg_terrain_collision(board, problem.pose(k), leg, centre[idx])
+        feasible[idx[hit]] = False
+    terrain = problem.features.at(xy[:, 0], xy[:, 1])
+    dist = np.linalg.norm(CANDIDATE_OFFSETS, axis=1)
+    home = np.array([home_xy[0], home_xy[1], float(foot_ground(board, home_xy[0], home_xy[1]))])
+    return StepCandidates(leg=leg, home=home, positions=pos, terrain=terrain, home_distance=dist, feasible=feasible)
+
+
+def _stance_partners(problem: FootstepProblem, k: int) -> tuple[int, int]:
+    """The two feet that, with the one placed at step k, support the swing of step k + 1."""
+    leg, nxt = problem.leg(k), problem.leg(k + 1)
+    a, b = (l for l in range(4) if l not in (leg, nxt))
+    return a, b
+
+
+def _support(problem: FootstepProblem, k: int, feet: np.ndarray, cand_xy: np.ndarray) -> np.ndarray:
+    """Support features (B, C, 2) for stances feet (B, 4, 3) and candidate points (C, 2)."""
+    a, b = _stance_partners(problem, k)
+    return support_features(
+        cand_xy[None, :, :], feet[:, None, a, :2], feet[:, None, b, :2], SUPPORT_AREA_REF, SUPPORT_INRADIUS_REF
+    )
+
+
+def _check_feet(feet: np.ndarray) -> np.ndarray:
+    f = np.asarray(feet, dtype=np.float64)
+    if f.shape != (4, 3):
+        raise ValueError(f"feet must be a (4, 3) array of foot ground points (legs FL, FR, HL, HR), got {f.shape}")
+    if not np.all(np.isfinite(f)):
+        raise ValueError("feet contain NaN or infinite entries")
+    return f
+
+
+def _check_step(problem: FootstepProblem, k: int) -> int:
+    if not 0 <= int(k) < problem.n_steps:
+        raise ValueError(f"step index k must lie in 0..{problem.n_steps - 1}, got {k}")
+    return int(k)
+
+
+def candidate_features(problem: FootstepProblem, feet: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Footstep features of every candidate of step k from stance ``feet`` (4, 3).
+
+    Returns (phi (N_CANDIDATES, N_FEATURES), positions (N_CANDIDATES, 3), action_mask
+    (N_CANDIDATES,) int8 with 1 = feasible). This is the set of reachable successor states s''
+    that the learner's greedy footstep advice compares the expert's choice against.
+    """
+    feet = _check_feet(feet)
+    k = _check_step(problem, k)
+    sc = problem.candidates(k)
+    sup = _support(problem, k, feet[None], sc.positions[:, :2])[0]
+    phi = assemble_features(sc.terrain, sc.home_distance, sup)
+    return phi, sc.positions.copy(), sc.feasible.astype(np.int8)
+
+
+def foothold_features(problem: FootstepProblem, feet: np.ndarray, k: int, foothold_xy: np.ndarray) -> np.ndarray:
+    """Footstep features phi (N_FEATURES,) of placing step k's leg at an arbitrary (x, y).
+
+    Raises ValueError if the foothold is off the board.
+    """
+    feet = _check_feet(feet)
+    k = _check_step(problem, k)
+    xy = np.asarray(foothold_xy, dtype=np.float64)
+    if xy.shape != (2,) or not np.all(np.isfinite(xy)):
+        raise ValueError(f"foothold must be a finite (x, y) pair, got {foothold_xy!r}")
+    if not bool(problem.board.contains(xy[0], xy[1])):
+        raise ValueError(
+            f"foothold ({xy[0]:.3f}, {xy[1]:.3f}) m is off the board "
+            f"(x in [0, {problem.board.length:.2f}], |y| <= {problem.board.width / 2:.2f})"
+        )
+    sc = problem.candidates(k)
+    terrain = problem.features.at(xy[0], xy[1])
+    dist = np.linalg.norm(xy - sc.home[:2])
+    sup = _support(problem, k, feet[None], xy[None])[0, 0]
+    return assemble_features(terrain, dist, sup)
+
+
+def apply_footstep(feet: np.ndarray, leg: int, position: np.ndarray) -> np.ndarray:
+    """A new stance with ``leg`` moved to ``position`` (3,)."""
+    out = np.array(feet, dtype=np.float64, copy=True)
+    out[leg] = position
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class FootstepPlan:
+    """The footsteps the receding-horizon planner chose along one body path."""
+
+    legs: np.ndarray
+    """(K,) leg index moved at each step."""
+    actions: np.ndarray
+    """(K,) chosen candidate index at each step (-1 where no candidate was feasible)."""
+    footholds: np.ndarray
+    """(K, 3) chosen ground points x, y, z."""
+    features: np.ndarray
+    """(K, N_FEATURES) phi of each chosen foothold."""
+    stances: np.ndarray
+    """(K, 4, 3) feet before each step (the state the step was chosen in)."""
+    rewards: np.ndarray
+    """(K,) w . phi of each step."""
+    stuck: np.ndarray
+    """(K,) True where no candidate was feasible and the foot was put at its home instead."""
+
+
+def _terrain_reward(sc: StepCandidates, w: np.ndarray) -> np.ndarray:
+    return sc.terrain @ w[:N_TERRAIN] + sc.home_distance * 100.0 * w[IDX["home_distance"]] + w[IDX["bias"]]
+
+
+def _lookahead(problem: FootstepProblem, w: np.ndarray, k0: int, feet0: np.ndarray, depth: int, beam: int) -> int:
+    """First action of the best ``depth``-step foothold sequence from (feet0, k0) found by beam
+    search, or -1 if step k0 has no feasible candidate."""
+    w_sup = w[[IDX["support_area_deficit"], IDX["support_inradius_deficit"]]]
+    feet = feet0[None]
+    cum = np.zeros(1)
+    first = np.full(1, -1, dtype=np.int64)
+    for d in range(depth):
+        k = k0 + d
+        if k >= problem.n_steps:
+            break
+        sc = problem.candidates(k)
+        idx = np.flatnonzero(sc.feasible)
+        if idx.size == 0:
+            break
+        sup = _support(problem, k, feet, sc.positions[idx, :2])  # (B, Cf, 2)
+        total = cum[:, None] + _terrain_reward(sc, w)[idx][None, :] + sup @ w_sup
+        flat = total.ravel()
+        n_keep = min(beam, flat.size)
+        top = np.argpartition(-flat, n_keep - 1)[:n_keep] if flat.size > n_keep else np.arange(flat.size)
+        bi, ci = np.divmod(top, idx.size)
+        feet = feet[bi].copy()
+        feet[:, sc.leg] = sc.positions[idx[ci]]
+        cum = flat[top]
+        first = idx[ci] if d == 0 else first[bi]
+    if first[0] < 0:
+        return -1
+    return int(first[np.argmax(cum)])
+
+
+def plan_footsteps(
+    problem: FootstepProblem,
+    weights: np.ndarray | None = None,
+    *,
+    lookahead: int = LOOKAHEAD,
+    beam: int = BEAM_WIDTH,
+) -> FootstepPlan:
+    """Receding-horizon footstep planning along the problem's body path under R = w . phi."""
+    w = check_weights(weights)
+    if lookahead < 1 or beam < 1:
+        raise ValueError(f"lookahead and beam must be >= 1, got {lookahead}, {beam}")
+    K = problem.n_steps
+    feet = problem.initial_feet.copy()
+    legs = np.empty(K, dtype=np.int64)
+    actions = np.empty(K, dtype=np.int64)
+    footholds = np.empty((K, 3))
+    feats = np.empty((K, N_FEATURES))
+    stances = np.empty((K, 4, 3))
+    stuck = np.zeros(K, dtype=bool)
+    for k in range(K):
+        sc = problem.candidates(k)
+        stances[k] = feet
+        a = _lookahead(problem, w, k, feet, lookahead, beam)
+        if a < 0:
+            stuck[k] = True
+            pos = sc.positions[HOME_CANDIDATE]
+            phi = assemble_features(sc.terrain[HOME_CANDIDATE], 0.0, _support(problem, k, feet[None], pos[None, :2])[0, 0])
+        else:
+            pos = sc.positions[a]
+            phi = assemble_features(sc.terrain[a], sc.home_distance[a], _support(problem, k, feet[None], pos[None, :2])[0, 0])
+        legs[k], actions[k], footholds[k], feats[k] = sc.leg, a, pos, phi
+        feet = apply_footstep(feet, sc.leg, pos)
+    return FootstepPlan(
+        legs=legs, actions=actions, footholds=footholds, features=feats, stances=stances, rewards=feats @ w, stuck=stuck
+    )
