@@ -431,7 +431,7 @@ def _run_process(jobs: Sequence[Job], workers: int) -> Iterator[tuple[Job, dict[
                 for future in done:
                     job = in_flight.pop(future)
                     try:
-                        yield job, future.result()
+                        outcome = future.result()
                     except BrokenProcessPool:
                         broken = True
                         if not ready.is_set():
@@ -440,15 +440,16 @@ def _run_process(jobs: Sequence[Job], workers: int) -> Iterator[tuple[Job, dict[
                                 "the process pool's workers died before any of them booted; "
                                 f"see their errors above. Most often: {_MAIN_GUARD_HINT}"
                             ) from None
-                        yield job, _error_outcome(
+                        outcome = _error_outcome(
                             "WorkerDied: a worker process of the pool died (killed, out of "
                             "memory or crashed) while this job was in flight; it may not be "
                             "the job that killed it. Rerun with resume=True to retry it."
                         )
                     except Exception as exc:  # e.g. an outcome that failed to unpickle
-                        yield job, _error_outcome(
+                        outcome = _error_outcome(
                             f"{type(exc).__name__}: {exc}", traceback.format_exc()
                         )
+                    yield job, outcome
                 if broken and not in_flight:
                     break
         except BaseException:

@@ -6,6 +6,7 @@ workers inherit the driver's sys.path) and on PYTHONPATH for driver subprocesses
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 import random
@@ -26,6 +27,8 @@ TESTS_DIR = Path(__file__).resolve().parent
 REPO_ROOT = TESTS_DIR.parent
 if str(TESTS_DIR) not in sys.path:
     sys.path.insert(0, str(TESTS_DIR))
+if importlib.util.find_spec("hal_learn") is None:  # run as `pytest` from an uninstalled tree
+    sys.path.insert(0, str(REPO_ROOT))
 
 from hal_learn.runner import (  # noqa: E402
     Job,
