@@ -1,0 +1,325 @@
+"""Expert advice for HAL: high-level path demonstrations and low-level greedy advice.
+
+Two kinds of advice (paper Sections 3.2 and 3.3), both frozen and validated at construction:
+
+- :class:`PathDemo`: a demonstrated path in an MDP\\R (for HAL a high-level path, e.g. the
+  expert's room sequence; for flat apprenticeship learning a full low-level trajectory). It
+  yields the observed feature counts mu_E and, given w, the loss-augmented best path of its MDP
+  between the same endpoints (the most violated constraint of eq. 3).
+- :class:`GreedyAdvice`: at a low-level state, the features phi(s') of the state the expert
+  chose and phi(s'') of every other reachable state: the constraints
+  w . phi(s') >= w . phi(s'') + 1 - xi.
+
+Saved files never run code: a PathDemo is one ``.npz`` (sparse transitions as arrays, loaded
+with ``allow_pickle=False``), greedy advice is JSON. Writes are atomic (temp file + rename), so
+an interrupted save never leaves a half-written file in place of a user's advice.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Protocol, Sequence
+
+import numpy as np
+import scipy.sparse as sp
+
+from hal_envs.tabular import TabularMDP, best_path, check_weights, hamming_loss_vector, path_features, reachable_states, validate_path
+
+__all__ = [
+    "PathDemo",
+    "GreedyAdvice",
+    "MarginPlanner",
+    "tabular_margin_planner",
+    "save_greedy_advice",
+    "load_greedy_advice",
+    "atomic_write_bytes",
+]
+
+_FORMAT = "hal-advice"
+_VERSION = 1
+
+
+def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
+    """Write data to path so that readers see the old file or the new one, never half."""
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, target)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+class MarginPlanner(Protocol):
+    """Finds the most violated high-level constraint of a demonstration (Section 3.4, step 3).
+
+    Given an MDP\\R, a per-state reward and the expert's path, return the path from the
+    expert's first state to its last that maximises V(pi) + loss_scale * loss(E, pi), and that
+    loss. The default, :func:`tabular_margin_planner`, plans exactly on a TabularMDP.
+    """
+
+    def __call__(
+        self, mdp: TabularMDP, reward: np.ndarray, expert_path: np.ndarray, loss_scale: float
+    ) -> tuple[np.ndarray, float]: ...
+
+
+def tabular_margin_planner(
+    mdp: TabularMDP, reward: np.ndarray, expert_path: np.ndarray, loss_scale: float
+) -> tuple[np.ndarray, float]:
+    """Margin scaling with the expert-recall Hamming loss on a deterministic TabularMDP.
+
+    loss(E, pi) = number of distinct expert states pi misses (see
+    :func:`hal_envs.tabular.hamming_loss_vector`); planned exactly as a shortest path on
+    R(s) - loss_scale * 1{s in E} between the expert's endpoints.
+    """
+    lvec = hamming_loss_vector(mdp, expert_path)
+    path = best_path(mdp, reward - loss_scale * lvec, int(expert_path[0]), goals=[int(expert_path[-1])])
+    missed = np.setdiff1d(np.unique(expert_path), path).size
+    return path, float(loss_scale * missed)
+
+
+@dataclass(frozen=True, eq=False)
+class PathDemo:
+    """A demonstrated path in an MDP\\R: high-level advice, or a flat full demonstration.
+
+    The constraint it stands for (eq. 3, second line) compares the expert's path with every
+    other path of ``mdp`` from ``path[0]`` to ``path[-1]``.
+    """
+
+    mdp: TabularMDP
+    """The MDP\\R the path was demonstrated in (its features define mu)."""
+    path: np.ndarray
+    """The demonstrated states, in order; consecutive states must be one action apart."""
+    low_level_steps: int | None = None
+    """Low-level actions the demonstration spans, when known (sets the default C_h / C_l = t)."""
+    name: str = ""
+    """Free-form label (e.g. the MDP's seed), kept in saved files."""
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.mdp, TabularMDP):
+            raise ValueError(f"mdp must be a TabularMDP, got {type(self.mdp).__name__}")
+        p = validate_path(self.mdp, self.path, name="path")
+        if p.size < 2:
+            raise ValueError("path must hold at least two states (one demonstrated action)")
+        if self.low_level_steps is not None and self.low_level_steps < 0:
+            raise ValueError(f"low_level_steps must be >= 0, got {self.low_level_steps}")
+        p.setflags(write=False)
+        object.__setattr__(self, "path", p)
+
+    @property
+    def n_features(self) -> int:
+        return self.mdp.n_features
+
+    @property
+    def n_actions(self) -> int:
+        """Demonstrated actions: the paper's count of training examples."""
+        return int(self.path.size - 1)
+
+    @property
+    def expert_features(self) -> np.ndarray:
+        """Observed feature counts mu_E = sum_t phi(s_t) of the demonstration."""
+        return path_features(self.mdp, self.path)
+
+    def most_violated(
+        self, w: np.ndarray, *, loss_scale: float = 1.0, planner: MarginPlanner | None = None
+    ) -> tuple[np.ndarray, float, np.ndarray]:
+        """(mu(pi), loss(E, pi), pi) of the loss-augmented best path under R = w . phi."""
+        w = check_weights(w, self.n_features)
+        plan = tabular_margin_planner if planner is None else planner
+        pi, loss = plan(self.mdp, self.mdp.features @ w, self.path, loss_scale)
+        return path_features(self.mdp, pi), float(loss), np.asarray(pi)
+
+    def prefix(self, n_actions: int) -> "PathDemo":
+        """The first n_actions demonstrated actions, as a demonstration of their own."""
+        if not 1 <= n_actions <= self.n_actions:
+            raise ValueError(f"n_actions must lie in 1..{self.n_actions}, got {n_actions}")
+        steps = None
+        if self.low_level_steps is not None:
+            steps = int(round(self.low_level_steps * n_actions / self.n_actions))
+        return PathDemo(self.mdp, self.path[: n_actions + 1], low_level_steps=steps, name=self.name)
+
+    # --- persistence ----------------------------------------------------------------------
+    def save(self, path: str | os.PathLike) -> None:
+        """Save as ``.npz`` (arrays only, no pickle), atomically."""
+        if not str(path).endswith(".npz"):
+            raise ValueError(f"a PathDemo is saved as .npz, got {path!r}")
+        arrays: dict[str, np.ndarray] = {
+            "features": self.mdp.features,
+            "start": self.mdp.start,
+            "terminal": self.mdp.terminal,
+            "path": self.path,
+        }
+        for a, m in enumerate(self.mdp.transitions):
+            arrays[f"t{a}_data"], arrays[f"t{a}_indices"], arrays[f"t{a}_indptr"] = m.data, m.indices, m.indptr
+        meta = {
+            "format": _FORMAT,
+            "kind": "PathDemo",
+            "version": _VERSION,
+            "n_actions": self.mdp.n_actions,
+            "low_level_steps": self.low_level_steps,
+            "name": self.name,
+            "feature_names": list(self.mdp.feature_names) if self.mdp.feature_names else None,
+            "action_names": list(self.mdp.action_names) if self.mdp.action_names else None,
+        }
+        arrays["meta"] = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
+        import io
+
+        buf = io.BytesIO()
+        np.savez_compressed(buf, **arrays)
+        atomic_write_bytes(path, buf.getvalue())
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> "PathDemo":
+        """Load a demonstration saved by :meth:`save` (never unpickles)."""
+        with np.load(path, allow_pickle=False) as z:
+            if "meta" not in z:
+                raise ValueError(f"{path} is not a PathDemo file (no meta record)")
+            meta = json.loads(bytes(z["meta"]).decode())
+            if meta.get("format") != _FORMAT or meta.get("kind") != "PathDemo":
+                raise ValueError(f"{path} is not a PathDemo file (format {meta.get('format')!r}, kind {meta.get('kind')!r})")
+            n = z["features"].shape[0]
+            mats = tuple(
+                sp.csr_array((z[f"t{a}_data"], z[f"t{a}_indices"], z[f"t{a}_indptr"]), shape=(n, n))
+                for a in range(int(meta["n_actions"]))
+            )
+            mdp = TabularMDP(
+                transitions=mats,
+                features=z["features"],
+                start=z["start"],
+                terminal=z["terminal"],
+                feature_names=tuple(meta["feature_names"]) if meta["feature_names"] else None,
+                action_names=tuple(meta["action_names"]) if meta["action_names"] else None,
+            )
+            return cls(mdp=mdp, path=z["path"], low_level_steps=meta["low_level_steps"], name=meta["name"])
+
+
+@dataclass(frozen=True, eq=False)
+class GreedyAdvice:
+    """Low-level advice (Section 3.3): the expert's greedy choice against its alternatives.
+
+    Stands for the constraints w . phi(s') >= w . phi(s'') + 1 - xi for every alternative s''
+    (one slack xi per piece of advice).
+    """
+
+    chosen: np.ndarray
+    """phi(s'), features of the state the expert chose, shape (n,)."""
+    alternatives: np.ndarray
+    """phi(s'') of every other reachable state, shape (k, n), k >= 1."""
+    state: int | None = None
+    """s_l, where the advice was given, when known (provenance only)."""
+    chosen_state: int | None = None
+    """s'_l, when known (provenance only)."""
+    alternative_states: tuple[int, ...] | None = None
+    """The s''_l, when known (provenance only)."""
+
+    def __post_init__(self) -> None:
+        chosen = np.asarray(self.chosen, dtype=np.float64)
+        alts = np.asarray(self.alternatives, dtype=np.float64)
+        if chosen.ndim != 1 or chosen.size == 0:
+            raise ValueError(f"chosen must be a 1-D feature vector, got shape {chosen.shape}")
+        if alts.ndim == 1 and alts.size == chosen.size:
+            alts = alts[None, :]
+        if alts.ndim != 2 or alts.shape[1] != chosen.size:
+            raise ValueError(
+                f"alternatives must have shape (k, {chosen.size}) to match chosen's feature dimension, got {alts.shape}"
+            )
+        if alts.shape[0] == 0:
+            raise ValueError("greedy advice needs at least one alternative state")
+        if not (np.all(np.isfinite(chosen)) and np.all(np.isfinite(alts))):
+            raise ValueError("greedy advice features contain NaN or infinite entries")
+        if self.alternative_states is not None and len(self.alternative_states) != alts.shape[0]:
+            raise ValueError("alternative_states must name one state per row of alternatives")
+        chosen.setflags(write=False)
+        alts.setflags(write=False)
+        object.__setattr__(self, "chosen", chosen)
+        object.__setattr__(self, "alternatives", alts)
+        if self.alternative_states is not None:
+            object.__setattr__(self, "alternative_states", tuple(int(s) for s in self.alternative_states))
+
+    @property
+    def n_features(self) -> int:
+        return int(self.chosen.size)
+
+    @property
+    def differences(self) -> np.ndarray:
+        """Rows phi(s') - phi(s''): the constraint is differences @ w >= 1 - xi."""
+        return self.chosen[None, :] - self.alternatives
+
+    @classmethod
+    def from_mdp(cls, mdp: TabularMDP, state: int, chosen: int, *, eps: float = 0.0) -> "GreedyAdvice":
+        """Advice at ``state`` choosing ``chosen`` against every other reachable state of mdp."""
+        reach = reachable_states(mdp, int(state), eps)
+        if int(chosen) not in set(reach.tolist()):
+            raise ValueError(f"chosen state {chosen} is not reachable from state {state} (reachable: {reach.tolist()})")
+        alts = reach[reach != int(chosen)]
+        if alts.size == 0:
+            raise ValueError(f"state {state} has no alternative to {chosen}: no constraint to learn from")
+        return cls(
+            chosen=mdp.features[int(chosen)],
+            alternatives=mdp.features[alts],
+            state=int(state),
+            chosen_state=int(chosen),
+            alternative_states=tuple(int(s) for s in alts),
+        )
+
+    def to_json(self) -> dict:
+        return {
+            "chosen": self.chosen.tolist(),
+            "alternatives": self.alternatives.tolist(),
+            "state": self.state,
+            "chosen_state": self.chosen_state,
+            "alternative_states": None if self.alternative_states is None else list(self.alternative_states),
+        }
+
+    @classmethod
+    def from_json(cls, obj: dict) -> "GreedyAdvice":
+        if not isinstance(obj, dict) or "chosen" not in obj or "alternatives" not in obj:
+            raise ValueError("a greedy advice record needs 'chosen' and 'alternatives'")
+        alt_states = obj.get("alternative_states")
+        return cls(
+            chosen=np.asarray(obj["chosen"], dtype=np.float64),
+            alternatives=np.asarray(obj["alternatives"], dtype=np.float64),
+            state=obj.get("state"),
+            chosen_state=obj.get("chosen_state"),
+            alternative_states=None if alt_states is None else tuple(alt_states),
+        )
+
+
+def save_greedy_advice(path: str | os.PathLike, advice: Sequence[GreedyAdvice], *, feature_names: Sequence[str] | None = None) -> None:
+    """Save greedy advice as JSON, atomically."""
+    items = list(advice)
+    if any(not isinstance(a, GreedyAdvice) for a in items):
+        raise ValueError("advice must be a sequence of GreedyAdvice")
+    dims = {a.n_features for a in items}
+    if len(dims) > 1:
+        raise ValueError(f"all advice must share one feature dimension, got {sorted(dims)}")
+    doc = {
+        "format": _FORMAT,
+        "kind": "GreedyAdvice",
+        "version": _VERSION,
+        "feature_names": None if feature_names is None else list(feature_names),
+        "advice": [a.to_json() for a in items],
+    }
+    atomic_write_bytes(path, (json.dumps(doc, indent=1) + "\n").encode())
+
+
+def load_greedy_advice(path: str | os.PathLike) -> list[GreedyAdvice]:
+    """Load greedy advice saved by :func:`save_greedy_advice`."""
+    doc = json.loads(Path(path).read_text())
+    if not isinstance(doc, dict) or doc.get("format") != _FORMAT or doc.get("kind") != "GreedyAdvice":
+        raise ValueError(f"{path} is not a greedy advice file")
+    return [GreedyAdvice.from_json(o) for o in doc["advice"]]
+
+
+# Callable alias kept for type hints of user planners.
+PlannerFn = Callable[[TabularMDP, np.ndarray, np.ndarray, float], tuple[np.ndarray, float]]
