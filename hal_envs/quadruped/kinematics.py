@@ -16,6 +16,7 @@ so the MuJoCo knee limits exclude the other one and IK solutions are unique.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from enum import IntEnum
 from typing import Callable, Union
@@ -38,6 +39,8 @@ __all__ = [
     "forward_kinematics",
     "leg_joint_positions",
     "inverse_kinematics",
+    "inverse_kinematics_all",
+    "ik_legs_fast",
     "is_reachable",
     "home_foot_world",
     "body_to_world",
@@ -74,7 +77,7 @@ FOOT_RADIUS = 0.01  # foot sphere (m)
 
 # Joint limits (rad), shape (4 legs, 3 joints [roll, pitch, knee], 2 [low, high]).
 HIP_ROLL_LIMIT = 0.6  # LittleDog's hip abduction range
-HIP_PITCH_LIMITS = (-1.5, 1.5)  # about +-86 deg, keeps the thigh out of the trunk
+HIP_PITCH_LIMITS = (-2.0, 2.0)  # about +-115 deg: room for a raised foot ahead of/behind the hip
 KNEE_RANGE = 2.6  # magnitude of the deepest knee bend (rad); straight leg is 0
 JOINT_LIMITS = np.empty((4, 3, 2))
 for _leg in LEGS:
@@ -226,6 +229,54 @@ def inverse_kinematics(leg: int, foot_pos_body: np.ndarray, *, strict: bool = Fa
         bad = p[~ok] if p.ndim > 1 else p
         raise ValueError(f"foot target(s) unreachable for leg {Leg(leg).name}: {bad}")
     return np.where(ok[..., None], q, np.nan)
+
+
+def inverse_kinematics_all(feet_body: np.ndarray) -> np.ndarray:
+    """IK for all four legs at once: feet (4, 3) in the body frame -> joint angles (4, 3).
+
+    Same branch and NaN convention as ``inverse_kinematics``; see ``ik_legs_fast`` for the
+    allocation-free variant the gait controller calls every tick.
+    """
+    p = np.asarray(feet_body, dtype=float)
+    if p.shape != (4, 3):
+        raise ValueError(f"feet must have shape (4, 3), got {p.shape}")
+    return np.array(ik_legs_fast(p.tolist())).reshape(4, 3)
+
+
+def ik_legs_fast(feet_body: list) -> list:
+    """``inverse_kinematics_all`` on plain lists: [[x, y, z]] * 4 -> 12 floats (NaN if unreachable).
+
+    Scalar ``math`` because numpy's per-call overhead dominates for four points; the controller's
+    tick budget is a few tens of microseconds.
+    """
+    out = []
+    l1, l2, d0 = UPPER_LEG_LENGTH, LOWER_LEG_LENGTH, HIP_LATERAL_OFFSET
+    for leg, (px, py, pz) in enumerate(feet_body):
+        hx, hy, hz = _HIP_LIST[leg]
+        vx, vy, vz = px - hx, py - hy, pz - hz
+        r = math.hypot(vy, vz)
+        c = (vx * vx + r * r - d0 * d0 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
+        if not (r > d0 and -1.0 <= c <= 1.0):
+            out += (math.nan, math.nan, math.nan)
+            continue
+        q1 = math.atan2(vz, vy) + math.acos(_LAT_LIST[leg] * d0 / r)
+        q1 = (q1 + math.pi) % (2.0 * math.pi) - math.pi
+        zp = -math.sqrt(r * r - d0 * d0)
+        q3 = _KNEE_LIST[leg] * math.acos(c)
+        q2 = math.atan2(-vx, -zp) - math.atan2(l2 * math.sin(q3), l1 + l2 * math.cos(q3))
+        (lo1, hi1), (lo2, hi2), (lo3, hi3) = _LIMIT_LIST[leg]
+        eps = 1e-9
+        if lo1 - eps <= q1 <= hi1 + eps and lo2 - eps <= q2 <= hi2 + eps and lo3 - eps <= q3 <= hi3 + eps:
+            out += (q1, q2, q3)
+        else:
+            out += (math.nan, math.nan, math.nan)
+    return out
+
+
+_HIP_LIST = HIP_POSITIONS.tolist()
+_LAT_LIST = LATERAL_SIGN.tolist()
+_KNEE_LIST = KNEE_SIGN.tolist()
+_LIMIT_LIST = JOINT_LIMITS.tolist()
 
 
 def _ik_raw(leg: int, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -1,0 +1,516 @@
+"""Static crawl-gait controller that executes footstep plans on the simulated LittleDog.
+
+The joint level of the paper's hierarchy (Section 4.2.1; the gait itself follows Kolter, Rodgers
+and Ng, ICRA 2008): for each planned footstep (leg, x, y, z) the controller (1) shifts the trunk
+until its centre lies inside the support triangle of the three stance feet with a margin,
+(2) lifts the swing foot, carries it at a height that clears the highest terrain under its path,
+(3) lowers it over the target and keeps descending slowly until the touch sensor reports contact,
+and then takes the next footstep. Joint targets come from the analytic IK of
+``hal_envs.quadruped.kinematics`` for a commanded trunk pose that follows the feet (height above
+their mean, pitch along the front-hind height difference, heading from hind to front feet).
+Plans are plain sequences of ``(leg, x, y, z)`` with ``z`` the terrain height at the foothold,
+so any planner can drive it. ``run_plan`` runs a whole plan and reports a ``CrossingResult``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from enum import IntEnum
+from typing import Iterable, Optional, Sequence
+
+import mujoco
+import numpy as np
+
+from hal_envs.quadruped import kinematics as K
+
+from .model import BoardLike, LittleDogSim
+
+__all__ = [
+    "Footstep",
+    "as_footsteps",
+    "GaitParams",
+    "Phase",
+    "CrawlController",
+    "CrossingResult",
+    "nominal_footsteps",
+    "run_plan",
+    "FALL_TILT",
+    "MIN_BODY_CLEARANCE",
+    "SLIP_DISTANCE",
+]
+
+# --- failure detection knobs -------------------------------------------------------------------
+FALL_TILT = 0.6  # rad (~34 deg) of trunk tilt: past it a static gait cannot recover
+MIN_BODY_CLEARANCE = 0.045  # m between trunk centre and terrain below it (trunk half height 0.025)
+SLIP_DISTANCE = 0.015  # m a stance foot may move horizontally from its touchdown point before it counts as a slip
+
+
+@dataclass(frozen=True)
+class Footstep:
+    """One planned foothold in world coordinates."""
+
+    leg: int  #: ``kinematics.Leg`` index of the swing leg
+    x: float  #: world x of the foothold (m)
+    y: float  #: world y of the foothold (m)
+    z: float  #: terrain height at the foothold (m); the foot-sphere centre goes FOOT_RADIUS above
+
+    def __post_init__(self) -> None:
+        if int(self.leg) not in range(4):
+            raise ValueError(f"footstep leg must be 0..3 (FL, FR, HL, HR), got {self.leg!r}")
+        if not all(math.isfinite(v) for v in (self.x, self.y, self.z)):
+            raise ValueError(f"footstep position must be finite, got ({self.x}, {self.y}, {self.z})")
+
+
+def as_footsteps(steps: Iterable, board: Optional[BoardLike] = None) -> list[Footstep]:
+    """Normalise a plan: ``Footstep``s, ``(leg, x, y, z)``, ``(leg, (x, y, z))`` or ``(leg, x, y)``.
+
+    A missing or NaN ``z`` is looked up on ``board`` (required then).
+    """
+    out = []
+    for i, s in enumerate(steps):
+        if isinstance(s, Footstep):
+            out.append(s)
+            continue
+        s = tuple(s)
+        if len(s) == 2:
+            leg, pos = s
+            pos = tuple(np.asarray(pos, dtype=float).ravel())
+        else:
+            leg, pos = s[0], tuple(float(v) for v in s[1:])
+        if len(pos) == 2 or (len(pos) == 3 and not math.isfinite(pos[2])):
+            if board is None:
+                raise ValueError(f"footstep {i} has no z and no board was given to look it up")
+            pos = (pos[0], pos[1], float(K.terrain_height(board, pos[0], pos[1])))
+        if len(pos) != 3:
+            raise ValueError(f"footstep {i} must be (leg, x, y[, z]), got {s!r}")
+        out.append(Footstep(int(leg), float(pos[0]), float(pos[1]), float(pos[2])))
+    return out
+
+
+@dataclass(frozen=True)
+class GaitParams:
+    """Timing and geometry of the static crawl gait."""
+
+    control_decimation: int = 4  #: physics steps per control tick (16 ms at 4 ms: a 62 Hz servo loop)
+    stability_margin: float = 0.02  #: m the trunk centre keeps inside the support triangle
+    shift_speed: float = 0.2  #: m/s of the trunk during the shift
+    min_shift_time: float = 0.12  #: s, so tiny shifts still settle
+    settle_time: float = 0.04  #: s held after the shift before the foot lifts
+    swing_clearance: float = 0.03  #: m above the highest terrain under the swing path
+    lift_speed: float = 0.4  #: m/s up and down
+    swing_speed: float = 0.6  #: m/s horizontally
+    search_depth: float = 0.03  #: m below the planned height searched for ground
+    search_speed: float = 0.12  #: m/s while searching for touchdown
+    touch_force: float = 1.0  #: N on the touch sensor that counts as touchdown
+    preload: float = 0.002  #: m the new stance foot is pushed below its touchdown height
+    body_height: float = K.NOMINAL_BODY_HEIGHT - K.FOOT_RADIUS  #: m trunk centre above mean foot centre
+    max_pitch: float = 0.3  #: rad of commanded trunk pitch on slopes and steps
+    max_leg_lift: float = -0.045  #: highest foot z in the body frame (m): keeps the leg out of the trunk
+
+    def __post_init__(self) -> None:
+        if self.control_decimation < 1:
+            raise ValueError("control_decimation must be >= 1")
+        for name in ("shift_speed", "lift_speed", "swing_speed", "search_speed"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"{name} must be > 0")
+
+
+class Phase(IntEnum):
+    """What the controller is doing for the current footstep."""
+
+    SHIFT = 0
+    LIFT = 1
+    SWING = 2
+    LOWER = 3
+    SEARCH = 4
+    DONE = 5  #: plan finished (the trunk is centred over the four feet)
+
+
+def _smooth(u: float) -> float:
+    u = min(max(u, 0.0), 1.0)
+    return u * u * (3.0 - 2.0 * u)
+
+
+def _support_point(tri: np.ndarray, p0: np.ndarray, margin: float) -> np.ndarray:
+    """Point on the segment from ``p0`` to the triangle's incentre nearest ``p0`` that keeps ``margin``.
+
+    ``tri`` (3, 2); if the inradius is below ``margin`` the incentre itself is returned.
+    """
+    a, b, c = tri
+    la, lb, lc = np.linalg.norm(b - c), np.linalg.norm(c - a), np.linalg.norm(a - b)
+    inc = (la * a + lb * b + lc * c) / max(la + lb + lc, 1e-12)
+    t_need = 0.0
+    for p, q, r in ((a, b, c), (b, c, a), (c, a, b)):
+        e = q - p
+        n = np.array([-e[1], e[0]]) / max(np.linalg.norm(e), 1e-12)
+        if np.dot(r - p, n) < 0:
+            n = -n  # inward normal
+        d0, d1 = float(np.dot(p0 - p, n)), float(np.dot(inc - p, n))
+        if d0 < margin:
+            t_need = max(t_need, 1.0 if d1 <= d0 else (margin - d0) / (d1 - d0))
+    t = min(t_need, 1.0)
+    return p0 + t * (inc - p0)
+
+
+def _max_terrain_along(board: BoardLike, p0: np.ndarray, p1: np.ndarray) -> float:
+    """Highest terrain within a foot radius of the straight line p0 -> p1 (xy)."""
+    n = max(2, int(np.linalg.norm(p1[:2] - p0[:2]) / 0.005) + 2)
+    t = np.linspace(0.0, 1.0, n)
+    xy = p0[:2] + t[:, None] * (p1[:2] - p0[:2])
+    r = K.FOOT_RADIUS + 0.005
+    xs = np.concatenate([xy[:, 0] + dx for dx in (-r, 0.0, r)] * 3)
+    ys = np.concatenate([xy[:, 1] + dy for dy in (-r, 0.0, r) for _ in range(3)])
+    return float(np.max(K.terrain_height(board, xs, ys)))
+
+
+@dataclass
+class _Events:
+    falls: int = 0
+    slips: int = 0
+    missed_touchdowns: int = 0
+    ik_failures: int = 0
+    fall_reason: str = ""
+
+
+class CrawlController:
+    """Executes a footstep plan on a ``LittleDogSim``, one control tick per ``tick()``.
+
+    Feed footsteps with ``push`` (or the constructor); ``tick`` writes joint targets, advances
+    the physics ``params.control_decimation`` steps and updates the fall/slip bookkeeping.
+    ``footsteps_done`` counts completed touchdowns.
+    """
+
+    def __init__(self, sim: LittleDogSim, footsteps: Sequence = (), params: GaitParams = GaitParams()):
+        self.sim = sim
+        self.params = params
+        self.queue: list[Footstep] = as_footsteps(footsteps, sim.board)
+        self.events = _Events()
+        self.footsteps_done = 0
+        self.feet = sim.foot_positions()  # stance foot-centre targets (world)
+        self.feet[:, 2] -= params.preload
+        self._stance_ref = self.feet[:, :2].tolist()  # touchdown xy, for slip detection
+        self._slipped = [False] * 4
+        self.swing_leg = -1
+        self.swing_pos = np.zeros(3)
+        pos = sim.body_position()
+        self.body = np.array([pos[0], pos[1], pos[2], 0.0, sim.body_rpy()[2]])  # x, y, z, pitch, yaw
+        self.phase = Phase.DONE
+        self._t0 = 0.0
+        self._seg: tuple = ()
+        self._last_q = sim.data.ctrl.tolist()
+        self._dt = sim.model.opt.timestep * params.control_decimation
+        self.fallen = False
+        if self.queue:
+            self._begin_step()
+
+    # --- plan handling -------------------------------------------------------------------------
+    def push(self, steps: Iterable) -> None:
+        """Append footsteps to the plan (starts executing if the controller was idle)."""
+        self.queue.extend(as_footsteps(steps, self.sim.board))
+        if self.phase == Phase.DONE and self.queue:
+            self._begin_step()
+
+    @property
+    def idle(self) -> bool:
+        return self.phase == Phase.DONE and not self.queue
+
+    def _pose_for(self, feet: np.ndarray) -> np.ndarray:
+        """Commanded trunk height, pitch and yaw for a set of foot positions (4, 3)."""
+        front, hind = feet[:2].mean(axis=0), feet[2:].mean(axis=0)
+        heading = front[:2] - hind[:2]
+        yaw = math.atan2(heading[1], heading[0])
+        dx = max(float(np.linalg.norm(heading)), 1e-3)
+        pitch = float(np.clip(-math.atan2(front[2] - hind[2], dx), -self.params.max_pitch, self.params.max_pitch))
+        z = float(feet[:, 2].mean()) + self.params.body_height
+        return np.array([z, pitch, yaw])
+
+    def _begin_step(self) -> None:
+        p = self.params
+        step = self.queue.pop(0)
+        self.swing_leg = step.leg
+        self.target = np.array([step.x, step.y, step.z + K.FOOT_RADIUS])
+        stance = [l for l in range(4) if l != step.leg]
+        tri = self.feet[stance, :2]
+        after = self.feet.copy()
+        after[step.leg] = self.target
+        p0 = after[:, :2].mean(axis=0)
+        xy = _support_point(tri, p0, p.stability_margin)
+        z, pitch, yaw = self._pose_for(after)
+        self._shift_from = self.body.copy()
+        self._shift_to = np.array([xy[0], xy[1], z, pitch, yaw])
+        dist = float(np.linalg.norm(self._shift_to[:2] - self._shift_from[:2]))
+        self._shift_time = max(p.min_shift_time, dist / p.shift_speed)
+        self.phase = Phase.SHIFT
+        self._t0 = self.sim.time
+
+    def _begin_swing(self) -> None:
+        p = self.params
+        leg = self.swing_leg
+        start = self.feet[leg].copy()
+        start[2] += p.preload
+        ground = _max_terrain_along(self.sim.board, start, self.target)
+        top = max(start[2], self.target[2], ground + K.FOOT_RADIUS) + p.swing_clearance
+        self._swing_start, self._swing_top = start, top
+        self.swing_pos = start.copy()
+        self.phase = Phase.LIFT
+        self._t0 = self.sim.time
+
+    # --- the control law -----------------------------------------------------------------------
+    def _update_phase(self, t: float) -> None:
+        p = self.params
+        el = t - self._t0
+        if self.phase == Phase.SHIFT:
+            u = _smooth(el / self._shift_time)
+            self.body = self._shift_from + u * (self._shift_to - self._shift_from)
+            if el >= self._shift_time + p.settle_time:
+                self._begin_swing()
+        elif self.phase == Phase.LIFT:
+            s, top = self._swing_start, self._swing_top
+            dur = max((top - s[2]) / p.lift_speed, self._dt)
+            self.swing_pos = np.array([s[0], s[1], s[2] + _smooth(el / dur) * (top - s[2])])
+            if el >= dur:
+                self.phase, self._t0 = Phase.SWING, t
+        elif self.phase == Phase.SWING:
+            s, top, g = self._swing_start, self._swing_top, self.target
+            dur = max(float(np.linalg.norm(g[:2] - s[:2])) / p.swing_speed, self._dt)
+            u = _smooth(el / dur)
+            self.swing_pos = np.array([s[0] + u * (g[0] - s[0]), s[1] + u * (g[1] - s[1]), top])
+            if el >= dur:
+                self.phase, self._t0 = Phase.LOWER, t
+        elif self.phase == Phase.LOWER:
+            g, top = self.target, self._swing_top
+            dur = max((top - g[2]) / p.lift_speed, self._dt)
+            self.swing_pos = np.array([g[0], g[1], top + _smooth(el / dur) * (g[2] + 0.005 - top)])
+            if self._touching():
+                self._touchdown()
+            elif el >= dur:
+                self.phase, self._t0 = Phase.SEARCH, t
+        elif self.phase == Phase.SEARCH:
+            g = self.target
+            depth = min(el * p.search_speed, p.search_depth + 0.005)
+            self.swing_pos = np.array([g[0], g[1], g[2] + 0.005 - depth])
+            if self._touching():
+                self._touchdown()
+            elif depth >= p.search_depth + 0.005:
+                self.events.missed_touchdowns += 1
+                self._touchdown()
+
+    def _touching(self) -> bool:
+        return self.sim.data.sensordata[self.sim.idx.touch_adr[self.swing_leg]] > self.params.touch_force
+
+    def _touchdown(self) -> None:
+        leg = self.swing_leg
+        foot = self.sim.data.geom_xpos[self.sim.idx.foot_geoms[leg]].copy()
+        foot[2] -= self.params.preload
+        self.feet[leg] = foot
+        self._stance_ref[leg] = foot[:2].tolist()
+        self._slipped[leg] = False
+        self.footsteps_done += 1
+        self.swing_leg = -1
+        if self.queue:
+            self._begin_step()
+        else:
+            z, pitch, yaw = self._pose_for(self.feet)
+            centre = self.feet[:, :2].mean(axis=0)
+            self._shift_from = self.body.copy()
+            self._shift_to = np.array([centre[0], centre[1], z, pitch, yaw])
+            self.phase = Phase.DONE
+            self._t0 = self.sim.time
+
+    def joint_targets(self) -> list:
+        """Joint targets (12 floats) for the commanded trunk pose and foot positions."""
+        x, y, z, pitch, yaw = self.body.tolist()
+        feet = self.feet.tolist()
+        if self.swing_leg >= 0 and self.phase != Phase.SHIFT:
+            feet[self.swing_leg] = self.swing_pos.tolist()
+        # world -> body: R^T (p - c) with R = Rz(yaw) Ry(pitch), scalar for speed
+        cy, sy, cp, sp = math.cos(yaw), math.sin(yaw), math.cos(pitch), math.sin(pitch)
+        fb = []
+        for fx, fy, fz in feet:
+            dx, dy, dz = fx - x, fy - y, fz - z
+            bx = cy * dx + sy * dy
+            fb.append([cp * bx - sp * dz, -sy * dx + cy * dy, sp * bx + cp * dz])
+        if self.swing_leg >= 0:
+            sw = fb[self.swing_leg]
+            sw[2] = min(sw[2], self.params.max_leg_lift)
+        q = K.ik_legs_fast(fb)
+        last = self._last_q
+        for leg in range(4):
+            if q[3 * leg] != q[3 * leg]:  # NaN: unreachable, hold the leg where it was
+                self.events.ik_failures += 1
+                q[3 * leg : 3 * leg + 3] = last[3 * leg : 3 * leg + 3]
+        self._last_q = q
+        return q
+
+    def tick(self) -> None:
+        """One control tick: update the gait phase, write joint targets, step the physics."""
+        sim = self.sim
+        t = sim.time
+        if self.phase == Phase.DONE:
+            el = t - self._t0
+            if hasattr(self, "_shift_to"):
+                u = _smooth(el / max(self.params.min_shift_time, 0.3))
+                self.body = self._shift_from + u * (self._shift_to - self._shift_from)
+        else:
+            self._update_phase(t)
+        sim.data.ctrl[:] = self.joint_targets()
+        m, d = sim.model, sim.data
+        for _ in range(self.params.control_decimation):
+            mujoco.mj_step(m, d)
+        self._check_events()
+
+    # --- bookkeeping ---------------------------------------------------------------------------
+    def _check_events(self) -> None:
+        sim, ev = self.sim, self.events
+        feet = sim.data.geom_xpos[sim.idx.foot_geoms].tolist()
+        ref = self._stance_ref
+        for leg in range(4):
+            if leg == self.swing_leg or self._slipped[leg]:
+                continue
+            if math.hypot(feet[leg][0] - ref[leg][0], feet[leg][1] - ref[leg][1]) > SLIP_DISTANCE:
+                ev.slips += 1
+                self._slipped[leg] = True
+        if not self.fallen:
+            reason = fall_reason(sim)
+            if reason:
+                self.fallen = True
+                ev.falls += 1
+                ev.fall_reason = reason
+
+
+def fall_reason(sim: LittleDogSim) -> str:
+    """Why the robot counts as fallen now ("" if it has not): NaN, tilt, low trunk, trunk contact."""
+    d = sim.data
+    x, y, z = d.qpos[:3].tolist()
+    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
+        return "non-finite state"
+    if d.xmat[sim.idx.trunk_body, 8] < _COS_FALL_TILT:
+        return f"tilt > {FALL_TILT} rad"
+    if z - sim.ground_height(x, y) < MIN_BODY_CLEARANCE:
+        return f"trunk centre less than {MIN_BODY_CLEARANCE} m above the terrain"
+    if d.sensordata[sim.idx.trunk_touch_adr] > 0.0:
+        return "trunk touches the terrain"
+    return ""
+
+
+_COS_FALL_TILT = math.cos(FALL_TILT)
+
+
+@dataclass(frozen=True)
+class CrossingResult:
+    """Outcome of running a footstep plan in physics."""
+
+    success: bool  #: the trunk centre passed ``board.goal_x`` without a fall
+    crossing_time: float  #: simulated s from start until the goal line (NaN if not reached)
+    falls: int  #: 0 or 1: the run stops at the first fall
+    slips: int  #: stance feet that slid more than ``SLIP_DISTANCE`` from their touchdown point
+    missed_touchdowns: int  #: swings that found no ground within the search depth
+    footsteps_done: int  #: touchdowns completed
+    sim_time: float  #: simulated s in total
+    wall_time: float  #: wall-clock s spent
+    physics_steps: int  #: ``mj_step`` calls
+    fall_reason: str = ""  #: why it fell ("" if it did not)
+    frames: tuple = field(default=(), repr=False)  #: rgb frames (H, W, 3) if rendering was asked for
+
+
+def nominal_footsteps(
+    board: BoardLike,
+    *,
+    y: float = 0.0,
+    stride: float = 0.1,
+    start_x: Optional[float] = None,
+    goal_x: Optional[float] = None,
+    overshoot: float = 0.05,
+) -> list[Footstep]:
+    """A straight crawl along y = const: each cycle moves all four feet ``stride`` forward.
+
+    Footholds are the home positions of a trunk advancing by ``stride`` per cycle, in
+    ``kinematics.CRAWL_ORDER``, until the trunk is ``overshoot`` past the goal line; z is read
+    off the board. The flat-ground gait of the tests and the Joints env's reference.
+    """
+    if not 0.0 < stride <= 0.14:
+        raise ValueError(f"stride must be in (0, 0.14] m, got {stride}")
+    x0 = float(board.start_x if start_x is None else start_x)
+    x1 = float(board.goal_x if goal_x is None else goal_x) + overshoot
+    steps = []
+    n_cycles = int(math.ceil((x1 - x0) / stride))
+    for i in range(1, n_cycles + 1):
+        feet = K.home_foot_world(K.BodyPose(x0 + i * stride, y, 0.0))
+        for leg in K.CRAWL_ORDER:
+            fx, fy = float(feet[leg, 0]), float(feet[leg, 1])
+            steps.append(Footstep(int(leg), fx, fy, float(K.terrain_height(board, fx, fy))))
+    return steps
+
+
+def run_plan(
+    board: BoardLike,
+    footsteps: Sequence,
+    *,
+    sim: Optional[LittleDogSim] = None,
+    params: GaitParams = GaitParams(),
+    time_limit: Optional[float] = None,
+    render: bool = False,
+    frame_every: float = 1.0,
+    renderer: "Optional[object]" = None,
+    start_y: float = 0.0,
+) -> CrossingResult:
+    """Execute a whole plan on ``board`` in physics and report the crossing.
+
+    Stops at the first fall, when the trunk passes ``board.goal_x`` (success), when the plan is
+    exhausted and the trunk has settled, or at ``time_limit`` simulated seconds (default:
+    2 s per footstep plus 10 s). With ``render=True`` a frame is taken every ``frame_every``
+    simulated seconds (and at the end) through a ``LittleDogRenderer``.
+    """
+    import time as _time
+
+    steps = as_footsteps(footsteps, board)
+    if sim is None:
+        sim = LittleDogSim(board)
+    else:
+        sim.set_board(board)
+    sim.reset(y=start_y)
+    ctrl = CrawlController(sim, steps, params)
+    limit = float(time_limit if time_limit is not None else 2.0 * len(steps) + 10.0)
+    frames = []
+    if render and renderer is None:
+        from .render import LittleDogRenderer
+
+        renderer = LittleDogRenderer(sim)
+    next_frame = 0.0
+    crossing = math.nan
+    t_wall = _time.perf_counter()
+    n_steps = 0
+    done_since = None
+    while sim.time < limit:
+        if render and sim.time >= next_frame:
+            frames.append(renderer.render())
+            next_frame += frame_every
+        ctrl.tick()
+        n_steps += params.control_decimation
+        if ctrl.fallen:
+            break
+        if sim.data.qpos[0] > board.goal_x:
+            crossing = sim.time
+            break
+        if ctrl.idle:
+            done_since = sim.time if done_since is None else done_since
+            if sim.time - done_since > 0.5:
+                break
+    wall = _time.perf_counter() - t_wall
+    if render:
+        frames.append(renderer.render())
+    ev = ctrl.events
+    return CrossingResult(
+        success=bool(math.isfinite(crossing) and not ctrl.fallen),
+        crossing_time=float(crossing),
+        falls=ev.falls,
+        slips=ev.slips,
+        missed_touchdowns=ev.missed_touchdowns,
+        footsteps_done=ctrl.footsteps_done,
+        sim_time=sim.time,
+        wall_time=wall,
+        physics_steps=n_steps,
+        fall_reason=ev.fall_reason,
+        frames=tuple(frames),
+    )
