@@ -30,5 +30,7 @@ _register("hal/MultiRoomGrid-v0", "hal_envs.gridworld.envs:MultiRoomGridEnv", ma
 _register("hal/RoomGrid-v0", "hal_envs.gridworld.envs:RoomGridEnv", max_episode_steps=200)
 
 # --- quadruped planning MDPs (paper Section 4.2) -----------------------------------------
+_register("hal/Footstep-v0", "hal_envs.quadruped.envs:FootstepEnv", max_episode_steps=400)
+_register("hal/BodyPath-v0", "hal_envs.quadruped.envs:BodyPathEnv", max_episode_steps=1000)
 
 # --- LittleDog in MuJoCo -----------------------------------------------------------------

@@ -207,12 +207,15 @@ def body_height(board: Board, x: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 
 def _smooth_and_resample(path: np.ndarray, spacing: float) -> tuple[np.ndarray, np.ndarray]:
-    """Moving-average smoothing (endpoints kept) and arc-length resampling at ``spacing``."""
+    """Moving-average smoothing (endpoints fixed) and arc-length resampling at ``spacing``."""
     p = np.asarray(path, dtype=np.float64)
     if len(p) >= 3:
         k = min(PATH_SMOOTHING, len(p) - (len(p) % 2 == 0))
         pad = k // 2
-        padded = np.concatenate([np.repeat(p[:1], pad, 0), p, np.repeat(p[-1:], pad, 0)])
+        # Odd reflection about the endpoints keeps them fixed (the path must still reach the goal).
+        head = 2 * p[0] - p[pad:0:-1]
+        tail = 2 * p[-1] - p[-2 : -pad - 2 : -1]
+        padded = np.concatenate([head, p, tail])
         kernel = np.ones(k) / k
         p = np.stack([np.convolve(padded[:, i], kernel, mode="valid") for i in range(2)], axis=1)
     seg = np.linalg.norm(np.diff(p, axis=0), axis=1)

@@ -1,0 +1,324 @@
+"""A synthetic expert standing in for the paper's human teacher (Section 4.2.2).
+
+The paper's training data were "a single high-level path demonstration across the training
+terrain, and 20 low-level footstep demonstrations": where "the robot stepped in a suboptimal
+location", a person "indicated the correct greedy foot placement". Here a documented,
+physically motivated footstep cost plays the person. It scores a foothold by (1) flatness at
+the foot's own scale (height spread under the 1 cm foot sphere), (2) distance to edges and drops,
+(3) slope under the foot, (4) the stability margin of the support triangle the next swing will
+stand on (distance of the centre of mass from its edges), (5) the kinematic margin (how close
+the leg is to full stretch), (6) clearance of the swing over the terrain between the old and
+new foothold, and (7) distance from home. Terms are thresholded, squared and combined with a
+max, so the cost is *not* linear in the learner's features and learning is real. From it come
+the two kinds of advice: a body-path demonstration (the expert's own body path, planned with a
+body cost built from the same terrain terms, as a state path of the body-path TabularMDP) and
+footstep corrections (:func:`footstep_corrections`).
+"""
+
+from __future__ import annotations
+
+import weakref
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from . import kinematics as kin
+from .bodypath import body_path_model
+from .features import CM, check_weights
+from .footstep import (
+    CANDIDATE_OFFSETS,
+    HOME_XY,
+    FootstepProblem,
+    apply_footstep,
+    candidate_features,
+    make_problem,
+    _stance_partners,
+)
+from .planner import CrossingPlan, plan_crossing, plan_from_body_path
+from .terrain import Board
+
+__all__ = [
+    "ExpertMaps",
+    "expert_maps",
+    "expert_footstep_costs",
+    "expert_foothold",
+    "expert_body_costs",
+    "expert_body_path",
+    "expert_crossing",
+    "FootstepCorrection",
+    "footstep_corrections",
+    "DEFAULT_N_CORRECTIONS",
+]
+
+# --- the expert's tuning knobs (all lengths in cm unless stated) ---------------------------
+FLAT_TOLERANCE = 0.5  # height spread under the foot (cm) that still counts as flat
+EDGE_SPREAD = 1.5  # a cell is an edge when the height spread within 1 cm exceeds this (cm)
+EDGE_SAFE_DISTANCE = 3.0  # feet closer than this to an edge (cm) are penalised
+SLOPE_TOLERANCE = 0.25  # slope (m/m) the foot tolerates without slipping
+STABILITY_MARGIN = 3.0  # desired distance of the centre of mass inside the support triangle (cm)
+REACH_TOLERANCE = 0.85  # fraction of full leg stretch that is still comfortable
+SWING_CLEARANCE = 4.0  # obstacle height the swing clears without risk (cm)
+HOME_COST = 0.02  # per cm^2 away from home
+BODY_TERRAIN_WEIGHT = 0.6  # body path: weight of the footholds' terrain cost per foot
+BODY_TERRAIN_QUANTILE = 30  # body path: percentile of terrain cost near each home foot
+BODY_TERRAIN_WINDOW = 9  # body path: window (cells) around each home foot for that percentile
+#: Corrections returned by default (the paper's "20 low-level footstep demonstrations").
+DEFAULT_N_CORRECTIONS = 20
+
+
+@dataclass(frozen=True, eq=False)
+class ExpertMaps:
+    """Per-cell terrain terms of the expert cost for one board."""
+
+    spread: np.ndarray
+    """Height range (cm) within 1 cm of each cell (under the foot sphere)."""
+    edge_distance: np.ndarray
+    """Distance (cm) to the nearest edge cell."""
+    slope: np.ndarray
+    """Plane-fit slope magnitude (m/m) in a 5 cm window."""
+    terrain_cost: np.ndarray
+    """The stance-independent part of the footstep cost (flatness, edges, slope) per cell."""
+
+
+def _terrain_cost(spread: np.ndarray, edge: np.ndarray, slope: np.ndarray) -> np.ndarray:
+    flat = np.maximum(0.0, spread - FLAT_TOLERANCE) ** 2
+    edge_t = 3.0 * (np.maximum(0.0, EDGE_SAFE_DISTANCE - edge) / EDGE_SAFE_DISTANCE) ** 2
+    slope_t = 40.0 * np.maximum(0.0, slope - SLOPE_TOLERANCE) ** 2
+    # The worst term counts twice: one bad property is enough to lose a foot.
+    return flat + edge_t + slope_t + np.maximum(np.maximum(flat, edge_t), slope_t)
+
+
+def _compute_maps(board: Board) -> ExpertMaps:
+    h = board.heights * CM
+    spread = ndimage.maximum_filter(h, size=3, mode="nearest") - ndimage.minimum_filter(h, size=3, mode="nearest")
+    edges = spread > EDGE_SPREAD
+    res_cm = board.resolution * CM
+    edge_distance = (
+        ndimage.distance_transform_edt(~edges) * res_cm if edges.any() else np.full(h.shape, 1e3)
+    )
+    k = 5
+    off = (np.arange(k) - k // 2) * board.resolution
+    ones = np.ones(k)
+    suu = k * np.sum(off**2)
+    b = ndimage.correlate1d(ndimage.correlate1d(board.heights, off, axis=0, mode="nearest"), ones, axis=1, mode="nearest") / suu
+    c = ndimage.correlate1d(ndimage.correlate1d(board.heights, ones, axis=0, mode="nearest"), off, axis=1, mode="nearest") / suu
+    slope = np.hypot(b, c)
+    return ExpertMaps(spread=spread, edge_distance=edge_distance, slope=slope, terrain_cost=_terrain_cost(spread, edge_distance, slope))
+
+
+_MAPS: "weakref.WeakKeyDictionary[Board, ExpertMaps]" = weakref.WeakKeyDictionary()
+
+
+def expert_maps(board: Board) -> ExpertMaps:
+    """The expert's terrain maps of a board (cached per board object)."""
+    m = _MAPS.get(board)
+    if m is None:
+        m = _compute_maps(board)
+        _MAPS[board] = m
+    return m
+
+
+def _cells(board: Board, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    nx, ny = board.heights.shape
+    ix = np.clip(np.rint(np.asarray(x) / board.resolution).astype(np.int64), 0, nx - 1)
+    iy = np.clip(np.rint((np.asarray(y) + board.width / 2) / board.resolution).astype(np.int64), 0, ny - 1)
+    return ix, iy
+
+
+def signed_triangle_margin(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Signed distance (same units as inputs) of point p from the boundary of triangle abc:
+    positive inside, negative outside (min over the three edges' signed distances)."""
+    def side(u: np.ndarray, v: np.ndarray, w: np.ndarray) -> np.ndarray:
+        e = v - u
+        n = np.linalg.norm(e, axis=-1)
+        cross = e[..., 0] * (p[..., 1] - u[..., 1]) - e[..., 1] * (p[..., 0] - u[..., 0])
+        orient = np.sign(e[..., 0] * (w[..., 1] - u[..., 1]) - e[..., 1] * (w[..., 0] - u[..., 0]))
+        return orient * cross / np.maximum(n, 1e-12)
+
+    return np.minimum(np.minimum(side(a, b, c), side(b, c, a)), side(c, a, b))
+
+
+def expert_footstep_costs(problem: FootstepProblem, feet: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """The expert's cost (lower is better) of every candidate of step k from stance ``feet``,
+    and the feasibility mask (N_CANDIDATES,) bool. Infeasible candidates cost +inf."""
+    _, pos, mask = candidate_features(problem, feet, k)
+    board = problem.board
+    maps = expert_maps(board)
+    ix, iy = _cells(board, pos[:, 0], pos[:, 1])
+    terrain = maps.terrain_cost[ix, iy]
+    # Stability: centre of mass of the next pose inside the triangle the next swing stands on.
+    a, b = _stance_partners(problem, k)
+    com = problem.poses[min(k + 1, problem.n_steps), :2]
+    margin = signed_triangle_margin(com[None], pos[:, :2], feet[a, :2][None], feet[b, :2][None]) * CM
+    stability = np.maximum(0.0, STABILITY_MARGIN - margin) ** 2 / STABILITY_MARGIN
+    # Kinematic margin: leg stretch at landing and at the last pose the foot supports.
+    leg = problem.leg(k)
+    centre = pos + np.array([0.0, 0.0, kin.FOOT_RADIUS])
+    stretch = np.zeros(len(pos))
+    for kk in (k, min(k + 3, problem.n_steps)):
+        body = kin.world_to_body(problem.pose(kk), centre)
+        pitch_joint = kin.HIP_POSITIONS[leg] + np.array([0.0, kin.LATERAL_SIGN[leg] * kin.HIP_LATERAL_OFFSET, 0.0])
+        stretch = np.maximum(stretch, np.linalg.norm(body - pitch_joint, axis=1) / (kin.UPPER_LEG_LENGTH + kin.LOWER_LEG_LENGTH))
+    reach = 100.0 * np.maximum(0.0, stretch - REACH_TOLERANCE) ** 2
+    # Clearance: highest terrain on the straight swing line above both ends of the swing.
+    start = feet[leg]
+    t = np.linspace(0.0, 1.0, 12)[None, :, None]
+    line = start[None, None, :2] + t * (pos[:, None, :2] - start[None, None, :2])
+    lx, ly = _cells(board, line[..., 0], line[..., 1])
+    obstacle = (board.heights[lx, ly].max(axis=1) - np.maximum(start[2], pos[:, 2])) * CM
+    clearance = 0.5 * np.maximum(0.0, obstacle - SWING_CLEARANCE) ** 2
+    home = HOME_COST * (np.linalg.norm(CANDIDATE_OFFSETS, axis=1) * CM) ** 2
+    cost = terrain + stability + reach + clearance + home
+    ok = mask.astype(bool)
+    return np.where(ok, cost, np.inf), ok
+
+
+def expert_foothold(problem: FootstepProblem, feet: np.ndarray, k: int) -> int:
+    """The expert's greedy foothold (candidate index) at step k, or -1 if none is feasible."""
+    cost, ok = expert_footstep_costs(problem, feet, k)
+    return int(np.argmin(cost)) if ok.any() else -1
+
+
+def expert_body_costs(board: Board) -> np.ndarray:
+    """Per-state cost (>= 0) of the expert's body path on the board's body-path MDP: 1 per grid
+    move plus, for each foot, a low percentile of the footstep terrain cost around its home
+    (there should be good footholds nearby), which is nonlinear in the learner's features."""
+    model = body_path_model(board)
+    maps = expert_maps(board)
+    local = ndimage.percentile_filter(maps.terrain_cost, BODY_TERRAIN_QUANTILE, size=BODY_TERRAIN_WINDOW, mode="nearest")
+    fx = model.positions[:, None, 0] + HOME_XY[None, :, 0]
+    fy = model.positions[:, None, 1] + HOME_XY[None, :, 1]
+    ix, iy = _cells(board, fx, fy)
+    return 1.0 + BODY_TERRAIN_WEIGHT * local[ix, iy].sum(axis=1)
+
+
+def expert_body_path(board: Board) -> np.ndarray:
+    """The expert's body-path demonstration: a state path in ``body_path_model(board).mdp``."""
+    from .bodypath import plan_body_path
+
+    return plan_body_path(board, reward=-expert_body_costs(board))
+
+
+def expert_crossing(board: Board) -> CrossingPlan:
+    """The expert's own crossing: its body path and its greedy footholds along it (the
+    CrossingPlan's weights are the defaults, recorded only for completeness)."""
+    states = expert_body_path(board)
+    xy = body_path_model(board).path_xy(states)
+    plan = plan_from_body_path(board, xy, None, body_states=states, lookahead=1, beam=1)
+    problem = plan.problem
+    feet = problem.initial_feet.copy()
+    steps, feats, legs, actions, footholds, stances, stuck = [], [], [], [], [], [], []
+    for k in range(problem.n_steps):
+        phi, pos, mask = candidate_features(problem, feet, k)
+        a = expert_foothold(problem, feet, k)
+        stuck.append(a < 0)
+        a = a if a >= 0 else len(pos) // 2
+        leg = problem.leg(k)
+        stances.append(feet.copy())
+        steps.append((leg, *map(float, pos[a])))
+        feats.append(phi[a])
+        legs.append(leg)
+        actions.append(a)
+        footholds.append(pos[a])
+        feet = apply_footstep(feet, leg, pos[a])
+    from .footstep import FootstepPlan
+
+    fp = FootstepPlan(
+        legs=np.array(legs), actions=np.array(actions), footholds=np.array(footholds), features=np.array(feats),
+        stances=np.array(stances), rewards=np.array(feats) @ plan.weights, stuck=np.array(stuck),
+    )
+    return CrossingPlan(
+        board_name=board.name, weights=plan.weights, body_states=states, body_path=xy, poses=problem.poses.copy(),
+        footsteps=steps, features=np.array(feats), footstep_plan=fp, problem=problem,
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class FootstepCorrection:
+    """One footstep correction: where the planner stepped badly, the expert's greedy foothold
+    and every feasible alternative (the learner builds GreedyAdvice(chosen=expert_features,
+    alternatives=alternative_features) from it)."""
+
+    board_name: str
+    """Board the correction was collected on."""
+    step: int
+    """Footstep index k in the planner's crossing."""
+    leg: int
+    """Leg (kinematics.Leg index) that swings."""
+    stance: np.ndarray
+    """(4, 3) feet before the step: the state s the advice is given in."""
+    regret: float
+    """Expert cost of the planner's foothold minus that of the expert's (> 0)."""
+    planner_index: int
+    """Candidate index the planner chose."""
+    planner_position: np.ndarray
+    """(3,) the planner's foothold."""
+    planner_features: np.ndarray
+    """(N_FEATURES,) phi of the planner's foothold."""
+    expert_index: int
+    """Candidate index of the expert's greedy foothold s'."""
+    expert_position: np.ndarray
+    """(3,) the expert's foothold."""
+    expert_features: np.ndarray
+    """(N_FEATURES,) phi(s') of the expert's foothold."""
+    alternative_indices: np.ndarray
+    """(m,) every other feasible candidate s''."""
+    alternative_positions: np.ndarray
+    """(m, 3) their footholds."""
+    alternative_features: np.ndarray
+    """(m, N_FEATURES) their phi(s'')."""
+
+    def __post_init__(self) -> None:
+        if self.alternative_features.shape[0] != self.alternative_indices.shape[0]:
+            raise ValueError("alternative_features and alternative_indices disagree in length")
+        if self.expert_index in set(self.alternative_indices.tolist()):
+            raise ValueError("the expert's foothold must not be among the alternatives")
+
+
+def footstep_corrections(
+    board: Board,
+    weights: np.ndarray | None = None,
+    k: int = DEFAULT_N_CORRECTIONS,
+    *,
+    plan: CrossingPlan | None = None,
+) -> list[FootstepCorrection]:
+    """Run the planner with ``weights`` on ``board`` (or take ``plan``), find the ``k`` steps
+    where its foothold was worst by the expert's cost (largest regret against the expert's
+    greedy choice in the same stance), and return the expert's correction at each, in step
+    order. Fewer than k come back if fewer steps differ from the expert's choice."""
+    if k < 0:
+        raise ValueError(f"k must be >= 0, got {k}")
+    if plan is None:
+        plan = plan_crossing(board, check_weights(weights))
+    problem = plan.problem
+    fp = plan.footstep_plan
+    found = []
+    for step in range(problem.n_steps):
+        if fp.actions[step] < 0:
+            continue
+        stance = fp.stances[step]
+        cost, ok = expert_footstep_costs(problem, stance, step)
+        if not ok.any():
+            continue
+        best = int(np.argmin(cost))
+        regret = float(cost[fp.actions[step]] - cost[best])
+        if regret > 1e-9:
+            found.append((regret, step, best, cost, ok))
+    found.sort(key=lambda t: -t[0])
+    out = []
+    for regret, step, best, cost, ok in sorted(found[:k], key=lambda t: t[1]):
+        stance = fp.stances[step]
+        phi, pos, _ = candidate_features(problem, stance, step)
+        alt = np.flatnonzero(ok)
+        alt = alt[alt != best]
+        chosen = int(fp.actions[step])
+        out.append(
+            FootstepCorrection(
+                board_name=board.name, step=step, leg=int(fp.legs[step]), stance=stance.copy(), regret=regret,
+                planner_index=chosen, planner_position=pos[chosen], planner_features=phi[chosen],
+                expert_index=best, expert_position=pos[best], expert_features=phi[best],
+                alternative_indices=alt, alternative_positions=pos[alt], alternative_features=phi[alt],
+            )
+        )
+    return out
