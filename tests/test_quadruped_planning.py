@@ -1,0 +1,251 @@
+"""Known-answer tests for the body-path MDP, the footstep MDP and planner, and the expert."""
+
+import time
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from hal_envs import tabular
+from hal_envs.quadruped import kinematics as kin
+from hal_envs.quadruped.bodypath import AGGREGATE_OFFSETS, TRUNK_HALF_LENGTH, TRUNK_HALF_WIDTH, body_path_model, plan_body_path
+from hal_envs.quadruped.expert import expert_body_path, expert_crossing, expert_footstep_costs, footstep_corrections
+from hal_envs.quadruped.features import DEFAULT_WEIGHTS, FOOTSTEP_FEATURE_NAMES, N_FEATURES, N_TERRAIN, terrain_features
+from hal_envs.quadruped.footstep import (
+    CANDIDATE_OFFSETS,
+    CRAWL_ORDER,
+    FOOT_LEAD,
+    HOME_XY,
+    candidate_features,
+    foothold_features,
+    make_problem,
+    plan_footsteps,
+)
+from hal_envs.quadruped.planner import plan_crossing
+from hal_envs.quadruped.terrain import Board, flat_board, training_board
+from hal_envs.quadruped.terrain import testing_board as hard_board  # not "test*": pytest would collect it
+
+WALL_HEIGHT = 0.30  # taller than the leg's full reach (0.177 m)
+
+
+def _wall_board(x0: float, y_open: float, open_left: bool) -> Board:
+    base = flat_board()
+    h = np.array(base.heights)
+    X = np.arange(h.shape[0])[:, None] * base.resolution
+    Y = np.arange(h.shape[1])[None, :] * base.resolution - base.width / 2
+    blocked = (Y < y_open) if open_left else (Y > -y_open)
+    h[(X >= x0) & (X < x0 + 0.04) & blocked] = WALL_HEIGHT
+    return Board("wall", h, start_x=base.start_x, goal_x=base.goal_x)
+
+
+@settings(max_examples=5, deadline=None)
+@given(x0=st.floats(0.8, 1.8), y_open=st.floats(0.0, 0.2), open_left=st.booleans())
+def test_tall_wall_is_never_crossed(x0, y_open, open_left):
+    board = _wall_board(x0, y_open, open_left)
+    model = body_path_model(board)
+    path = model.path_xy(plan_body_path(board))
+    wall = board.heights >= WALL_HEIGHT - 1e-9
+    res = board.resolution
+    for x, y in path:
+        # The trunk never overlaps the wall...
+        ix0, ix1 = int(round((x - TRUNK_HALF_LENGTH) / res)), int(round((x + TRUNK_HALF_LENGTH) / res))
+        iy0 = int(round((y - TRUNK_HALF_WIDTH + board.width / 2) / res))
+        iy1 = int(round((y + TRUNK_HALF_WIDTH + board.width / 2) / res))
+        assert not wall[max(ix0, 0) : ix1 + 1, max(iy0, 0) : iy1 + 1].any()
+    # ...and where the path passes the wall's x range it does so through the opening.
+    at_wall = path[(path[:, 0] >= x0 - 0.02) & (path[:, 0] <= x0 + 0.06)]
+    assert len(at_wall)
+    assert np.all(at_wall[:, 1] >= y_open) if open_left else np.all(at_wall[:, 1] <= -y_open)
+
+
+def test_full_width_wall_blocks_the_goal():
+    board = _wall_board(1.2, 10.0, True)
+    with pytest.raises(ValueError, match="not reachable"):
+        plan_body_path(board)
+
+
+def test_body_path_features_aggregate_footstep_features():
+    board = hard_board()
+    model = body_path_model(board)
+    mdp = model.mdp
+    assert mdp.n_features == N_FEATURES and mdp.feature_names == FOOTSTEP_FEATURE_NAMES
+    assert np.all(mdp.features >= 0)
+    tf = terrain_features(board)
+    rng = np.random.default_rng(0)
+    for s in rng.integers(mdp.n_states, size=5):
+        x, y = model.positions[s]
+        pts = np.array([[x, y]]) + HOME_XY[:, None, :] + AGGREGATE_OFFSETS[None]
+        expected = tf.at(pts[..., 0], pts[..., 1]).reshape(-1, N_TERRAIN).mean(axis=0)
+        np.testing.assert_allclose(mdp.features[s, :N_TERRAIN], expected)
+        assert mdp.features[s, FOOTSTEP_FEATURE_NAMES.index("bias")] == 1.0
+    # Candidates within 3 cm of home: the centre and its 8 neighbours on the 2 cm grid.
+    assert len(AGGREGATE_OFFSETS) == 9
+
+
+def test_flat_board_body_path_is_straight_and_exact():
+    board = flat_board()
+    model = body_path_model(board)
+    states = plan_body_path(board)
+    xy = model.path_xy(states)
+    assert np.all(xy[:, 1] == 0.0) and np.all(np.diff(xy[:, 0]) > 0)
+    tabular.validate_path(model.mdp, states)
+    assert model.mdp.terminal[states[-1]] and states[0] == model.mdp.start_state
+    # Dijkstra and undiscounted value iteration agree.
+    r = model.mdp.features @ DEFAULT_WEIGHTS
+    vi = tabular.value_iteration(model.mdp, r)
+    sp = tabular.shortest_path(model.mdp, r)
+    np.testing.assert_allclose(vi.values, sp.values, atol=1e-6)
+
+
+def _independent_feasibility(problem, k):
+    """Feasibility of every candidate of step k, recomputed one candidate at a time."""
+    board = problem.board
+    leg = CRAWL_ORDER[k % 4]
+    x, y = problem.poses[k, :2]
+    home = np.array([x, y]) + HOME_XY[leg] + FOOT_LEAD * problem.tangents[k]
+    ok = np.zeros(len(CANDIDATE_OFFSETS), dtype=bool)
+    for i, off in enumerate(CANDIDATE_OFFSETS):
+        cx, cy = home + off
+        if not board.contains(cx, cy, margin=kin.FOOT_RADIUS):
+            continue
+        ix, iy = int(round(cx / board.resolution)), int(round((cy + board.width / 2) / board.resolution))
+        z = board.heights[max(ix - 1, 0) : ix + 2, max(iy - 1, 0) : iy + 2].max()
+        centre = np.array([cx, cy, z + kin.FOOT_RADIUS])
+        reach = all(
+            bool(kin.is_reachable(leg, kin.world_to_body(problem.pose(kk), centre))) for kk in (k, min(k + 3, problem.n_steps))
+        )
+        ok[i] = reach and not bool(kin.leg_terrain_collision(board, problem.pose(k), leg, centre))
+    return ok
+
+
+@pytest.fixture(scope="module")
+def testing_plan():
+    return plan_crossing(hard_board())
+
+
+@settings(max_examples=10, deadline=None)
+@given(frac=st.floats(0.0, 0.999))
+def test_masked_candidates_are_exactly_the_infeasible_ones(testing_plan, frac):
+    problem = testing_plan.problem
+    k = int(frac * problem.n_steps)
+    _, _, mask = candidate_features(problem, testing_plan.footstep_plan.stances[k], k)
+    np.testing.assert_array_equal(mask.astype(bool), _independent_feasibility(problem, k))
+
+
+def test_mask_excludes_something_on_the_testing_board(testing_plan):
+    problem = testing_plan.problem
+    masks = np.array([problem.candidates(k).feasible for k in range(problem.n_steps)])
+    assert (~masks).any(axis=1).mean() > 0.5
+
+
+def test_plan_steps_are_feasible_and_follow_the_gait(testing_plan):
+    fp = testing_plan.footstep_plan
+    problem = testing_plan.problem
+    assert testing_plan.n_steps == problem.n_steps == len(testing_plan.footsteps)
+    assert [s[0] for s in testing_plan.footsteps] == [CRAWL_ORDER[k % 4] for k in range(problem.n_steps)]
+    for k in np.flatnonzero(~fp.stuck):
+        assert problem.candidates(k).feasible[fp.actions[k]]
+    assert testing_plan.poses[-1, 0] >= hard_board().goal_x
+    np.testing.assert_allclose(fp.rewards, testing_plan.features @ DEFAULT_WEIGHTS)
+    assert np.all(fp.rewards <= 0)
+
+
+def test_one_step_lookahead_is_greedy():
+    board = training_board()
+    plan = plan_crossing(board, lookahead=1, beam=1)
+    problem = plan.problem
+    feet = problem.initial_feet.copy()
+    for k in range(problem.n_steps):
+        phi, pos, mask = candidate_features(problem, feet, k)
+        r = np.where(mask > 0, phi @ DEFAULT_WEIGHTS, -np.inf)
+        a = int(np.argmax(r))
+        assert r[plan.footstep_plan.actions[k]] == pytest.approx(r[a])
+        feet[problem.leg(k)] = pos[plan.footstep_plan.actions[k]]
+
+
+def test_lookahead_not_worse_than_greedy_on_the_testing_board():
+    # Receding horizon is not guaranteed to beat greedy, but on this board it does (or it gets
+    # stuck less often).
+    board = hard_board()
+    greedy = plan_crossing(board, lookahead=1, beam=1)
+    deep = plan_crossing(board)
+    assert deep.reward >= greedy.reward - 1e-6 or deep.n_stuck < greedy.n_stuck
+
+
+def test_whole_board_plan_is_fast():
+    board = hard_board()
+    plan_crossing(board)  # warm caches: terrain features, body-path MDP
+    t = time.perf_counter()
+    plan_crossing(board, DEFAULT_WEIGHTS * 1.01)
+    assert time.perf_counter() - t < 2.0  # target < 1 s on one core; slack for shared CI cores
+
+
+def test_bad_inputs_raise():
+    board = training_board()
+    with pytest.raises(ValueError, match="weights"):
+        plan_crossing(board, np.zeros(N_FEATURES - 1))
+    path = np.column_stack([np.linspace(0.2, 2.0, 50), np.zeros(50)])
+    problem = make_problem(board, path)
+    with pytest.raises(ValueError, match="off the board"):
+        foothold_features(problem, problem.initial_feet, 0, np.array([0.3, 0.7]))
+    leaving = path.copy()
+    leaving[30:, 1] = 0.48
+    with pytest.raises(ValueError, match="leaves the board"):
+        make_problem(board, leaving)
+    with pytest.raises(ValueError, match="NaN"):
+        make_problem(board, np.full((5, 2), np.nan))
+    with pytest.raises(ValueError, match="step index"):
+        candidate_features(problem, problem.initial_feet, problem.n_steps + 3)
+
+
+def test_foothold_features_match_candidates():
+    board = training_board()
+    problem = make_problem(board, np.column_stack([np.linspace(0.2, 2.0, 50), np.zeros(50)]))
+    phi, pos, _ = candidate_features(problem, problem.initial_feet, 0)
+    for i in (0, 24, 30):
+        np.testing.assert_allclose(foothold_features(problem, problem.initial_feet, 0, pos[i, :2]), phi[i], atol=1e-9)
+
+
+def test_expert_cost_is_not_linear_in_the_features(testing_plan):
+    problem = testing_plan.problem
+    X, c = [], []
+    for k in range(0, problem.n_steps, 3):
+        stance = testing_plan.footstep_plan.stances[k]
+        phi, _, mask = candidate_features(problem, stance, k)
+        cost, ok = expert_footstep_costs(problem, stance, k)
+        X.append(phi[ok])
+        c.append(cost[ok])
+    X, c = np.vstack(X), np.concatenate(c)
+    coef, *_ = np.linalg.lstsq(X, c, rcond=None)
+    r2 = 1.0 - np.sum((X @ coef - c) ** 2) / np.sum((c - c.mean()) ** 2)
+    assert r2 < 0.95
+
+
+def test_footstep_corrections(testing_plan):
+    corr = footstep_corrections(hard_board(), plan=testing_plan)
+    assert len(corr) == 20
+    assert [c.step for c in corr] == sorted(c.step for c in corr)
+    for c in corr:
+        phi, pos, mask = candidate_features(testing_plan.problem, c.stance, c.step)
+        np.testing.assert_allclose(c.expert_features, phi[c.expert_index])
+        np.testing.assert_allclose(c.alternative_features, phi[c.alternative_indices])
+        assert mask[c.expert_index] and np.all(mask[c.alternative_indices])
+        assert c.expert_index not in c.alternative_indices
+        assert len(c.alternative_indices) == mask.sum() - 1
+        assert c.regret > 0 and c.planner_index == testing_plan.footstep_plan.actions[c.step]
+
+
+def test_expert_body_path_demonstration():
+    board = hard_board()
+    model = body_path_model(board)
+    states = expert_body_path(board)
+    tabular.validate_path(model.mdp, states)
+    assert states[0] == model.mdp.start_state and model.mdp.terminal[states[-1]]
+    # The expert leaves the rough centre line of the testing board.
+    assert np.abs(model.path_xy(states)[:, 1]).max() > 0.2
+    plan = expert_crossing(board)
+    fp = plan.footstep_plan
+    assert not fp.stuck.any()
+    for k in range(plan.n_steps):
+        assert plan.problem.candidates(k).feasible[fp.actions[k]]
