@@ -188,6 +188,7 @@ def test_custom_weights_and_their_validation():
     w = -np.arange(40, dtype=float) / 40
     env = gym.make("hal/MultiRoomGrid-v0", weights=w, **SMALL)
     np.testing.assert_allclose(env.unwrapped.reward_vector, env.unwrapped.mdp.features @ w)
+    assert w.flags.writeable  # the env keeps its own copy
     assert not np.allclose(env.unwrapped.w, true_weights(0))
     env2 = gym.make("hal/MultiRoomGrid-v0", reward_seed=4, **SMALL)
     np.testing.assert_array_equal(env2.unwrapped.w, true_weights(4))
@@ -211,6 +212,10 @@ def test_bad_constructor_and_step_arguments_raise():
         env.step(4)
     with pytest.raises(ValueError, match="unknown reset options"):
         env.reset(options={"seed": 3})
+    with pytest.raises(ValueError, match="mdp_seed'\\] must be an integer"):
+        env.reset(options={"mdp_seed": 1.5})
+    with pytest.raises(ValueError, match="mdp_seed must be an integer"):
+        gym.make("hal/MultiRoomGrid-v0", mdp_seed="0")
 
 
 @pytest.mark.parametrize("env_id", GRID_IDS)

@@ -44,6 +44,12 @@ def _group_slices() -> list[slice]:
     return out
 
 
+def _seed_arg(value: Any, name: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise ValueError(f"{name} must be an integer, got {value!r}")
+    return int(value)
+
+
 class _GridEnvBase(gym.Env):
     """Construction, reset, step and rendering shared by both levels (not registered)."""
 
@@ -74,7 +80,7 @@ class _GridEnvBase(gym.Env):
             raise ValueError(f"cell_px must be a positive integer, got {cell_px!r}")
         self.render_mode = render_mode
         self.obs_mode = obs_mode
-        self.reward_seed = int(reward_seed)
+        self.reward_seed = _seed_arg(reward_seed, "reward_seed")
         self.heatmap = heatmap
         self._world_kwargs = dict(
             world_seed=world_seed,
@@ -85,12 +91,13 @@ class _GridEnvBase(gym.Env):
             goal=None if goal is None else tuple(goal),
         )
         # The weights do not depend on the MDP draw: check them once, before building anything.
+        # A private read-only copy, so that neither side can change the other's weights.
         self.w = (
-            true_weights(self.reward_seed) if weights is None else check_weights(weights, N_FEATURES, "weights")
+            true_weights(self.reward_seed) if weights is None else check_weights(weights, N_FEATURES, "weights").copy()
         )
         self.w.setflags(write=False)
         self.overlay_path: np.ndarray | None = None
-        self._load(int(mdp_seed))
+        self._load(_seed_arg(mdp_seed, "mdp_seed"))
         self.cell_px = _render.default_cell_px(self.world.layout) if cell_px is None else int(cell_px)
         self.action_space = spaces.Discrete(len(Action))
         if obs_mode == "state":
@@ -146,11 +153,9 @@ class _GridEnvBase(gym.Env):
             unknown = set(options) - {"mdp_seed"}
             if unknown:
                 raise ValueError(f"unknown reset options {sorted(unknown)}; the only option is 'mdp_seed'")
-            k = options["mdp_seed"]
-            if int(k) != k:
-                raise ValueError(f"options['mdp_seed'] must be an integer, got {k!r}")
-            if int(k) != self.mdp_seed:
-                self._load(int(k))
+            k = _seed_arg(options["mdp_seed"], "options['mdp_seed']")
+            if k != self.mdp_seed:
+                self._load(k)
         self._s = self._start
         return self._obs(self._s), dict(self._info[self._s])
 
