@@ -74,6 +74,10 @@ class FitResult:
     """Total fit time."""
     history: tuple[IterationRecord, ...] = field(default=())
     """Per-round record."""
+    eta: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    """Final high-level slacks, one per demonstration used."""
+    xi: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    """Final low-level slacks, one per piece of greedy advice used."""
 
     @property
     def qp_seconds_per_iteration(self) -> float:
@@ -190,6 +194,8 @@ def constraint_generation(
         objective=sol.objective,
         seconds=time.perf_counter() - t_start,
         history=tuple(history),
+        eta=sol.eta,
+        xi=sol.xi,
     )
 
 

@@ -1,0 +1,165 @@
+"""The ``hal`` command line: experiments that write leaderboards, and leaderboard rebuilds.
+
+    hal gridworld demo                 build a gridworld, plan on it, print a summary, save a picture
+    hal gridworld fig2b [--quick]      Figure 2(b): HAL vs. flat AL over training examples
+    hal gridworld fig2c [--quick]      Figure 2(c): HAL vs. single-level constraints over MDPs
+    hal leaderboard NAME               rebuild leaderboards/NAME.{json,md,png} from its rows
+
+Sweeps run through :mod:`hal_learn.runner`: ``--workers`` processes (default: all cores),
+``--backend ray`` for Ray, ``--resume`` to finish an interrupted sweep. Full-protocol results go
+to ``leaderboards/``; ``--quick`` results go to ``leaderboards/quick/`` so a quick run never
+overwrites the committed evidence.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+import time
+from pathlib import Path
+
+__all__ = ["main"]
+
+DEFAULT_OUT = Path("leaderboards")
+
+
+def _add_sweep_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--quick", action="store_true", help="small profile (2 runs, 5 held-out MDPs, 3 points)")
+    p.add_argument("--runs", type=int, default=None, help="independent runs (paper: 10)")
+    p.add_argument("--holdout", type=int, default=None, help="held-out MDPs per run (paper: 25)")
+    p.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
+    p.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
+    p.add_argument("--backend", choices=("inline", "process", "ray"), default="process")
+    p.add_argument("--address", default=None, help="Ray cluster address (with --backend ray)")
+    p.add_argument("--resume", action="store_true", help="run only jobs missing from the rows file")
+    p.add_argument("--out", type=Path, default=None, help="output folder (default leaderboards/, or leaderboards/quick/ with --quick)")
+    p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+
+
+def _positive(name: str, value: int | None) -> None:
+    if value is not None and value < 1:
+        raise SystemExit(f"hal: error: --{name} must be >= 1, got {value}")
+
+
+def _run_fig2(name: str, args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
+    from hal_learn.experiments import gridworld as gw
+    from hal_learn.experiments.leaderboard import build_fig2, rows_path
+    from hal_learn.runner import latest_rows, run_sweep
+
+    _positive("runs", args.runs)
+    _positive("holdout", args.holdout)
+    _positive("workers", args.workers)
+    base = {"gridworld-fig2b": (gw.FIG2B_QUICK, gw.FIG2B_FULL), "gridworld-fig2c": (gw.FIG2C_QUICK, gw.FIG2C_FULL)}[name]
+    proto = base[0] if args.quick else base[1]
+    proto = replace(
+        proto,
+        runs=args.runs or proto.runs,
+        holdout=args.holdout or proto.holdout,
+        seed=args.seed,
+    )
+    jobs = gw.fig2b_jobs(proto) if name.endswith("fig2b") else gw.fig2c_jobs(proto)
+    out = args.out if args.out is not None else (DEFAULT_OUT / "quick" if args.quick else DEFAULT_OUT)
+    out.mkdir(parents=True, exist_ok=True)
+    path = rows_path(out, name)
+    t0 = time.perf_counter()
+    result = run_sweep(
+        jobs,
+        path,
+        backend=args.backend,
+        workers=args.workers,
+        resume=args.resume,
+        address=args.address,
+        progress=not args.no_progress,
+        desc=name,
+    )
+    wall = time.perf_counter() - t0
+    ids = {j.id for j in jobs}
+    rows = {k: v for k, v in latest_rows(path).items() if k in ids}
+    command = "hal gridworld " + name.split("-")[-1] + " " + " ".join(shlex.quote(a) for a in sys.argv[3:])
+    doc = build_fig2(name, rows, out, command=command.strip())
+    print((out / f"{name}.md").read_text())
+    print(f"{len(jobs)} jobs ({result.n_run} run, {result.n_skipped} resumed) in {wall:.1f} s; wrote {out}/{name}.{{json,md,png}}")
+    if result.failures:
+        print(f"{len(result.failures)} jobs failed; see {path}", file=sys.stderr)
+        return 1
+    del doc
+    return 0
+
+
+def _gridworld_demo(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from hal_envs.gridworld import Expert, flat_plan, hierarchical_plan, make_gridworld, true_weights
+    from hal_envs.gridworld.render import plot_world
+    from hal_envs.tabular import path_return
+
+    t0 = time.perf_counter()
+    world = make_gridworld(args.seed)
+    t_build = time.perf_counter() - t0
+    w = true_weights(args.seed)
+    ex = Expert(world, w)
+    t0 = time.perf_counter()
+    flat = flat_plan(world, w)
+    t_flat = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    hier = hierarchical_plan(world, w)
+    t_hier = time.perf_counter() - t0
+    v_flat = path_return(world.mdp, flat, ex.reward)
+    v_hier = path_return(world.mdp, hier.path, ex.reward)
+    lay = world.layout
+    print(f"gridworld seed {args.seed}: {lay.size} x {lay.size} cells, {lay.n_rooms} rooms, {world.mdp.n_states} states, "
+          f"{world.mdp.n_features} features, {world.mdp.nbytes / 1e6:.1f} MB; built in {t_build * 1e3:.1f} ms")
+    print(f"flat optimal path:   {flat.size - 1:4d} steps, true return {v_flat:9.2f}  ({t_flat * 1e3:.1f} ms)")
+    print(f"hierarchical path:   {hier.path.size - 1:4d} steps, true return {v_hier:9.2f}  ({t_hier * 1e3:.1f} ms), "
+          f"{hier.room_path.size} rooms, suboptimality {(v_flat - v_hier) / abs(v_flat):.4f}")
+    print(f"expert room path:    {' '.join(str(int(r)) for r in ex.room_path)}")
+    out = Path(args.out)
+    plot_world(world, w, paths={"flat optimal": flat, "hierarchical": hier.path}, path=out)
+    print(f"saved {out}")
+    del np
+    return 0
+
+
+def _leaderboard(args: argparse.Namespace) -> int:
+    from hal_learn.experiments.leaderboard import rebuild
+
+    out = args.out
+    doc = rebuild(args.name, out, command=f"hal leaderboard {args.name}")
+    print((out / f"{args.name}.md").read_text())
+    del doc
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="hal", description="Hierarchical apprenticeship learning: experiments and leaderboards")
+    sub = parser.add_subparsers(dest="domain", required=True)
+    grid = sub.add_parser("gridworld", help="the multi-room gridworld (paper Section 4.1)")
+    gsub = grid.add_subparsers(dest="command", required=True)
+    demo = gsub.add_parser("demo", help="build a gridworld, plan on it, print a summary and save a picture")
+    demo.add_argument("--seed", type=int, default=0)
+    demo.add_argument("--out", default="leaderboards/quick/gridworld-demo.png")
+    for fig in ("fig2b", "fig2c"):
+        p = gsub.add_parser(fig, help=f"Figure 2({fig[-1]}) of the paper")
+        _add_sweep_args(p)
+    lb = sub.add_parser("leaderboard", help="rebuild a leaderboard from its rows file")
+    lb.add_argument("name", help="e.g. gridworld-fig2b")
+    lb.add_argument("--out", type=Path, default=DEFAULT_OUT)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    if args.domain == "gridworld":
+        if args.command == "demo":
+            return _gridworld_demo(args)
+        return _run_fig2(f"gridworld-{args.command}", args)
+    if args.domain == "leaderboard":
+        return _leaderboard(args)
+    return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

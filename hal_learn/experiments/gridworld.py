@@ -1,0 +1,269 @@
+"""The gridworld experiments of the paper's Figure 2(b) and 2(c), as runner jobs.
+
+Protocol (Section 4.1, footnote 6). A *run* fixes the true weights w* (``true_weights`` with a
+per-run reward seed). Training MDPs and 25 held-out MDPs are fresh gridworlds (own room
+distributions, own cells) from per-run seeds. For each training MDP the expert gives one
+demonstration:
+
+- flat apprenticeship learning gets its full optimal trajectory (one training example per
+  action); the learner plans on the full grid (exact, = full value iteration);
+- HAL gets its room path (one example per room-to-room action) plus an equal number of greedy
+  low-level actions at states drawn from its trajectory; it plans hierarchically.
+
+Figure 2(b) gives both learners the same number of training examples: demonstrations are taken
+whole, MDP after MDP, and the last one is cut to a prefix so that the count is exact (for HAL:
+the room path's prefix with an equal number of greedy actions). Figure 2(c) varies the number of
+training MDPs and compares HAL with its own high-level-only and low-level-only constraints on
+the same data.
+
+Metric. For a learned w and a held-out MDP, the policy is the learner's controller (flat or
+hierarchical) planned with w; its *suboptimality* is (V* - V^pi) / |V*|, with V the true return
+(sum of w* . phi over the visited cells, start to goal) and V* the optimum. Each run averages
+over its held-out MDPs; a point reports the mean and standard error over runs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Sequence
+
+import numpy as np
+
+from hal_envs.gridworld import Expert, flat_plan, hierarchical_plan, make_gridworld, room_mdp, true_weights
+from hal_envs.tabular import path_return
+from hal_learn.advice import GreedyAdvice, PathDemo
+from hal_learn.flat import FlatApprenticeship
+from hal_learn.hal import HAL
+from hal_learn.runner import Job
+
+__all__ = [
+    "Protocol",
+    "FIG2B_FULL",
+    "FIG2B_QUICK",
+    "FIG2C_FULL",
+    "FIG2C_QUICK",
+    "fig2b_jobs",
+    "fig2c_jobs",
+    "fig2b_job",
+    "fig2c_job",
+    "suboptimality",
+]
+
+METHODS_2B = ("hal", "flat")
+METHODS_2C = ("hal", "high", "low")
+_MODE = {"hal": "both", "high": "high", "low": "low"}
+# Held-out and training seeds live in disjoint blocks of one run's seed range.
+_SEED_BLOCK = 100_000
+_HOLDOUT_OFFSET = 50_000
+
+
+@dataclass(frozen=True)
+class Protocol:
+    """One profile of a Figure 2 experiment."""
+
+    runs: int
+    """Independent runs (each with its own true weights and MDPs)."""
+    holdout: int
+    """Held-out MDPs per run."""
+    xs: tuple[int, ...]
+    """Training examples (2b) or training MDPs (2c)."""
+    seed: int = 0
+    """Base seed of the whole experiment."""
+
+    def __post_init__(self) -> None:
+        if self.runs < 1 or self.holdout < 1:
+            raise ValueError(f"runs and holdout must be >= 1, got runs={self.runs}, holdout={self.holdout}")
+        if not self.xs or any(int(x) != x or x < 1 for x in self.xs):
+            raise ValueError(f"xs must be positive integers, got {self.xs}")
+
+
+FIG2B_FULL = Protocol(runs=10, holdout=25, xs=(25, 50, 100, 200, 400, 800, 1600))
+FIG2B_QUICK = Protocol(runs=2, holdout=5, xs=(50, 200, 800))
+FIG2C_FULL = Protocol(runs=10, holdout=25, xs=(1, 2, 3, 5, 7, 10))
+FIG2C_QUICK = Protocol(runs=2, holdout=5, xs=(1, 2, 4))
+
+
+def _run_base(seed: int, run: int) -> int:
+    return (int(seed) * 1000 + int(run)) * _SEED_BLOCK
+
+
+def _reward_seed(seed: int, run: int) -> int:
+    return int(seed) * 1000 + int(run)
+
+
+@lru_cache(maxsize=512)
+def _world(mdp_seed: int):
+    return make_gridworld(mdp_seed)
+
+
+@lru_cache(maxsize=512)
+def _expert(mdp_seed: int, reward_seed: int) -> Expert:
+    return Expert(_world(mdp_seed), true_weights(reward_seed))
+
+
+@lru_cache(maxsize=64)
+def _holdout_optima(seed: int, run: int, holdout: int) -> tuple[float, ...]:
+    rs = _reward_seed(seed, run)
+    base = _run_base(seed, run) + _HOLDOUT_OFFSET
+    out = []
+    for k in range(holdout):
+        ex = _expert(base + k, rs)
+        out.append(path_return(ex.world.mdp, ex.trajectory, ex.reward))
+    return tuple(out)
+
+
+def suboptimality(v_star: float, v_pi: float) -> float:
+    """(V* - V^pi) / |V*|: 0 for an optimal policy, larger is worse."""
+    return float((v_star - v_pi) / abs(v_star))
+
+
+def _evaluate(w: np.ndarray, controller: str, seed: int, run: int, holdout: int) -> list[float]:
+    rs = _reward_seed(seed, run)
+    base = _run_base(seed, run) + _HOLDOUT_OFFSET
+    optima = _holdout_optima(seed, run, holdout)
+    subs = []
+    for k in range(holdout):
+        ex = _expert(base + k, rs)
+        if controller == "flat":
+            path = flat_plan(ex.world, w)
+        else:
+            path = hierarchical_plan(ex.world, w).path
+        subs.append(suboptimality(optima[k], path_return(ex.world.mdp, path, ex.reward)))
+    return subs
+
+
+def _hal_data(seed: int, run: int, mdp_index: int, n_high: int | None = None) -> tuple[PathDemo, list[GreedyAdvice]]:
+    """HAL's advice from training MDP mdp_index: room path (or its prefix) + as many greedy actions."""
+    ex = _expert(_run_base(seed, run) + mdp_index, _reward_seed(seed, run))
+    demo = PathDemo(room_mdp(ex.world), ex.room_path, low_level_steps=int(ex.trajectory.size - 1), name=f"mdp{mdp_index}")
+    if n_high is not None and n_high < demo.n_actions:
+        demo = demo.prefix(n_high)
+    rng = np.random.default_rng([int(seed), int(run), int(mdp_index), 0xAD71CE])
+    choices = ex.greedy_advice(demo.n_actions, rng)
+    advice = [GreedyAdvice.from_mdp(ex.world.mdp, g.state, g.chosen) for g in choices]
+    return demo, advice
+
+
+def _flat_demo(seed: int, run: int, mdp_index: int) -> PathDemo:
+    ex = _expert(_run_base(seed, run) + mdp_index, _reward_seed(seed, run))
+    return PathDemo(ex.world.mdp, ex.trajectory, name=f"mdp{mdp_index}")
+
+
+def _fit_summary(res) -> dict:
+    return {
+        "iterations": res.iterations,
+        "converged": bool(res.converged),
+        "final_violation": round(float(res.final_violation), 9),
+        "n_low_constraints": res.n_low_constraints,
+        "n_high_constraints": res.n_high_constraints,
+        "fit_seconds": res.seconds,
+        "qp_seconds_per_iteration": res.qp_seconds_per_iteration,
+    }
+
+
+def _hal_budget(seed: int, run: int, budget: int) -> tuple[list[PathDemo], list[GreedyAdvice], int]:
+    demos, advice, used, i = [], [], 0, 0
+    while used < budget:
+        demo, adv = _hal_data(seed, run, i)
+        per = 2 * demo.n_actions
+        if used + per > budget:
+            n_high = (budget - used + 1) // 2
+            demo, adv = _hal_data(seed, run, i, n_high=n_high)
+            adv = adv[: budget - used - demo.n_actions]
+        demos.append(demo)
+        advice.extend(adv)
+        used += demo.n_actions + len(adv)
+        i += 1
+    return demos, advice, i
+
+
+def _flat_budget(seed: int, run: int, budget: int) -> tuple[list[PathDemo], int]:
+    demos, used, i = [], 0, 0
+    while used < budget:
+        demo = _flat_demo(seed, run, i)
+        if used + demo.n_actions > budget:
+            demo = demo.prefix(budget - used)
+        demos.append(demo)
+        used += demo.n_actions
+        i += 1
+    return demos, i
+
+
+def fig2b_job(*, seed: int, run: int, budget: int, method: str, holdout: int) -> dict:
+    """One point of Figure 2(b): a learner trained on ``budget`` expert actions, evaluated."""
+    if method == "hal":
+        demos, advice, n_mdps = _hal_budget(seed, run, budget)
+        res = HAL(mode="both").fit(demos, advice)
+        examples = sum(d.n_actions for d in demos) + len(advice)
+        controller = "hierarchical"
+    elif method == "flat":
+        demos, n_mdps = _flat_budget(seed, run, budget)
+        res = FlatApprenticeship().fit(demos)
+        examples = sum(d.n_actions for d in demos)
+        controller = "flat"
+    else:
+        raise ValueError(f"method must be one of {METHODS_2B}, got {method!r}")
+    subs = _evaluate(res.w, controller, seed, run, holdout)
+    return {
+        "examples": int(examples),
+        "training_mdps": int(n_mdps),
+        "suboptimality": float(np.mean(subs)),
+        "per_mdp": [round(s, 9) for s in subs],
+        "w": [round(float(v), 9) for v in res.w],
+        **_fit_summary(res),
+    }
+
+
+def fig2c_job(*, seed: int, run: int, n_mdps: int, method: str, holdout: int) -> dict:
+    """One point of Figure 2(c): HAL or a single-level variant on n_mdps training MDPs."""
+    if method not in METHODS_2C:
+        raise ValueError(f"method must be one of {METHODS_2C}, got {method!r}")
+    demos, advice = [], []
+    for i in range(n_mdps):
+        d, a = _hal_data(seed, run, i)
+        demos.append(d)
+        advice.extend(a)
+    res = HAL(mode=_MODE[method]).fit(demos, advice)
+    subs = _evaluate(res.w, "hierarchical", seed, run, holdout)
+    return {
+        "examples": int(sum(d.n_actions for d in demos) + len(advice)),
+        "training_mdps": int(n_mdps),
+        "suboptimality": float(np.mean(subs)),
+        "per_mdp": [round(s, 9) for s in subs],
+        "w": [round(float(v), 9) for v in res.w],
+        **_fit_summary(res),
+    }
+
+
+def fig2b_jobs(p: Protocol) -> list[Job]:
+    return [
+        Job(
+            id=f"fig2b/seed={p.seed}/run={r}/budget={b}/method={m}",
+            fn="hal_learn.experiments.gridworld:fig2b_job",
+            kwargs={"seed": p.seed, "run": r, "budget": b, "method": m, "holdout": p.holdout},
+        )
+        for r in range(p.runs)
+        for b in p.xs
+        for m in METHODS_2B
+    ]
+
+
+def fig2c_jobs(p: Protocol) -> list[Job]:
+    return [
+        Job(
+            id=f"fig2c/seed={p.seed}/run={r}/mdps={k}/method={m}",
+            fn="hal_learn.experiments.gridworld:fig2c_job",
+            kwargs={"seed": p.seed, "run": r, "n_mdps": k, "method": m, "holdout": p.holdout},
+        )
+        for r in range(p.runs)
+        for k in p.xs
+        for m in METHODS_2C
+    ]
+
+
+def stats(values: Sequence[float]) -> tuple[float, float]:
+    """Mean and standard error (0 for a single value)."""
+    v = np.asarray(values, dtype=np.float64)
+    se = float(v.std(ddof=1) / np.sqrt(v.size)) if v.size > 1 else 0.0
+    return float(v.mean()), se

@@ -1,0 +1,169 @@
+"""Leaderboards: tables, JSON and plots rebuilt from a sweep's result rows.
+
+Every leaderboard is a pure function of the rows a sweep appended to its ``.rows.jsonl`` file,
+so ``hal leaderboard NAME`` rebuilds it without rerunning anything. The JSON holds no wall
+times (those go to ``perf.md``): the same seeds give byte-identical leaderboard JSON.
+"""
+
+from __future__ import annotations
+
+import json
+from collections import defaultdict
+from pathlib import Path
+from typing import Iterable
+
+import numpy as np
+
+from hal_learn.advice import atomic_write_bytes
+from hal_learn.runner import latest_rows
+
+__all__ = ["FIGURES", "build_fig2", "rows_path", "rebuild"]
+
+#: benchmark name -> (x key in job kwargs, x label, methods in plotting order, title)
+FIGURES = {
+    "gridworld-fig2b": ("budget", "training examples (expert actions)", ("hal", "flat"), "Figure 2(b): HAL vs. flat apprenticeship learning"),
+    "gridworld-fig2c": ("n_mdps", "training MDPs", ("hal", "high", "low"), "Figure 2(c): HAL vs. single-level constraints"),
+}
+LABELS = {"hal": "HAL", "flat": "Flat AL", "high": "High-level only", "low": "Low-level only"}
+COLORS = {"hal": "tab:green", "flat": "tab:red", "high": "tab:blue", "low": "tab:orange"}
+
+
+def rows_path(out_dir: Path, name: str) -> Path:
+    return Path(out_dir) / f"{name}.rows.jsonl"
+
+
+def _stats(values: Iterable[float]) -> tuple[float, float]:
+    v = np.asarray(list(values), dtype=np.float64)
+    se = float(v.std(ddof=1) / np.sqrt(v.size)) if v.size > 1 else 0.0
+    return float(v.mean()), se
+
+
+def build_fig2(name: str, rows: dict[str, dict], out_dir: Path, *, command: str = "") -> dict:
+    """Write ``<name>.{json,md,png}`` from ok rows and return the JSON document."""
+    if name not in FIGURES:
+        raise ValueError(f"unknown leaderboard {name!r}; known: {sorted(FIGURES)}")
+    x_key, x_label, methods, title = FIGURES[name]
+    ok = [r for r in rows.values() if r.get("status") == "ok"]
+    if not ok:
+        raise ValueError(f"no finished rows for {name}: run the sweep first")
+    groups: dict[tuple[int, str], list[dict]] = defaultdict(list)
+    for r in ok:
+        groups[(int(r["kwargs"][x_key]), r["kwargs"]["method"])].append(r)
+    xs = sorted({x for x, _ in groups})
+    kw0 = ok[0]["kwargs"]
+    runs = sorted({int(r["kwargs"]["run"]) for r in ok})
+    points = []
+    for x in xs:
+        for m in methods:
+            g = sorted(groups.get((x, m), []), key=lambda r: r["kwargs"]["run"])
+            if not g:
+                continue
+            mean, se = _stats(r["result"]["suboptimality"] for r in g)
+            points.append(
+                {
+                    "x": x,
+                    "method": m,
+                    "suboptimality_mean": round(mean, 6),
+                    "suboptimality_se": round(se, 6),
+                    "examples_mean": round(float(np.mean([r["result"]["examples"] for r in g])), 2),
+                    "training_mdps_mean": round(float(np.mean([r["result"]["training_mdps"] for r in g])), 2),
+                    "runs": len(g),
+                    "converged": sum(bool(r["result"]["converged"]) for r in g),
+                    "iterations_mean": round(float(np.mean([r["result"]["iterations"] for r in g])), 2),
+                    "per_run": [round(r["result"]["suboptimality"], 6) for r in g],
+                }
+            )
+    doc = {
+        "benchmark": name,
+        "title": title,
+        "metric": "suboptimality (V* - V^pi) / |V*| under the true reward, mean over held-out MDPs; mean and standard error over runs",
+        "x": x_key,
+        "x_label": x_label,
+        "protocol": {"runs": len(runs), "holdout": int(kw0["holdout"]), "seed": int(kw0["seed"]), "xs": xs},
+        "command": command,
+        "points": points,
+    }
+    out = Path(out_dir)
+    atomic_write_bytes(out / f"{name}.json", (json.dumps(doc, indent=1, sort_keys=True) + "\n").encode())
+    atomic_write_bytes(out / f"{name}.md", _markdown(doc, methods).encode())
+    _plot(doc, methods, out / f"{name}.png")
+    return doc
+
+
+def _markdown(doc: dict, methods: tuple[str, ...]) -> str:
+    by = {(p["x"], p["method"]): p for p in doc["points"]}
+    present = [m for m in methods if any(p["method"] == m for p in doc["points"])]
+    head = f"| {doc['x_label']} | " + " | ".join(f"{LABELS[m]}" for m in present) + " |"
+    sep = "|---:|" + "---:|" * len(present)
+    lines = [
+        f"# {doc['title']}",
+        "",
+        f"Metric: {doc['metric']}.",
+        f"Protocol: {doc['protocol']['runs']} runs x {doc['protocol']['holdout']} held-out MDPs, seed {doc['protocol']['seed']}.",
+        "",
+        head,
+        sep,
+    ]
+    for x in doc["protocol"]["xs"]:
+        cells = []
+        for m in present:
+            p = by.get((x, m))
+            if p is None:
+                cells.append("")
+                continue
+            extra = f" ({p['examples_mean']:.0f} ex.)" if doc["x"] == "n_mdps" else f" ({p['training_mdps_mean']:.1f} MDPs)"
+            cells.append(f"{p['suboptimality_mean']:.4f} ± {p['suboptimality_se']:.4f}{extra}")
+        lines.append(f"| {x} | " + " | ".join(cells) + " |")
+    if doc.get("command"):
+        lines += ["", f"Made by: `{doc['command']}`"]
+    return "\n".join(lines) + "\n"
+
+
+def _plot(doc: dict, methods: tuple[str, ...], path: Path) -> None:
+    import io
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5.2, 3.8), dpi=120)
+    for m in methods:
+        pts = [p for p in doc["points"] if p["method"] == m]
+        if not pts:
+            continue
+        x = [p["examples_mean"] if doc["x"] == "budget" else p["x"] for p in pts]
+        ax.errorbar(
+            x,
+            [p["suboptimality_mean"] for p in pts],
+            yerr=[p["suboptimality_se"] for p in pts],
+            label=LABELS[m],
+            color=COLORS[m],
+            marker="o",
+            ms=4,
+            capsize=3,
+            lw=1.5,
+        )
+    if doc["x"] == "budget":
+        ax.set_xscale("log")
+    ax.set_xlabel(doc["x_label"].capitalize())
+    ax.set_ylabel("Suboptimality of policy")
+    ax.set_title(doc["title"], fontsize=9)
+    ax.set_ylim(bottom=0)
+    ax.grid(alpha=0.3)
+    ax.legend(frameon=False)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", metadata={"Software": None})
+    plt.close(fig)
+    atomic_write_bytes(path, buf.getvalue())
+
+
+def rebuild(name: str, out_dir: Path, *, command: str = "") -> dict:
+    """Rebuild a leaderboard from its rows file alone."""
+    if name not in FIGURES:
+        raise ValueError(f"unknown leaderboard {name!r}; known: {sorted(FIGURES)}")
+    path = rows_path(out_dir, name)
+    if not path.exists():
+        raise ValueError(f"no rows file {path}: run the sweep first")
+    return build_fig2(name, latest_rows(path), out_dir, command=command)

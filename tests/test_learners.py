@@ -1,0 +1,264 @@
+"""Known-answer and property tests of the learner core: advice, the eq. 3 QP, HAL, flat AL."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from hal_envs.gridworld import Expert, hierarchical_plan, make_gridworld, room_mdp
+from hal_envs.tabular import TabularMDP, best_path, path_return
+from hal_learn import HAL, FlatApprenticeship, GreedyAdvice, PathDemo, load_greedy_advice, save_greedy_advice
+from hal_learn.hal import greedy_block
+from hal_learn.qp import ConstraintBlock, solve_margin_qp
+
+
+def _cos(a: np.ndarray, b: np.ndarray) -> float:
+    return float(a @ b / (np.linalg.norm(a) * np.linalg.norm(b)))
+
+
+# --- the QP (eq. 3) --------------------------------------------------------------------------
+
+
+@given(seed=st.integers(0, 10_000), n=st.integers(2, 8), rows=st.integers(1, 30))
+@settings(max_examples=25, deadline=None)
+def test_qp_separable_constraints_are_met_with_margin(seed, n, rows):
+    """On a separable set, the QP's solution satisfies every constraint with margin 1, no slack."""
+    rng = np.random.default_rng(seed)
+    w_true = rng.normal(size=n)
+    a = rng.normal(size=(rows, n))
+    # Flip rows to the positive side of w_true and push them 0.1 further: separable.
+    a = np.where((a @ w_true)[:, None] < 0, -a, a) + 0.1 * w_true / (w_true @ w_true)
+    scale = 1.0 / np.min(a @ w_true)
+    assert np.all(a @ (scale * w_true) >= 1 - 1e-9)
+    blk = ConstraintBlock(a=a, b=np.ones(rows), owner=np.arange(rows), n_slacks=rows)
+    sol = solve_margin_qp(n, blk, None, c_low=1e4)
+    assert np.all(a @ sol.w >= 1 - 1e-5)
+    assert np.all(sol.xi <= 1e-5)
+    # Minimum norm: no larger than the scaled planted separator.
+    assert np.linalg.norm(sol.w) <= np.linalg.norm(scale * w_true) + 1e-6
+
+
+def test_qp_two_constraints_known_answer():
+    """min 1/2||w||^2 s.t. w1 >= 1, w2 >= 1 has the answer w = (1, 1)."""
+    blk = ConstraintBlock(a=np.eye(2), b=np.ones(2), owner=np.array([0, 1]), n_slacks=2)
+    sol = solve_margin_qp(2, blk, None, c_low=100.0)
+    np.testing.assert_allclose(sol.w, [1.0, 1.0], atol=1e-6)
+    np.testing.assert_allclose(sol.objective, 1.0, atol=1e-6)
+
+
+def test_qp_slack_known_answer():
+    """min 1/2 w^2 + C xi s.t. w >= 1 - xi: w = min(1, C)."""
+    blk = ConstraintBlock(a=np.ones((1, 1)), b=np.ones(1), owner=np.array([0]), n_slacks=1)
+    for c, expect in [(0.25, 0.25), (0.5, 0.5), (3.0, 1.0)]:
+        sol = solve_margin_qp(1, blk, None, c_low=c)
+        np.testing.assert_allclose(sol.w, [expect], atol=1e-6)
+
+
+def test_qp_nonpositive_constraint():
+    blk = ConstraintBlock(a=-np.eye(3), b=np.ones(3), owner=np.arange(3), n_slacks=3)
+    sol = solve_margin_qp(3, blk, None, c_low=10.0, nonpositive=True)
+    assert np.all(sol.w <= 0)
+    np.testing.assert_allclose(sol.w, -1.0, atol=1e-6)
+
+
+@pytest.mark.parametrize("kwargs, match", [({"c_low": 0.0}, "C_l and C_h"), ({"c_high": -1.0}, "C_l and C_h"), ({"solver": "NOPE"}, "not an installed cvxpy solver")])
+def test_qp_bad_input(kwargs, match):
+    blk = ConstraintBlock(a=np.eye(2), b=np.ones(2), owner=np.array([0, 1]), n_slacks=2)
+    with pytest.raises(ValueError, match=match):
+        solve_margin_qp(2, blk, None, **kwargs)
+
+
+# --- a small synthetic hierarchy -------------------------------------------------------------
+
+SMALL = dict(rooms_per_side=4, room_size=5, n_features=8)
+W_PLANTED = np.array([-0.5, -0.7, -1.2, -1.5, -1.8, -3.0, -4.0, -4.5])
+
+
+def _small_data(n_mdps: int, seed: int = 0):
+    demos, advice, flat = [], [], []
+    rng = np.random.default_rng(seed)
+    for i in range(n_mdps):
+        world = make_gridworld(1000 + i, **SMALL)
+        ex = Expert(world, W_PLANTED)
+        demos.append(PathDemo(room_mdp(world), ex.room_path, low_level_steps=ex.trajectory.size - 1))
+        n = min(ex.trajectory.size - 1, 3 * (ex.room_path.size - 1))
+        advice += [GreedyAdvice.from_mdp(world.mdp, g.state, g.chosen) for g in ex.greedy_advice(n, rng)]
+        flat.append(PathDemo(world.mdp, ex.trajectory))
+    return demos, advice, flat
+
+
+@pytest.fixture(scope="module")
+def small_data():
+    return _small_data(8)
+
+
+def test_hal_recovers_planted_direction(small_data):
+    demos, advice, _ = small_data
+    res = HAL(mode="both").fit(demos, advice)
+    assert res.converged
+    assert _cos(res.w, W_PLANTED) >= 0.95
+
+
+def test_constraint_generation_ends_with_nothing_violated(small_data):
+    demos, advice, _ = small_data
+    for mode in ("both", "high"):
+        learner = HAL(mode=mode, tol=1e-4)
+        res = learner.fit(demos, advice)
+        assert res.converged and res.final_violation <= 1e-4
+        assert res.iterations == len(res.history) and res.history[-1].added == 0
+        # Recompute every demonstration's most violated constraint independently.
+        margin = learner.margin_used
+        assert res.eta.shape == (len(demos),)
+        for i, d in enumerate(demos):
+            mu_pi, loss, _ = d.most_violated(res.w, loss_scale=1.0 if margin == "loss" else 0.0)
+            loss = 1.0 if margin == "unit" else loss
+            violation = res.w @ mu_pi + loss - res.w @ d.expert_features - res.eta[i]
+            assert violation <= 1e-4
+        assert np.all(res.w <= 0)
+
+
+def test_single_level_modes_use_only_their_constraints(small_data):
+    demos, advice, _ = small_data
+    low = HAL(mode="low").fit(demos, advice)
+    assert low.n_high_constraints == 0 and low.n_low_constraints == greedy_block(advice).n_rows
+    assert low.iterations == 1
+    high = HAL(mode="high").fit(demos, advice)
+    assert high.n_low_constraints == 0 and high.n_high_constraints > 0
+    # Changing the other level's advice changes nothing.
+    low2 = HAL(mode="low").fit(demos[:1], advice)
+    np.testing.assert_allclose(low.w, low2.w, atol=1e-9)
+    high2 = HAL(mode="high").fit(demos, advice[:3])
+    np.testing.assert_allclose(high.w, high2.w, atol=1e-9)
+    both = HAL(mode="both").fit(demos, advice)
+    assert both.n_low_constraints > 0 and both.n_high_constraints > 0
+
+
+def test_default_level_ratio_is_low_level_steps_per_high_action(small_data):
+    demos, _, _ = small_data
+    t = HAL().ratio_for(demos)
+    expect = sum(d.low_level_steps for d in demos) / sum(d.n_actions for d in demos)
+    assert t == pytest.approx(expect)
+    assert 4.0 <= t <= 8.0  # about one room pitch (room_size + 1 = 6) per room step
+
+
+def test_flat_learns_a_reward_whose_plans_match_the_expert():
+    """Max-margin planning on full trajectories: the learned reward's plans on the training
+    MDPs are nearly as good as the expert's under the true reward, and every demonstration's
+    slack covers its most violated constraint."""
+    _, _, flat = _small_data(3)
+    res = FlatApprenticeship(tol=1e-6).fit(flat)
+    assert res.converged
+    for i, d in enumerate(flat):
+        learned = d.mdp.features @ res.w
+        true = d.mdp.features @ W_PLANTED
+        plan = best_path(d.mdp, learned, int(d.path[0]), goals=[int(d.path[-1])])
+        v_e, v_p = path_return(d.mdp, d.path, true), path_return(d.mdp, plan, true)
+        assert (v_e - v_p) / abs(v_e) < 0.05
+        mu_pi, loss, _ = d.most_violated(res.w)
+        assert res.w @ mu_pi + loss - res.w @ d.expert_features - res.eta[i] <= 1e-6
+    assert _cos(res.w, W_PLANTED) > 0.8
+
+
+def test_hierarchical_controller_with_learned_w_is_near_expert(small_data):
+    demos, advice, _ = small_data
+    res = HAL().fit(demos, advice)
+    world = make_gridworld(5000, **SMALL)
+    ex = Expert(world, W_PLANTED)
+    v_star = path_return(world.mdp, ex.trajectory, ex.reward)
+    v = path_return(world.mdp, hierarchical_plan(world, res.w).path, ex.reward)
+    assert (v_star - v) / abs(v_star) < 0.25
+
+
+# --- bad input ---------------------------------------------------------------------------------
+
+
+def test_bad_input_names_the_problem(small_data):
+    demos, advice, _ = small_data
+    wrong = GreedyAdvice(chosen=np.zeros(3), alternatives=np.ones((2, 3)))
+    with pytest.raises(ValueError, match="mixed feature dimensions"):
+        HAL().fit(demos, advice + [wrong])
+    with pytest.raises(ValueError, match="empty demonstration set"):
+        HAL(mode="high").fit([], advice)
+    with pytest.raises(ValueError, match="empty advice set"):
+        HAL(mode="low").fit(demos, [])
+    with pytest.raises(ValueError, match="empty set"):
+        FlatApprenticeship().fit([])
+    with pytest.raises(ValueError, match="c_low must be a positive"):
+        HAL(c_low=0)
+    with pytest.raises(ValueError, match="c_high must be a positive"):
+        HAL(c_high=-2.0)
+    with pytest.raises(ValueError, match="c must be a positive"):
+        FlatApprenticeship(c=0)
+    with pytest.raises(ValueError, match="not an installed cvxpy solver"):
+        HAL(solver="NOT_A_SOLVER")
+    with pytest.raises(ValueError, match="mode must be one of"):
+        HAL(mode="middle")
+    mdp = demos[0].mdp
+    with pytest.raises(ValueError, match="leaves the MDP"):
+        PathDemo(mdp, [0, 1, mdp.n_states + 3])
+    with pytest.raises(ValueError, match="not connected"):
+        PathDemo(mdp, [0, mdp.n_states - 1])
+    with pytest.raises(ValueError, match="feature dimension"):
+        GreedyAdvice(chosen=np.zeros(3), alternatives=np.ones((2, 4)))
+    with pytest.raises(ValueError, match="at least one alternative"):
+        GreedyAdvice(chosen=np.zeros(3), alternatives=np.ones((0, 3)))
+    with pytest.raises(ValueError, match="not reachable"):
+        GreedyAdvice.from_mdp(mdp, 0, mdp.n_states - 1)
+
+
+# --- persistence -------------------------------------------------------------------------------
+
+
+def test_path_demo_npz_round_trip(tmp_path, small_data):
+    demos, _, flat = small_data
+    for d in (demos[0], flat[0]):
+        p = tmp_path / "demo.npz"
+        d.save(p)
+        back = PathDemo.load(p)
+        np.testing.assert_array_equal(back.path, d.path)
+        np.testing.assert_array_equal(back.mdp.features, d.mdp.features)
+        np.testing.assert_array_equal(back.mdp.next_states, d.mdp.next_states)
+        assert back.low_level_steps == d.low_level_steps
+        assert back.mdp.feature_names == d.mdp.feature_names
+    with pytest.raises(ValueError, match=".npz"):
+        demos[0].save(tmp_path / "demo.pkl")
+    np.savez(tmp_path / "other.npz", x=np.zeros(2))
+    with pytest.raises(ValueError, match="not a PathDemo file"):
+        PathDemo.load(tmp_path / "other.npz")
+
+
+@given(
+    n=st.integers(1, 6),
+    k=st.integers(1, 5),
+    data=st.data(),
+)
+@settings(max_examples=25, deadline=None)
+def test_greedy_advice_json_round_trip(tmp_path_factory, n, k, data):
+    floats = st.floats(-1e6, 1e6, allow_nan=False)
+    chosen = np.array(data.draw(st.lists(floats, min_size=n, max_size=n)))
+    alts = np.array(data.draw(st.lists(st.lists(floats, min_size=n, max_size=n), min_size=k, max_size=k)))
+    adv = [GreedyAdvice(chosen=chosen, alternatives=alts, state=3, chosen_state=4, alternative_states=tuple(range(k)))]
+    path = tmp_path_factory.mktemp("adv") / "advice.json"
+    save_greedy_advice(path, adv)
+    json.loads(path.read_text())  # plain JSON a user can read and edit
+    back = load_greedy_advice(path)
+    np.testing.assert_array_equal(back[0].chosen, chosen)
+    np.testing.assert_array_equal(back[0].alternatives, alts)
+    assert back[0].alternative_states == tuple(range(k))
+
+
+def test_tabular_path_demo_on_hand_built_mdp():
+    """A 3-state chain with a shortcut: the learner must prefer the expert's route."""
+    # states: 0 start, 1 cheap middle, 2 goal, 3 expensive middle; actions: 0 -> via 1, 1 -> via 3
+    nxt = np.array([[1, 3], [2, 2], [2, 2], [2, 2]])
+    phi = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 0.0], [0.0, 1.0]])
+    mdp = TabularMDP.from_next_states(nxt, phi, start=0, terminal=[2])
+    demo = PathDemo(mdp, [0, 1, 2])
+    res = HAL(mode="high").fit([demo])
+    # Going through state 1 must be preferred: w . phi(1) > w . phi(3).
+    assert res.w[0] > res.w[1]
+    np.testing.assert_allclose(demo.expert_features, [1.0, 0.0])
