@@ -24,18 +24,20 @@ import numpy as np
 from scipy import ndimage
 
 from . import kinematics as kin
-from .bodypath import body_path_model
-from .features import CM, check_weights
+from .bodypath import body_path_model, plan_body_path
+from .features import CM, N_FEATURES, check_weights
 from .footstep import (
     CANDIDATE_OFFSETS,
+    HOME_CANDIDATE,
     HOME_XY,
+    FootstepPlan,
     FootstepProblem,
     apply_footstep,
     candidate_features,
     make_problem,
     _stance_partners,
 )
-from .planner import CrossingPlan, plan_crossing, plan_from_body_path
+from .planner import CrossingPlan, plan_crossing
 from .terrain import Board
 
 __all__ = [
@@ -195,43 +197,37 @@ def expert_body_costs(board: Board) -> np.ndarray:
 
 def expert_body_path(board: Board) -> np.ndarray:
     """The expert's body-path demonstration: a state path in ``body_path_model(board).mdp``."""
-    from .bodypath import plan_body_path
-
     return plan_body_path(board, reward=-expert_body_costs(board))
 
 
 def expert_crossing(board: Board) -> CrossingPlan:
-    """The expert's own crossing: its body path and its greedy footholds along it (the
-    CrossingPlan's weights are the defaults, recorded only for completeness)."""
+    """The expert's own crossing: its body path and its greedy footholds along it. The plan's
+    ``weights`` (the defaults) only score the steps in ``footstep_plan.rewards``; they chose
+    nothing."""
     states = expert_body_path(board)
     xy = body_path_model(board).path_xy(states)
-    plan = plan_from_body_path(board, xy, None, body_states=states, lookahead=1, beam=1)
-    problem = plan.problem
+    problem = make_problem(board, xy)
+    w = check_weights(None)
+    K = problem.n_steps
+    legs = np.empty(K, dtype=np.int64)
+    actions = np.empty(K, dtype=np.int64)
+    footholds = np.empty((K, 3))
+    feats = np.empty((K, N_FEATURES))
+    stances = np.empty((K, 4, 3))
+    stuck = np.zeros(K, dtype=bool)
     feet = problem.initial_feet.copy()
-    steps, feats, legs, actions, footholds, stances, stuck = [], [], [], [], [], [], []
-    for k in range(problem.n_steps):
-        phi, pos, mask = candidate_features(problem, feet, k)
+    for k in range(K):
+        phi, pos, _ = candidate_features(problem, feet, k)
         a = expert_foothold(problem, feet, k)
-        stuck.append(a < 0)
-        a = a if a >= 0 else len(pos) // 2
-        leg = problem.leg(k)
-        stances.append(feet.copy())
-        steps.append((leg, *map(float, pos[a])))
-        feats.append(phi[a])
-        legs.append(leg)
-        actions.append(a)
-        footholds.append(pos[a])
-        feet = apply_footstep(feet, leg, pos[a])
-    from .footstep import FootstepPlan
-
-    fp = FootstepPlan(
-        legs=np.array(legs), actions=np.array(actions), footholds=np.array(footholds), features=np.array(feats),
-        stances=np.array(stances), rewards=np.array(feats) @ plan.weights, stuck=np.array(stuck),
-    )
-    return CrossingPlan(
-        board_name=board.name, weights=plan.weights, body_states=states, body_path=xy, poses=problem.poses.copy(),
-        footsteps=steps, features=np.array(feats), footstep_plan=fp, problem=problem,
-    )
+        stuck[k] = a < 0
+        a = a if a >= 0 else HOME_CANDIDATE
+        legs[k], actions[k], footholds[k], feats[k], stances[k] = problem.leg(k), a, pos[a], phi[a], feet
+        feet = apply_footstep(feet, problem.leg(k), pos[a])
+    fp = FootstepPlan(legs=legs, actions=np.where(stuck, -1, actions), footholds=footholds, features=feats,
+                      stances=stances, rewards=feats @ w, stuck=stuck)
+    steps = [(int(l), float(x), float(y), float(z)) for l, (x, y, z) in zip(legs, footholds)]
+    return CrossingPlan(board_name=board.name, weights=w, body_states=states, body_path=xy, poses=problem.poses.copy(),
+                        footsteps=steps, features=feats, footstep_plan=fp, problem=problem)
 
 
 @dataclass(frozen=True, eq=False)

@@ -16,6 +16,7 @@ footholds maximising the summed reward, of which the first is committed, then re
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -168,21 +169,19 @@ class FootstepProblem:
         return sc
 
 
-_GROUND_CACHE: dict[int, tuple[Board, np.ndarray, np.ndarray]] = {}
+_GROUND_CACHE: "weakref.WeakKeyDictionary[Board, tuple[np.ndarray, np.ndarray]]" = weakref.WeakKeyDictionary()
 
 
 def _ground_maps(board: Board) -> tuple[np.ndarray, np.ndarray]:
-    """(foot ground, smoothed ground) maps: the highest cell under a foot sphere (3 x 3 max) and
-    the 11 cm mean height used for the body height."""
-    hit = _GROUND_CACHE.get(id(board))
-    if hit is not None and hit[0] is board:
-        return hit[1], hit[2]
-    foot = ndimage.maximum_filter(board.heights, size=3, mode="nearest")
-    smooth = ndimage.uniform_filter(board.heights, size=BODY_HEIGHT_WINDOW, mode="nearest")
-    if len(_GROUND_CACHE) > 16:
-        _GROUND_CACHE.clear()
-    _GROUND_CACHE[id(board)] = (board, foot, smooth)
-    return foot, smooth
+    """(foot ground, smoothed ground) maps, cached per board: the highest cell under a foot
+    sphere (3 x 3 max) and the 11 cm mean height used for the body height."""
+    hit = _GROUND_CACHE.get(board)
+    if hit is None:
+        foot = ndimage.maximum_filter(board.heights, size=3, mode="nearest")
+        smooth = ndimage.uniform_filter(board.heights, size=BODY_HEIGHT_WINDOW, mode="nearest")
+        hit = (foot, smooth)
+        _GROUND_CACHE[board] = hit
+    return hit
 
 
 def _lookup(board: Board, grid: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
