@@ -53,6 +53,9 @@ _ROW_SUM_TOL = 1e-8
 _CHECK_EVERY = 4
 # A transition is deterministic when its single successor has at least this probability.
 _DET_TOL = 1e-12
+# Undiscounted value iteration re-checks its greedy policy for loops when a non-goal state's
+# reward is above -_TIE_COST (zero-reward states make looping actions tie with the optimum).
+_TIE_COST = 1e-6
 
 
 def _as_float_features(features: np.ndarray) -> np.ndarray:
@@ -405,7 +408,39 @@ def value_iteration(
                     break
         v, new = new, v
     policy = np.argmax(_q_values(mdp, v), axis=1)
+    if discount == 1.0 and mdp.next_states is not None and np.any(~term & np.isfinite(v) & (r > -_TIE_COST)):
+        # A (near-)zero-reward state ties "stay against the wall" or "step to a zero-reward
+        # neighbour and back" with the optimal move, and argmax may pick the loop: the values
+        # are right but the policy never reaches the goal. Break ties towards the goal.
+        policy = _goal_reaching_policy(mdp, v, policy)
     return PlanResult(values=v, policy=policy, iterations=it, converged=converged)
+
+
+def _goal_reaching_policy(mdp: TabularMDP, values: np.ndarray, policy: np.ndarray) -> np.ndarray:
+    """Among the actions tied for the best value, take one on a fewest-steps tied path to a goal.
+
+    A move u -> v is tied when V(v) equals max_a V(next(u, a)) (within a relative 1e-9); a
+    breadth-first search from the goals over reversed tied moves gives every state with a
+    finite value a successor one step closer to a goal, so the policy is proper and still
+    greedy (optimal). States the search does not reach keep ``policy``.
+    """
+    n = mdp.n_states
+    indptr, indices, src = mdp._reverse_graph()  # reversed edges src -> indices (forward u -> v)
+    u, v = indices.astype(np.int64), src
+    best = values[mdp.next_states].max(axis=1)
+    with np.errstate(invalid="ignore"):
+        tied = np.isfinite(values[v]) & (values[v] >= best[u] - 1e-9 * (1.0 + np.abs(best[u])))
+    goals = mdp.terminal_states
+    # A virtual root n points at every goal; BFS from it over the reversed tied moves.
+    rows = np.concatenate([v[tied], np.full(goals.size, n)])
+    cols = np.concatenate([u[tied], goals])
+    graph = sp.csr_array((np.ones(rows.size), (rows, cols)), shape=(n + 1, n + 1))
+    _, pred = csgraph.breadth_first_order(graph, n, directed=True, return_predecessors=True)
+    pred = pred[:n]
+    fix = (pred >= 0) & (pred < n) & ~mdp.terminal
+    out = policy.copy()
+    out[fix] = np.argmax(mdp.next_states[fix] == pred[fix, None], axis=1)
+    return out
 
 
 def _det_backup(
