@@ -84,12 +84,14 @@ def test_value_iteration_equals_shortest_path_on_random_grids(seed, rows, cols):
     np.testing.assert_array_equal(np.isfinite(vi.values), np.isfinite(sp_.values))
     fin = np.isfinite(sp_.values)
     np.testing.assert_allclose(vi.values[fin], sp_.values[fin], rtol=0, atol=1e-9)
-    # The Dijkstra policy realises the optimum: following it from any state that can reach the
-    # goal gets there with the optimal return, zero-cost ties included.
-    for s in np.flatnonzero(fin):
-        path = rollout_path(mdp, sp_.policy, int(s))
-        assert mdp.terminal[path[-1]]
-        assert path_return(mdp, path, r) == pytest.approx(sp_.values[s], abs=1e-9)
+    # Both greedy policies realise the optimum: following them from any state that can reach
+    # the goal gets there with the optimal return, zero-cost ties (which tie with bumping into
+    # a wall or stepping back and forth) included.
+    for res in (sp_, vi):
+        for s in np.flatnonzero(fin):
+            path = rollout_path(mdp, res.policy, int(s))
+            assert mdp.terminal[path[-1]]
+            assert path_return(mdp, path, r) == pytest.approx(sp_.values[s], abs=1e-9)
 
 
 @given(seed=st.integers(0, 2**31 - 1), rows=st.integers(1, 3), cols=st.integers(1, 3), horizon=st.integers(0, 5))
