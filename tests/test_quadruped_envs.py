@@ -54,6 +54,13 @@ def test_seeded_determinism(env_id):
     np.testing.assert_array_equal(ra, rb)
 
 
+def test_check_env_procedural_footstep():
+    env = gym.make("hal/Footstep-v0", board="procedural", difficulty=0.9)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(env.unwrapped, skip_render_check=True)
+
+
 def test_procedural_footstep_env_is_seeded():
     a = gym.make("hal/Footstep-v0", board="procedural", difficulty=0.5)
     b = gym.make("hal/Footstep-v0", board="procedural", difficulty=0.5)

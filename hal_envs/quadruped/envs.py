@@ -72,7 +72,9 @@ class FootstepEnv(gym.Env):
     ``Box(0, 100, (49 * 28 + 49 + 4 + 1,), float32)``: the footstep features phi of all 49
     candidates (row-major, ``FOOTSTEP_FEATURE_NAMES``; zero rows where masked; clipped at 100), then the action
     mask, a one-hot of the swinging leg (FL, FR, HL, HR) and the progress k / K along the path.
-    The observation is board-independent, so one policy can generalise across boards.
+    The observation is board-independent, so one policy can generalise across boards. The
+    state itself (the four feet, the body pose x, y, z, yaw and the next leg) is in ``info``
+    (``feet``, ``body_pose``, ``leg``), with the candidates' positions (``candidate_positions``).
 
     ## Rewards
 
@@ -160,7 +162,8 @@ class FootstepEnv(gym.Env):
         leg = self.problem.leg(self.k)
         obs[N_CANDIDATES * (N_FEATURES + 1) + leg] = 1.0
         obs[-1] = self.k / self.problem.n_steps
-        info = {"action_mask": mask.copy(), "step": self.k, "leg": leg, "body_pose": self.problem.poses[self.k].copy()}
+        info = {"action_mask": mask.copy(), "step": self.k, "leg": leg, "body_pose": self.problem.poses[self.k].copy(),
+                "feet": self.feet.copy(), "candidate_positions": pos.copy()}
         return obs, info
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -196,7 +199,7 @@ class FootstepEnv(gym.Env):
             obs = np.zeros(self._obs_dim, dtype=np.float32)
             obs[-1] = 1.0
             info = {"action_mask": np.zeros(N_CANDIDATES, dtype=np.int8), "step": self.k, "leg": -1,
-                    "body_pose": self.problem.poses[self.k].copy()}
+                    "body_pose": self.problem.poses[self.k].copy(), "feet": self.feet.copy()}
             self._mask = info["action_mask"]
         else:
             obs, info = self._observe()
