@@ -244,7 +244,8 @@ class MultiRoomGridEnv(_GridEnvBase):
     of `hal_envs.tabular.path_return` minus R(start): the MDP's returns count the start cell,
     the env's rewards do not. `info` holds `reward_small`, `reward_medium`, `reward_high` (the
     sum restricted to features 0-9, 10-29, 30-39; they add up to r_t), the entered `cell`
-    (row, col) and its `room` (psi, `room_rc` its (row, col) among rooms).
+    (row, col) and its `room` (psi, `room_rc` its (row, col) among rooms). `reset`'s info
+    describes the start cell the same way; its terms are not a reward received.
 
     ## Starting State
     The start cell, (1, 1) (the north-west corner of room 0) unless `start` is given. The
@@ -347,7 +348,8 @@ class RoomGridEnv(_GridEnvBase):
 
     with w as in `hal/MultiRoomGrid-v0` (`true_weights(reward_seed)` unless `weights` is
     passed). `info` holds `reward_small`, `reward_medium`, `reward_high` (features 0-9, 10-29,
-    30-39; they add up to r_t), the `room` and its `room_rc` (row, col) among rooms.
+    30-39; they add up to r_t), the `room` and its `room_rc` (row, col) among rooms; `reset`'s
+    info describes the start room the same way (no reward is received at reset).
 
     ## Starting State
     The room of the start cell (room 0 by default). Fixed; `reset(seed=...)` only seeds
