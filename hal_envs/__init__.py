@@ -34,3 +34,5 @@ _register("hal/Footstep-v0", "hal_envs.quadruped.envs:FootstepEnv", max_episode_
 _register("hal/BodyPath-v0", "hal_envs.quadruped.envs:BodyPathEnv", max_episode_steps=1000)
 
 # --- LittleDog in MuJoCo -----------------------------------------------------------------
+_register("hal/LittleDogCrossing-v0", "hal_envs.quadruped.littledog.envs:LittleDogCrossingEnv", max_episode_steps=400)
+_register("hal/LittleDogJoints-v0", "hal_envs.quadruped.littledog.envs:LittleDogJointsEnv", max_episode_steps=1000)

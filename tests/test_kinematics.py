@@ -107,3 +107,11 @@ def test_leg_terrain_collision_flat_and_wall():
     assert not K.leg_terrain_collision(_FlatBoard(wall), pose, K.Leg.FR, feet[1])
     # Callable height source and vectorised feet
     assert not np.any(K.leg_terrain_collision(lambda x, y: 0.0 * x, pose, K.Leg.HL, np.stack([feet[2]] * 3)))
+
+
+def test_fast_all_leg_ik_matches_per_leg_ik():
+    rng = np.random.default_rng(0)
+    for p in K.HOME_FOOT_POSITIONS + rng.normal(scale=0.04, size=(100, 4, 3)):
+        fast = K.inverse_kinematics_all(p)
+        ref = np.stack([K.inverse_kinematics(leg, p[leg]) for leg in K.LEGS])
+        np.testing.assert_allclose(fast, ref, atol=1e-12, equal_nan=True)

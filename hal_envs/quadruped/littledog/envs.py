@@ -1,0 +1,422 @@
+"""Gymnasium environments over the simulated LittleDog: the footstep-level crossing and raw joints.
+
+``LittleDogCrossingEnv`` (``hal/LittleDogCrossing-v0``) is the hierarchical task of the paper's
+Section 4.2: each action picks the next foothold of the crawl gait among candidates around the
+swing leg's home position, and the static-gait controller executes it in physics, so a plan's
+quality is judged by whether the robot actually gets across. ``LittleDogJointsEnv``
+(``hal/LittleDogJoints-v0``) exposes the same robot and boards at the joint level (12 position
+targets) for end-to-end RL baselines. The shared base owns boards, reset, rendering and the fall
+test; each env fills in its spaces, ``_observe`` and ``step``. Task logic only: the physics lives
+in ``model``, the gait in ``controller``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Optional, Union
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from hal_envs.quadruped import kinematics as K
+
+from .controller import CrawlController, Footstep, GaitParams, _support_point, fall_reason
+from .model import BoardLike, LittleDogSim
+from .render import LittleDogRenderer
+
+__all__ = ["LittleDogCrossingEnv", "LittleDogJointsEnv", "CANDIDATE_OFFSETS", "resolve_board"]
+
+try:  # share the footstep MDP's candidate grid when the planning module provides it
+    from hal_envs.quadruped.footstep import CANDIDATE_OFFSETS as _PLANNER_OFFSETS
+
+    CANDIDATE_OFFSETS = np.asarray(_PLANNER_OFFSETS, dtype=float).reshape(-1, 2)
+except Exception:  # pragma: no cover - planner module absent or changed
+    _g = np.arange(-3, 4) * 0.02  # 7 x 7 offsets at 2 cm, +-6 cm, row-major in (dx, dy)
+    CANDIDATE_OFFSETS = np.stack(np.meshgrid(_g, _g, indexing="ij"), axis=-1).reshape(-1, 2)
+N_CANDIDATES = len(CANDIDATE_OFFSETS)
+NOMINAL_CANDIDATE = int(np.argmin(np.linalg.norm(CANDIDATE_OFFSETS, axis=1)))
+
+STRIDE = 0.1  # m per crawl cycle of the candidate reference (each footstep advances a quarter)
+REACH_MARGIN = 0.01  # m kept from full leg stretch when masking candidates
+BOARD_EDGE_MARGIN = 0.02  # m candidates keep from the board's edge
+STEP_TIME_LIMIT = 6.0  # simulated s one footstep may take before the episode is truncated
+HEIGHT_SCAN = np.arange(-2, 3) * 0.05  # 5 x 5 scan at 5 cm around the trunk (Joints observation)
+FALL_PENALTY = 1.0  # Crossing: reward lost on a fall (about 1 m of progress)
+TIME_COST = 0.01  # Crossing: reward per simulated second (prefers faster crossings)
+JOINTS_FALL_PENALTY = 10.0  # Joints: reward lost on a fall
+CTRL_COST_WEIGHT = 0.05  # Joints: weight of the squared deviation of the action from the stance
+OBS_BOUND = 1000.0  # observations are clipped to +-OBS_BOUND (finite Box bounds)
+MAX_JOINT_SPEED = 100.0  # rad/s: beyond this the simulation counts as blown up
+JOINT_NOISE = 0.02  # rad: uniform noise on the initial joint angles of the Joints env
+
+
+_BAD_STATE_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)
+
+
+def resolve_board(board: Union[str, BoardLike]) -> BoardLike:
+    """A ``Board`` from a name ("flat", "training", "testing") or a board passed through."""
+    if not isinstance(board, str):
+        for attr in ("heights", "resolution", "start_x", "goal_x"):
+            if not hasattr(board, attr):
+                raise ValueError(f"board must be a Board or one of 'flat', 'training', 'testing'; missing {attr}")
+        return board
+    from hal_envs.quadruped import terrain
+
+    makers = {"flat": terrain.flat_board, "training": terrain.training_board, "testing": terrain.testing_board}
+    if board not in makers:
+        raise ValueError(f"unknown board {board!r}: use one of {sorted(makers)} or pass a Board")
+    return makers[board]()
+
+
+class _LittleDogBase(gym.Env):
+    """Shared plumbing: board, simulator, reset with ``options={"board": ...}``, rendering."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(self, board: Union[str, BoardLike] = "flat", render_mode: Optional[str] = None,
+                 width: int = 320, height: int = 240):
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+        self.render_mode = render_mode
+        self.board = resolve_board(board)
+        self.sim = LittleDogSim(self.board)
+        self._renderer: Optional[LittleDogRenderer] = None
+        self._size = (int(width), int(height))
+
+    def _reset_sim(self, options: Optional[dict]) -> None:
+        if options and "board" in options:
+            self.board = resolve_board(options["board"])
+            rebuilt = self.sim.set_board(self.board)
+            if self._renderer is not None and not rebuilt:
+                self._renderer.upload_heightfield()
+        self.sim.reset()
+
+    def render(self) -> Optional[np.ndarray]:
+        if self.render_mode != "rgb_array":
+            return None
+        if self._renderer is None:
+            self._renderer = LittleDogRenderer(self.sim, *self._size)
+        return self._renderer.render()
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def _clearance(self) -> float:
+        x, y, z = self.sim.data.qpos[:3].tolist()
+        return z - self.sim.ground_height(x, y)
+
+
+class LittleDogCrossingEnv(_LittleDogBase):
+    """Cross a terrain board by choosing footholds for LittleDog's static crawl gait.
+
+    ## Description
+    The footstep level of Kolter, Abbeel and Ng (NIPS 2007), Section 4.2, executed in MuJoCo.
+    The legs move in the fixed crawl order HR, FR, HL, FL. Each step the agent picks the next
+    foothold for the next leg among ``N_CANDIDATES`` candidates (a 7 x 7 grid at 2 cm, shared with
+    ``hal/Footstep-v0``) centred on the leg's home position for a reference trunk one stride
+    fraction ahead of the current feet. The static-gait controller then shifts the trunk into the
+    support triangle, swings the foot over the terrain and lowers it until touchdown.
+
+    ## Action Space
+    ``Discrete(N_CANDIDATES)``: index into ``CANDIDATE_OFFSETS`` (dx, dy) in metres around the
+    nominal foothold. ``info["action_mask"]`` marks the feasible candidates (on the board,
+    reachable with a 1 cm margin from the reference trunk pose, no leg-terrain collision); the
+    nominal candidate is always allowed. Infeasible actions are executed anyway and flagged.
+
+    ## Observation Space
+    ``Box(-1000, 1000, (71,), float32)``: goal distance ``goal_x - x``, trunk y, trunk height above
+    the terrain, roll, pitch, yaw (6); the four foot positions relative to the trunk centre in the
+    world frame (12); one-hot of the next leg (4); terrain height at every candidate minus the
+    height at the nominal foothold (49).
+
+    ## Rewards
+    ``reward = (x_after - x_before) - TIME_COST * dt - FALL_PENALTY * fell`` with x the trunk
+    centre, dt the simulated seconds of the step, ``TIME_COST = 0.01`` and ``FALL_PENALTY = 1``.
+    The terms are in ``info["reward_progress"]``, ``info["reward_time"]``, ``info["reward_fall"]``.
+
+    ## Starting State
+    The nominal stance at the board's start (``board.start_x``, y = 0) facing +x, feet on the
+    terrain. Deterministic.
+
+    ## Episode End
+    Terminated when the trunk centre passes ``board.goal_x`` (``info["success"]``) or on a fall:
+    trunk tilt above ``FALL_TILT`` = 0.6 rad, the trunk touching the terrain, or the trunk centre
+    less than 4.5 cm above the terrain under it. Truncated when the episode exceeds
+    ``time_limit`` simulated seconds, a single footstep takes more than ``STEP_TIME_LIMIT``, or by
+    the registry's ``max_episode_steps`` (400 footsteps).
+
+    ## Arguments
+    ``board``: a ``Board`` or "flat" / "training" / "testing" (default "training");
+    ``time_limit``: simulated seconds (default 240); ``gait``: ``GaitParams``;
+    ``render_mode``: None or "rgb_array"; ``width``, ``height`` of rendered frames.
+    ``reset(options={"board": ...})`` swaps the board. ``info`` carries ``sim_time``, ``falls``,
+    ``slips``, ``missed_touchdowns``, ``crossing_time`` (None until the goal), ``footsteps``.
+
+    ## Version History
+    * v0: initial version.
+    """
+
+    def __init__(self, board: Union[str, BoardLike] = "training", time_limit: float = 240.0,
+                 gait: GaitParams = GaitParams(), render_mode: Optional[str] = None,
+                 width: int = 320, height: int = 240):
+        super().__init__(board, render_mode, width, height)
+        if time_limit <= 0:
+            raise ValueError(f"time_limit must be > 0 s, got {time_limit}")
+        self.time_limit = float(time_limit)
+        self.gait = gait
+        self.action_space = spaces.Discrete(N_CANDIDATES)
+        self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, shape=(6 + 12 + 4 + N_CANDIDATES,), dtype=np.float32)
+        self.controller: Optional[CrawlController] = None
+        self._k = 0
+        self._mask: Optional[np.ndarray] = None
+
+    # --- candidates --------------------------------------------------------------------------
+    @property
+    def next_leg(self) -> int:
+        return int(K.CRAWL_ORDER[self._k % 4])
+
+    def _reference_pose(self) -> K.BodyPose:
+        feet = self.controller.feet
+        j = self._k % 4
+        cx, cy = feet[:, :2].mean(axis=0)
+        return K.BodyPose(float(cx + STRIDE * (1.0 - j / 4.0)), float(cy), float(self.controller.body[2]))
+
+    def candidates(self) -> np.ndarray:
+        """World ground points (N_CANDIDATES, 3) of the next leg's candidate footholds."""
+        pose = self._reference_pose()
+        home = K.body_to_world(K.BodyPose(pose.x, pose.y, 0.0), K.HOME_FOOT_POSITIONS[self.next_leg])
+        xy = home[:2] + CANDIDATE_OFFSETS
+        z = K.terrain_height(self.board, xy[:, 0], xy[:, 1])
+        return np.column_stack([xy, z])
+
+    def action_mask(self) -> np.ndarray:
+        """Feasible candidates as int8 (1 = feasible); see the class docstring. Cached per step."""
+        if self._mask is not None:
+            return self._mask
+        leg = self.next_leg
+        cand = self.candidates()
+        ref = self._reference_pose()
+        foot = cand + np.array([0.0, 0.0, K.FOOT_RADIUS])
+        half = float(self.board.width) / 2.0 - BOARD_EDGE_MARGIN
+        length = (np.shape(self.board.heights)[0] - 1) * float(self.board.resolution)
+        on = (cand[:, 0] >= BOARD_EDGE_MARGIN) & (cand[:, 0] <= length - BOARD_EDGE_MARGIN) & (np.abs(cand[:, 1]) <= half)
+        # trunk height the controller would command with the nominal foothold down
+        feet = self.controller.feet
+        z_body = float((feet[:, 2].sum() - feet[leg, 2] + foot[NOMINAL_CANDIDATE, 2]) / 4.0 + self.gait.body_height)
+        pose = K.BodyPose(ref.x, ref.y, z_body)
+        reach = K.is_reachable(leg, K.world_to_body(pose, foot), reach_margin=REACH_MARGIN)
+        hit = K.leg_terrain_collision(self.board, pose, leg, foot)
+        ok = on & reach & ~hit
+        ok[NOMINAL_CANDIDATE] = True
+        self._mask = ok.astype(np.int8)
+        return self._mask
+
+    # --- gym API -----------------------------------------------------------------------------
+    def _observe(self) -> np.ndarray:
+        sim = self.sim
+        pos = sim.data.qpos[:3]
+        roll, pitch, yaw = sim.body_rpy()
+        feet = sim.foot_positions() - pos
+        onehot = np.zeros(4)
+        onehot[self.next_leg] = 1.0
+        cand = self.candidates()
+        rel = cand[:, 2] - cand[NOMINAL_CANDIDATE, 2]
+        obs = np.concatenate([[self.board.goal_x - pos[0], pos[1], self._clearance(), roll, pitch, yaw], feet.ravel(), onehot, rel])
+        return np.clip(np.nan_to_num(obs, nan=0.0), -OBS_BOUND, OBS_BOUND).astype(np.float32)
+
+    def _info(self) -> dict[str, Any]:
+        ev = self.controller.events
+        return {
+            "sim_time": self.sim.time,
+            "falls": ev.falls,
+            "fall_reason": ev.fall_reason,
+            "slips": ev.slips,
+            "missed_touchdowns": ev.missed_touchdowns,
+            "crossing_time": self._crossing_time if math.isfinite(self._crossing_time) else None,
+            "success": bool(math.isfinite(self._crossing_time)),
+            "footsteps": self.controller.footsteps_done,
+            "next_leg": self.next_leg,
+            "action_mask": self.action_mask(),
+        }
+
+    def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
+        super().reset(seed=seed)
+        self._reset_sim(options)
+        self.controller = CrawlController(self.sim, (), self.gait)
+        self._k = 0
+        self._mask = None
+        self._crossing_time = math.nan
+        return self._observe(), self._info()
+
+    def step(self, action):
+        if self.controller is None:
+            raise RuntimeError("call reset() before step()")
+        a = int(action)
+        if not 0 <= a < N_CANDIDATES:
+            raise ValueError(f"action must be in [0, {N_CANDIDATES}), got {action!r}")
+        mask = self.action_mask()
+        target = self.candidates()[a]
+        sim, ctrl = self.sim, self.controller
+        x0, t0 = float(sim.data.qpos[0]), sim.time
+        done_before = ctrl.footsteps_done
+        ctrl.push([Footstep(self.next_leg, *target.tolist())])
+        terminated = truncated = False
+        while True:
+            ctrl.tick()
+            if ctrl.fallen:
+                terminated = True
+                break
+            if sim.data.qpos[0] > self.board.goal_x:
+                self._crossing_time = sim.time
+                terminated = True
+                break
+            if ctrl.footsteps_done > done_before:
+                break
+            if sim.time - t0 > STEP_TIME_LIMIT or sim.time > self.time_limit:
+                truncated = True
+                break
+        if sim.time > self.time_limit:
+            truncated = not terminated
+        self._k += 1
+        self._mask = None
+        dt = sim.time - t0
+        progress = float(np.nan_to_num(sim.data.qpos[0] - x0))
+        r_fall = -FALL_PENALTY if ctrl.fallen else 0.0
+        reward = progress - TIME_COST * dt + r_fall
+        info = self._info()
+        info.update(reward_progress=progress, reward_time=-TIME_COST * dt, reward_fall=r_fall,
+                    infeasible_action=not bool(mask[a]))
+        return self._observe(), float(reward), terminated, truncated, info
+
+
+class LittleDogJointsEnv(_LittleDogBase):
+    """Drive LittleDog's 12 joint position targets directly across a terrain board.
+
+    ## Description
+    The same robot and boards as ``hal/LittleDogCrossing-v0`` at the joint level, for end-to-end
+    RL baselines. Each step holds the action's joint targets for ``frame_skip`` physics steps
+    (default 5 x 4 ms = 20 ms).
+
+    ## Action Space
+    ``Box(-1, 1, (12,), float32)``: joint targets in the order FL, FR, HL, HR x (hip roll,
+    hip pitch, knee), mapped linearly from [-1, 1] onto each joint's range
+    (``kinematics.JOINT_LIMITS``). ``LittleDogJointsEnv.stance_action()`` is the nominal stance.
+
+    ## Observation Space
+    ``Box(-1000, 1000, (64,), float32)`` (clipped): joint angles (12) and velocities (12); trunk height above
+    the terrain (1); trunk orientation quaternion w, x, y, z (4); trunk linear velocity (3, world
+    frame) and angular velocity (3, body frame); foot contacts as 0/1 (4); a 5 x 5 height scan at
+    5 cm spacing around the trunk centre, relative to the terrain under it (25).
+
+    ## Rewards
+    ``reward = (x_after - x_before) / dt - CTRL_COST_WEIGHT * sum((a - a_stance)^2)
+    - JOINTS_FALL_PENALTY * fell`` with ``CTRL_COST_WEIGHT = 0.05`` and
+    ``JOINTS_FALL_PENALTY = 10``; terms in ``info["reward_forward"]``, ``info["reward_ctrl"]``,
+    ``info["reward_fall"]``.
+
+    ## Starting State
+    The nominal stance at ``board.start_x`` with joint angles perturbed by uniform noise of
+    +-0.02 rad drawn from ``self.np_random``.
+
+    ## Episode End
+    Terminated on a fall (as in the Crossing env: tilt > 0.6 rad, trunk-terrain contact, trunk
+    centre below 4.5 cm above the terrain) or when the trunk passes ``board.goal_x``
+    (``info["success"]``). Truncated on a numerical blow-up (NaN state, MuJoCo's bad-acceleration
+    warning, or a joint speed above 100 rad/s) with ``info["numerical_instability"] = True``; the
+    observation is then the last finite one. Time limits come from ``max_episode_steps``
+    (registry default 1000 steps = 20 s).
+
+    ## Arguments
+    ``board``: a ``Board`` or "flat" / "training" / "testing" (default "flat"); ``frame_skip``;
+    ``render_mode``: None or "rgb_array"; ``width``, ``height``. ``reset(options={"board": ...})``
+    swaps the board.
+
+    ## Version History
+    * v0: initial version.
+    """
+
+    def __init__(self, board: Union[str, BoardLike] = "flat", frame_skip: int = 5,
+                 render_mode: Optional[str] = None, width: int = 320, height: int = 240):
+        super().__init__(board, render_mode, width, height)
+        if frame_skip < 1:
+            raise ValueError(f"frame_skip must be >= 1, got {frame_skip}")
+        self.frame_skip = int(frame_skip)
+        lim = K.JOINT_LIMITS.reshape(12, 2)
+        self._lo, self._hi = lim[:, 0].copy(), lim[:, 1].copy()
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(12,), dtype=np.float32)
+        n_obs = 12 + 12 + 1 + 4 + 3 + 3 + 4 + HEIGHT_SCAN.size ** 2
+        self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, shape=(n_obs,), dtype=np.float32)
+        self._a_stance = self.stance_action()
+        self._last_obs = np.zeros(n_obs, dtype=np.float32)
+        self._bad_acc = 0
+
+    def _warning_count(self) -> int:
+        w = self.sim.data.warning
+        return int(sum(w[k].number for k in _BAD_STATE_WARNINGS))
+
+    def stance_action(self) -> np.ndarray:
+        """The normalised action that holds the nominal stance."""
+        q = np.concatenate([K.inverse_kinematics(leg, K.HOME_FOOT_POSITIONS[leg]) for leg in K.LEGS])
+        return (2.0 * (q - self._lo) / (self._hi - self._lo) - 1.0).astype(np.float32)
+
+    def _observe(self) -> np.ndarray:
+        sim, d = self.sim, self.sim.data
+        x, y, _ = d.qpos[:3]
+        gx, gy = np.meshgrid(x + HEIGHT_SCAN, y + HEIGHT_SCAN, indexing="ij")
+        scan = K.terrain_height(self.board, gx.ravel(), gy.ravel()) - sim.ground_height(float(x), float(y))
+        contacts = (sim.foot_forces() > 0.1).astype(float)
+        obs = np.concatenate([
+            sim.joint_angles(), sim.joint_velocities(), [self._clearance()], d.qpos[3:7],
+            d.qvel[0:3], d.qvel[3:6], contacts, scan,
+        ])
+        return np.clip(obs, -OBS_BOUND, OBS_BOUND).astype(np.float32)
+
+    def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
+        super().reset(seed=seed)
+        self._reset_sim(options)
+        d = self.sim.data
+        noise = self.np_random.uniform(-JOINT_NOISE, JOINT_NOISE, size=12)
+        d.qpos[self.sim.idx.joint_qpos] += noise
+        mujoco.mj_forward(self.sim.model, d)
+        self._bad_acc = self._warning_count()
+        self._last_obs = self._observe()
+        return self._last_obs.copy(), {"sim_time": self.sim.time, "success": False}
+
+    def step(self, action):
+        a = np.asarray(action, dtype=np.float64).reshape(-1)
+        if a.shape != (12,):
+            raise ValueError(f"action must have shape (12,), got {np.shape(action)}")
+        a = np.clip(np.nan_to_num(a, nan=0.0), -1.0, 1.0)
+        sim, d = self.sim, self.sim.data
+        d.ctrl[:] = self._lo + (a + 1.0) * 0.5 * (self._hi - self._lo)
+        x0, t0 = float(d.qpos[0]), sim.time
+        for _ in range(self.frame_skip):
+            mujoco.mj_step(sim.model, d)
+        dt = self.frame_skip * sim.model.opt.timestep
+        warnings_now = self._warning_count()
+        # MuJoCo resets the state (and its clock) when it meets a NaN or huge value; the warning
+        # counters are reset with it, so the clock running backwards is the reliable sign.
+        expected = t0 + self.frame_skip * sim.model.opt.timestep
+        bad = warnings_now > self._bad_acc or sim.time < expected - 1e-9
+        self._bad_acc = warnings_now
+        unstable = bad or not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel)))
+        unstable = unstable or float(np.max(np.abs(d.qvel[6:]))) > MAX_JOINT_SPEED
+        info: dict[str, Any] = {"sim_time": sim.time, "numerical_instability": bool(unstable), "success": False}
+        if unstable:
+            info.update(reward_forward=0.0, reward_ctrl=0.0, reward_fall=0.0, fall_reason="")
+            return self._last_obs.copy(), 0.0, False, True, info
+        reason = fall_reason(sim)
+        fell = bool(reason)
+        success = (not fell) and d.qpos[0] > self.board.goal_x
+        forward = (float(d.qpos[0]) - x0) / dt
+        ctrl_cost = CTRL_COST_WEIGHT * float(np.sum((a - self._a_stance) ** 2))
+        r_fall = -JOINTS_FALL_PENALTY if fell else 0.0
+        reward = forward - ctrl_cost + r_fall
+        obs = self._observe()
+        self._last_obs = obs
+        info.update(reward_forward=forward, reward_ctrl=-ctrl_cost, reward_fall=r_fall, fall_reason=reason, success=bool(success))
+        return obs, float(reward), bool(fell or success), False, info

@@ -1,0 +1,100 @@
+"""Offscreen frames of the simulated LittleDog and Figure-4-style image strips of a crossing.
+
+A thin layer over ``mujoco.Renderer`` (use ``MUJOCO_GL=egl`` on a headless machine) with the
+model's tracking camera; it rebuilds itself when the simulator's model was recompiled for a board
+of another grid shape and re-uploads the heightfield to the GPU when the board changed in place.
+``save_strip`` tiles frames into one PNG (matplotlib only); ``save_video`` writes a video only
+when ``imageio`` happens to be installed (it is not a dependency).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional, Sequence
+
+import mujoco
+import numpy as np
+
+from .model import LittleDogSim
+
+__all__ = ["LittleDogRenderer", "save_strip", "save_video"]
+
+DEFAULT_WIDTH = 480  # px: legible legs in a strip of 6-8 frames
+DEFAULT_HEIGHT = 360
+STRIP_FRAMES = 6  # frames in a strip, like the paper's Figure 4
+
+
+class LittleDogRenderer:
+    """Renders ``sim`` from its ``track`` camera (a camera following the trunk's centre of mass)."""
+
+    def __init__(self, sim: LittleDogSim, width: int = DEFAULT_WIDTH, height: int = DEFAULT_HEIGHT, camera: str = "track"):
+        if width < 16 or height < 16:
+            raise ValueError(f"frame size must be at least 16x16, got {width}x{height}")
+        self.sim = sim
+        self.width, self.height, self.camera = int(width), int(height), camera
+        self._renderer: Optional[mujoco.Renderer] = None
+        self._model = None
+
+    def _ensure(self) -> mujoco.Renderer:
+        if self._renderer is None or self._model is not self.sim.model:
+            self.close()
+            self._renderer = mujoco.Renderer(self.sim.model, height=self.height, width=self.width)
+            self._model = self.sim.model
+        return self._renderer
+
+    def upload_heightfield(self) -> None:
+        """Push ``model.hfield_data`` to the GPU after the board changed in place."""
+        if self._renderer is not None and self._model is self.sim.model:
+            ctx = getattr(self._renderer, "_mjr_context", None)
+            if ctx is not None:
+                mujoco.mjr_uploadHField(self.sim.model, ctx, 0)
+
+    def render(self) -> np.ndarray:
+        """An (height, width, 3) uint8 frame."""
+        r = self._ensure()
+        r.update_scene(self.sim.data, camera=self.camera)
+        return r.render().copy()
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+        self._renderer = None
+        self._model = None
+
+
+def save_strip(frames: Sequence[np.ndarray], path: str | Path, n: int = STRIP_FRAMES, columns: Optional[int] = None) -> Path:
+    """Tile ``n`` evenly spaced frames (first and last included) into one PNG at ``path``."""
+    if len(frames) == 0:
+        raise ValueError("save_strip needs at least one frame")
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.image as mpimg
+
+    idx = np.unique(np.linspace(0, len(frames) - 1, min(n, len(frames))).round().astype(int))
+    chosen = [np.asarray(frames[i]) for i in idx]
+    h, w = chosen[0].shape[:2]
+    if any(f.shape != chosen[0].shape for f in chosen):
+        raise ValueError("all frames must have the same shape")
+    cols = int(columns or len(chosen))
+    rows = int(np.ceil(len(chosen) / cols))
+    pad = 4
+    canvas = np.full((rows * h + (rows - 1) * pad, cols * w + (cols - 1) * pad, 3), 255, dtype=np.uint8)
+    for k, f in enumerate(chosen):
+        r, c = divmod(k, cols)
+        canvas[r * (h + pad) : r * (h + pad) + h, c * (w + pad) : c * (w + pad) + w] = f[..., :3]
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    mpimg.imsave(path, canvas)
+    return path
+
+
+def save_video(frames: Sequence[np.ndarray], path: str | Path, fps: int = 10) -> Path:
+    """Write an mp4/gif through ``imageio`` if it is installed; raises ``ImportError`` otherwise."""
+    try:
+        import imageio.v2 as imageio  # optional, not a dependency
+    except ImportError as exc:  # pragma: no cover - depends on the environment
+        raise ImportError("save_video needs imageio (not a dependency); use save_strip instead") from exc
+    path = Path(path)
+    imageio.mimsave(path, [np.asarray(f) for f in frames], fps=fps)
+    return path
