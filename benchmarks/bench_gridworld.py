@@ -191,7 +191,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="fewer repeats (a smoke run, not for the leaderboard)")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="markdown file to write")
     args = parser.parse_args(argv)
+    load_before = os.getloadavg()[0]
     rows, extra = run(args.quick)
+    load_after = os.getloadavg()[0]
     md = table(rows)
     print(md)
     stamp = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
@@ -202,8 +204,9 @@ def main(argv: list[str] | None = None) -> int:
         "(env.step, random actions, resets inside the loop, the four envs taking turns); time.perf_counter.\n\n"
         f"{md}\n\n"
         f"Machine: {machine()}. Run {stamp}"
-        f"{' (--quick)' if args.quick else ''}; the CPU was shared with other jobs, so treat "
-        "absolute times as upper bounds and compare rows of the same run.\n"
+        f"{' (--quick)' if args.quick else ''}; 1-minute load average {load_before:.2f} before, "
+        f"{load_after:.2f} after. The CPU is shared with other jobs: treat absolute times as upper "
+        "bounds and compare rows of the same run.\n"
     )
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(doc)
