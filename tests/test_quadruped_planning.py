@@ -249,3 +249,24 @@ def test_expert_body_path_demonstration():
     assert not fp.stuck.any()
     for k in range(plan.n_steps):
         assert plan.problem.candidates(k).feasible[fp.actions[k]]
+
+
+@given(pitch=st.floats(-0.5, 0.5), roll=st.floats(-0.5, 0.5))
+def test_body_rotation_matches_kinematics(pitch, roll):
+    from hal_envs.quadruped.footstep import body_rotation
+
+    np.testing.assert_allclose(body_rotation(np.array(pitch), np.array(roll)), kin.BodyPose(0, 0, 0, 0, pitch, roll).rotation(), atol=1e-12)
+
+
+def test_nine_cm_step_is_climbed_with_pitch():
+    base = flat_board()
+    h = np.array(base.heights)
+    X = np.arange(h.shape[0])[:, None] * base.resolution
+    h[np.broadcast_to((X >= 1.0) & (X < 1.6), h.shape)] += 0.09
+    board = Board("step9", h, start_x=base.start_x, goal_x=base.goal_x)
+    plan = plan_crossing(board)
+    assert plan.n_stuck == 0
+    pitch = plan.poses[:, 4]
+    assert pitch.min() < -0.2 and pitch.max() > 0.2  # nose up climbing, nose down descending
+    on_top = [s for s in plan.footsteps if 1.05 < s[1] < 1.55]
+    assert on_top and all(abs(s[3] - 0.12) < 1e-9 for s in on_top)

@@ -26,7 +26,7 @@ from scipy import ndimage
 from .. import tabular
 from . import kinematics as kin
 from .features import FOOTSTEP_FEATURE_NAMES, N_FEATURES, assemble_features, check_weights, support_features, terrain_features
-from .footstep import CANDIDATE_OFFSETS, HOME_XY, SUPPORT_AREA_REF, SUPPORT_INRADIUS_REF, body_height, foot_ground
+from .footstep import CANDIDATE_OFFSETS, HOME_XY, SUPPORT_AREA_REF, SUPPORT_INRADIUS_REF, body_attitude, body_rotation, foot_ground
 from .terrain import Board
 
 __all__ = [
@@ -119,19 +119,23 @@ def build_body_path_model(board: Board) -> BodyPathModel:
         & (Y + HOME_XY[:, 1].max() + reach[1] <= board.width / 2)
     )
     Xc, Yc = X[ok], Y[ok]
-    z = body_height(board, Xc, Yc)
+    z, pitch, roll = body_attitude(board, Xc, Yc)
+    rot = body_rotation(pitch, roll)  # (N, 3, 3) body to world
     trunk_top = _lookup_map(board, _trunk_max_map(board), Xc, Yc)
-    feasible = trunk_top <= z - TRUNK_HALF_HEIGHT - TRUNK_CLEARANCE
+    # The lowest corner of the tilted trunk box must clear the highest terrain under it.
+    lowest = z - TRUNK_HALF_HEIGHT - TRUNK_HALF_LENGTH * np.abs(np.sin(pitch)) - TRUNK_HALF_WIDTH * np.abs(np.sin(roll))
+    feasible = trunk_top <= lowest - TRUNK_CLEARANCE
     pose_pos = np.column_stack([Xc, Yc, z])
     # Each foot needs some reachable foothold among its candidates (a foot can step over a
-    # narrow trough next to its home position). The body is level with yaw 0, so the body frame
-    # is a translation of the world frame.
+    # narrow trough next to its home position).
     for leg in range(4):
         fx = Xc[:, None] + HOME_XY[leg, 0] + FEASIBILITY_OFFSETS[None, :, 0]
         fy = Yc[:, None] + HOME_XY[leg, 1] + FEASIBILITY_OFFSETS[None, :, 1]
         on = board.contains(fx, fy, margin=kin.FOOT_RADIUS)
         foot = np.stack([fx, fy, foot_ground(board, fx, fy) + kin.FOOT_RADIUS], axis=-1)
-        feasible &= np.any(on & kin.is_reachable(leg, foot - pose_pos[:, None, :]), axis=1)
+        # World to body: R^T (p - position), batched over cells.
+        body = np.einsum("nji,nkj->nki", rot, foot - pose_pos[:, None, :])
+        feasible &= np.any(on & kin.is_reachable(leg, body), axis=1)
     keep = np.flatnonzero(ok.ravel())[feasible]
     state_index = np.full(nx * ny, -1, dtype=np.int64)
     state_index[keep] = np.arange(keep.size)

@@ -73,8 +73,9 @@ class FootstepEnv(gym.Env):
     candidates (row-major, ``FOOTSTEP_FEATURE_NAMES``; zero rows where masked; clipped at 100), then the action
     mask, a one-hot of the swinging leg (FL, FR, HL, HR) and the progress k / K along the path.
     The observation is board-independent, so one policy can generalise across boards. The
-    state itself (the four feet, the body pose x, y, z, yaw and the next leg) is in ``info``
-    (``feet``, ``body_pose``, ``leg``), with the candidates' positions (``candidate_positions``).
+    state itself is in ``info``: ``feet`` (4, 3) foot ground points (legs FL, FR, HL, HR),
+    ``body_pose`` (x, y, z, yaw, pitch, roll), ``leg`` (the next leg) and the candidates'
+    ``candidate_positions`` (49, 3).
 
     ## Rewards
 

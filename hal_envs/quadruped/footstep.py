@@ -56,7 +56,8 @@ __all__ = [
     "foothold_features",
     "plan_footsteps",
     "apply_footstep",
-    "body_height",
+    "body_attitude",
+    "body_rotation",
 ]
 
 # Body advance along the path per footstep (m); four steps make a 10 cm gait cycle.
@@ -73,8 +74,11 @@ LOOKAHEAD = 5
 BEAM_WIDTH = 8
 # Smoothing window of the 2 cm grid body path before the gait follows it (points).
 PATH_SMOOTHING = 7
-# Window (cells) of the height map averaged under each home foot to set the body height.
+# Window (cells) of the height map averaged under each home foot to set the body attitude.
 BODY_HEIGHT_WINDOW = 11
+# Largest trunk pitch and roll the gait uses to follow the ground (rad): about 20 and 14 deg.
+MAX_PITCH = 0.35
+MAX_ROLL = 0.25
 
 CRAWL_ORDER: tuple[int, ...] = tuple(int(l) for l in kin.CRAWL_ORDER)
 
@@ -135,7 +139,8 @@ class FootstepProblem:
     board: Board
     """The terrain."""
     poses: np.ndarray
-    """(K + 1, 4) body poses x, y, z, yaw before each footstep; pose K is the end of the path."""
+    """(K + 1, 6) body poses x, y, z, yaw, pitch, roll (m, rad; the order of kinematics.BodyPose)
+    before each footstep; pose K is the end of the path."""
     tangents: np.ndarray
     """(K + 1, 2) unit direction of travel at each pose."""
     initial_feet: np.ndarray
@@ -153,8 +158,7 @@ class FootstepProblem:
         return CRAWL_ORDER[k % 4]
 
     def pose(self, k: int) -> kin.BodyPose:
-        x, y, z, yaw = self.poses[min(k, self.n_steps)]
-        return kin.BodyPose(float(x), float(y), float(z), float(yaw))
+        return kin.BodyPose(*(float(v) for v in self.poses[min(k, self.n_steps)]))
 
     @property
     def features(self) -> TerrainFeatures:
@@ -195,14 +199,36 @@ def foot_ground(board: Board, x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return _lookup(board, _ground_maps(board)[0], x, y)
 
 
-def body_height(board: Board, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Trunk-centre height for a body at (x, y): the mean smoothed ground under the four home
-    feet plus the nominal body height (the gait keeps the trunk level)."""
+def body_attitude(board: Board, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Trunk height, pitch and roll for a body centred at (x, y) (vectorised).
+
+    The gait keeps the trunk parallel to the ground under its feet: with g the smoothed ground
+    under the four home feet, pitch and roll follow the front-hind and left-right height
+    differences (clipped to MAX_PITCH, MAX_ROLL) and the trunk centre rides
+    NOMINAL_BODY_HEIGHT above their mean, so every hip keeps about its nominal height above
+    its foot, also when climbing a step. Pitch is nose-down positive (kinematics.BodyPose).
+    """
     smooth = _ground_maps(board)[1]
     x = np.asarray(x, dtype=np.float64)
     y = np.asarray(y, dtype=np.float64)
     g = _lookup(board, smooth, x[..., None] + HOME_XY[:, 0], y[..., None] + HOME_XY[:, 1])
-    return g.mean(axis=-1) + kin.NOMINAL_BODY_HEIGHT
+    front = 0.5 * (g[..., kin.Leg.FL] + g[..., kin.Leg.FR])
+    hind = 0.5 * (g[..., kin.Leg.HL] + g[..., kin.Leg.HR])
+    left = 0.5 * (g[..., kin.Leg.FL] + g[..., kin.Leg.HL])
+    right = 0.5 * (g[..., kin.Leg.FR] + g[..., kin.Leg.HR])
+    pitch = np.clip(np.arctan2(hind - front, HOME_XY[0, 0] - HOME_XY[2, 0]), -MAX_PITCH, MAX_PITCH)
+    roll = np.clip(np.arctan2(left - right, HOME_XY[0, 1] - HOME_XY[1, 1]), -MAX_ROLL, MAX_ROLL)
+    return g.mean(axis=-1) + kin.NOMINAL_BODY_HEIGHT, pitch, roll
+
+
+def body_rotation(pitch: np.ndarray, roll: np.ndarray) -> np.ndarray:
+    """Body-to-world rotations (..., 3, 3) Ry(pitch) @ Rx(roll) (yaw 0), as kinematics.BodyPose."""
+    cp, sp_ = np.cos(pitch), np.sin(pitch)
+    cr, sr = np.cos(roll), np.sin(roll)
+    z, o = np.zeros_like(cp), np.ones_like(cp)
+    ry = np.stack([np.stack([cp, z, sp_], -1), np.stack([z, o, z], -1), np.stack([-sp_, z, cp], -1)], -2)
+    rx = np.stack([np.stack([o, z, z], -1), np.stack([z, cr, -sr], -1), np.stack([z, sr, cr], -1)], -2)
+    return ry @ rx
 
 
 def _smooth_and_resample(path: np.ndarray, spacing: float) -> tuple[np.ndarray, np.ndarray]:
@@ -252,8 +278,8 @@ def make_problem(board: Board, body_path: np.ndarray) -> FootstepProblem:
             f"must lie on the {board.length:.2f} x {board.width:.2f} m board"
         )
     xy, tangents = _smooth_and_resample(p, STEP_ADVANCE)
-    z = body_height(board, xy[:, 0], xy[:, 1])
-    poses = np.column_stack([xy, z, np.zeros(len(xy))])
+    z, pitch, roll = body_attitude(board, xy[:, 0], xy[:, 1])
+    poses = np.column_stack([xy, z, np.zeros(len(xy)), pitch, roll])
     home = np.column_stack([xy[0] + HOME_XY, np.zeros(4)])
     home[:, 2] = foot_ground(board, home[:, 0], home[:, 1])
     return FootstepProblem(board=board, poses=poses, tangents=tangents, initial_feet=home, body_path=p.copy())

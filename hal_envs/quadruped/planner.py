@@ -35,7 +35,8 @@ class CrossingPlan:
     body_path: np.ndarray
     """(T, 2) x, y (m) of the body path (the grid path, before the gait smooths it)."""
     poses: np.ndarray
-    """(K + 1, 4) body poses x, y, z, yaw (m, rad) before each footstep and at the end."""
+    """(K + 1, 6) body poses x, y, z, yaw, pitch, roll (m, rad; kinematics.BodyPose order)
+    before each footstep and at the end."""
     footsteps: list
     """K tuples (leg, x, y, z): the leg (kinematics.Leg index) and its ground contact point (m);
     the foot-sphere centre is FOOT_RADIUS above it."""
