@@ -8,6 +8,7 @@ model (:func:`body_path_model`), the footstep MDP (:func:`make_problem`,
 """
 
 from .bodypath import BodyAction, BodyPathModel, body_path_model, plan_body_path
+from .expert import FootstepCorrection, expert_body_path, expert_crossing, footstep_corrections
 from .features import DEFAULT_WEIGHTS, FOOTSTEP_FEATURE_NAMES, N_FEATURES, terrain_features
 from .footstep import FootstepProblem, candidate_features, foothold_features, make_problem, plan_footsteps
 from .planner import CrossingPlan, plan_crossing, plan_from_body_path
@@ -35,4 +36,8 @@ __all__ = [
     "CrossingPlan",
     "plan_crossing",
     "plan_from_body_path",
+    "FootstepCorrection",
+    "expert_body_path",
+    "expert_crossing",
+    "footstep_corrections",
 ]
