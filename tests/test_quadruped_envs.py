@@ -23,11 +23,19 @@ def test_ids_registered():
 
 @pytest.mark.parametrize("env_id", QUADRUPED_IDS)
 def test_check_env_no_warnings(env_id):
-    env = gym.make(env_id)
+    env = gym.make(env_id, render_mode="rgb_array")
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        check_env(env.unwrapped, skip_render_check=True)
+        check_env(env.unwrapped)
     env.close()
+
+
+@pytest.mark.parametrize("env_id", QUADRUPED_IDS)
+def test_docstring_has_gymnasium_sections(env_id):
+    doc = gym.spec(env_id).make().unwrapped.__class__.__doc__
+    for head in ("Description", "Action Space", "Observation Space", "Rewards", "Starting State",
+                 "Episode End", "Arguments", "Version History"):
+        assert f"## {head}" in doc
 
 
 def _rollout(env, seed, n=25):
@@ -142,3 +150,14 @@ def test_wrong_weight_length_raises():
         gym.make("hal/Footstep-v0", weights=np.zeros(3))
     with pytest.raises(ValueError, match="weights"):
         gym.make("hal/BodyPath-v0", weights=np.zeros(N_FEATURES + 1))
+
+
+def test_bad_env_arguments_raise():
+    with pytest.raises(ValueError, match="difficulty"):
+        gym.make("hal/Footstep-v0", board="procedural", difficulty=1.5)
+    with pytest.raises(ValueError, match="body_path"):
+        gym.make("hal/Footstep-v0", board="procedural", body_path=np.zeros((3, 2)))
+    with pytest.raises(ValueError, match="leaves the board"):
+        gym.make("hal/Footstep-v0", body_path=np.array([[0.2, 0.0], [1.0, 0.6]]))
+    with pytest.raises(ValueError, match="board"):
+        gym.make("hal/BodyPath-v0", board="moon")

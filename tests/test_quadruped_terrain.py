@@ -66,6 +66,26 @@ def test_procedural_boards_seeded_and_scaled():
         assert h.min() >= 0 and h.max() <= MAX_OBSTACLE_HEIGHT + 1e-12
 
 
+@given(seed=st.integers(0, 2**31 - 1), difficulty=st.floats(0.0, 1.0))
+def test_procedural_boards_are_valid(seed, difficulty):
+    b = procedural_board(seed, difficulty)
+    assert b.heights.min() >= 0 and b.heights.max() <= MAX_OBSTACLE_HEIGHT + 1e-12
+    assert np.ptp(b.heights[:30]) == 0 and np.ptp(b.heights[-30:]) == 0
+    assert b.start_x < b.goal_x
+
+
+def test_procedural_bad_difficulty():
+    with pytest.raises(ValueError, match="difficulty"):
+        procedural_board(0, 1.2)
+
+
+def test_load_rejects_other_npz(tmp_path):
+    path = tmp_path / "other.npz"
+    np.savez(path, a=np.zeros(3))
+    with pytest.raises(ValueError, match="not a Board file"):
+        Board.load(path)
+
+
 def test_save_load_round_trip(tmp_path):
     b = procedural_board(3, 0.5)
     path = tmp_path / "board.npz"
