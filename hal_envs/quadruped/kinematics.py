@@ -41,6 +41,7 @@ __all__ = [
     "inverse_kinematics",
     "inverse_kinematics_all",
     "ik_legs_fast",
+    "ik_leg_fast",
     "is_reachable",
     "home_foot_world",
     "body_to_world",
@@ -250,27 +251,34 @@ def ik_legs_fast(feet_body: list) -> list:
     tick budget is a few tens of microseconds.
     """
     out = []
-    l1, l2, d0 = UPPER_LEG_LENGTH, LOWER_LEG_LENGTH, HIP_LATERAL_OFFSET
     for leg, (px, py, pz) in enumerate(feet_body):
-        hx, hy, hz = _HIP_LIST[leg]
-        vx, vy, vz = px - hx, py - hy, pz - hz
-        r = math.hypot(vy, vz)
-        c = (vx * vx + r * r - d0 * d0 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
-        if not (r > d0 and -1.0 <= c <= 1.0):
-            out += (math.nan, math.nan, math.nan)
-            continue
-        q1 = math.atan2(vz, vy) + math.acos(_LAT_LIST[leg] * d0 / r)
-        q1 = (q1 + math.pi) % (2.0 * math.pi) - math.pi
-        zp = -math.sqrt(r * r - d0 * d0)
-        q3 = _KNEE_LIST[leg] * math.acos(c)
-        q2 = math.atan2(-vx, -zp) - math.atan2(l2 * math.sin(q3), l1 + l2 * math.cos(q3))
-        (lo1, hi1), (lo2, hi2), (lo3, hi3) = _LIMIT_LIST[leg]
-        eps = 1e-9
-        if lo1 - eps <= q1 <= hi1 + eps and lo2 - eps <= q2 <= hi2 + eps and lo3 - eps <= q3 <= hi3 + eps:
-            out += (q1, q2, q3)
-        else:
-            out += (math.nan, math.nan, math.nan)
+        q = ik_leg_fast(leg, px, py, pz)
+        out += q if q is not None else _NAN3
     return out
+
+
+_NAN3 = (math.nan, math.nan, math.nan)
+
+
+def ik_leg_fast(leg: int, px: float, py: float, pz: float):
+    """Scalar IK of one leg: (roll, pitch, knee) or None if the body-frame point is out of reach."""
+    l1, l2, d0 = UPPER_LEG_LENGTH, LOWER_LEG_LENGTH, HIP_LATERAL_OFFSET
+    hx, hy, hz = _HIP_LIST[leg]
+    vx, vy, vz = px - hx, py - hy, pz - hz
+    r = math.hypot(vy, vz)
+    c = (vx * vx + r * r - d0 * d0 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
+    if not (r > d0 and -1.0 <= c <= 1.0):
+        return None
+    q1 = math.atan2(vz, vy) + math.acos(_LAT_LIST[leg] * d0 / r)
+    q1 = (q1 + math.pi) % (2.0 * math.pi) - math.pi
+    zp = -math.sqrt(r * r - d0 * d0)
+    q3 = _KNEE_LIST[leg] * math.acos(c)
+    q2 = math.atan2(-vx, -zp) - math.atan2(l2 * math.sin(q3), l1 + l2 * math.cos(q3))
+    (lo1, hi1), (lo2, hi2), (lo3, hi3) = _LIMIT_LIST[leg]
+    eps = 1e-9
+    if lo1 - eps <= q1 <= hi1 + eps and lo2 - eps <= q2 <= hi2 + eps and lo3 - eps <= q3 <= hi3 + eps:
+        return (q1, q2, q3)
+    return None
 
 
 _HIP_LIST = HIP_POSITIONS.tolist()

@@ -54,6 +54,8 @@ class Footstep:
     x: float  #: world x of the foothold (m)
     y: float  #: world y of the foothold (m)
     z: float  #: terrain height at the foothold (m); the foot-sphere centre goes FOOT_RADIUS above
+    body_x: float = math.nan  #: planned trunk x during this step (NaN: none; the controller chooses)
+    body_y: float = math.nan  #: planned trunk y during this step
 
     def __post_init__(self) -> None:
         if int(self.leg) not in range(4):
@@ -65,8 +67,16 @@ class Footstep:
 def as_footsteps(steps: Iterable, board: Optional[BoardLike] = None) -> list[Footstep]:
     """Normalise a plan: ``Footstep``s, ``(leg, x, y, z)``, ``(leg, (x, y, z))`` or ``(leg, x, y)``.
 
-    A missing or NaN ``z`` is looked up on ``board`` (required then).
+    A missing or NaN ``z`` is looked up on ``board`` (required then). An object with
+    ``footsteps`` and ``poses`` ((K + 1, >= 2) trunk x, y before each step, like the planners'
+    ``CrossingPlan``) is accepted too; its poses become the steps' planned trunk positions.
     """
+    if hasattr(steps, "footsteps") and hasattr(steps, "poses"):
+        poses = np.asarray(steps.poses, dtype=float)
+        plain = as_footsteps(steps.footsteps, board)
+        if len(poses) < len(plain):
+            raise ValueError(f"plan has {len(plain)} footsteps but only {len(poses)} poses")
+        return [Footstep(f.leg, f.x, f.y, f.z, float(q[0]), float(q[1])) for f, q in zip(plain, poses)]
     out = []
     for i, s in enumerate(steps):
         if isinstance(s, Footstep):
@@ -93,10 +103,10 @@ class GaitParams:
     """Timing and geometry of the static crawl gait."""
 
     control_decimation: int = 4  #: physics steps per control tick (16 ms at 4 ms: a 62 Hz servo loop)
-    stability_margin: float = 0.02  #: m the trunk centre keeps inside the support triangle
-    shift_speed: float = 0.2  #: m/s of the trunk during the shift
+    stability_margin: float = 0.03  #: m the trunk centre keeps inside the support triangle (2 cm tipped on narrow triangles)
+    shift_speed: float = 0.15  #: m/s of the trunk during the shift (faster shifts overshoot on the compliant legs)
     min_shift_time: float = 0.12  #: s, so tiny shifts still settle
-    settle_time: float = 0.04  #: s held after the shift before the foot lifts
+    settle_time: float = 0.2  #: s held after the shift before the foot lifts (lets the trunk sway die out)
     swing_clearance: float = 0.03  #: m above the highest terrain under the swing path
     lift_speed: float = 0.4  #: m/s up and down
     swing_speed: float = 0.6  #: m/s horizontally
@@ -107,6 +117,9 @@ class GaitParams:
     body_height: float = K.NOMINAL_BODY_HEIGHT - K.FOOT_RADIUS  #: m trunk centre above mean foot centre
     max_pitch: float = 0.3  #: rad of commanded trunk pitch on slopes and steps
     max_leg_lift: float = -0.045  #: highest foot z in the body frame (m): keeps the leg out of the trunk
+    trunk_feedback: float = 0.0  #: gain on the trunk's horizontal tracking error (0: open loop)
+    max_feedback: float = 0.02  #: m, bound on that correction
+    heading_from_feet: bool = False  #: turn the trunk towards front-minus-hind feet; off: keep the start heading (the planners' body paths carry no heading, and staggered sideways stances would swing the yaw)
 
     def __post_init__(self) -> None:
         if self.control_decimation < 1:
@@ -153,6 +166,53 @@ def _support_point(tri: np.ndarray, p0: np.ndarray, margin: float) -> np.ndarray
     return p0 + t * (inc - p0)
 
 
+# Body placement search: a grid around the reference point, at this spacing and radius.
+PLACEMENT_SPACING = 0.01  # m
+PLACEMENT_RADIUS = 0.08  # m
+
+
+def _edge_margins(tri: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """Signed distance (N,) of points to the nearest edge of triangle ``tri`` (positive inside)."""
+    out = np.full(len(pts), np.inf)
+    for p, q, r in ((tri[0], tri[1], tri[2]), (tri[1], tri[2], tri[0]), (tri[2], tri[0], tri[1])):
+        e = q - p
+        n = np.array([-e[1], e[0]]) / max(float(np.linalg.norm(e)), 1e-12)
+        if np.dot(r - p, n) < 0:
+            n = -n
+        out = np.minimum(out, (pts - p) @ n)
+    return out
+
+
+_GRID = np.arange(-PLACEMENT_RADIUS, PLACEMENT_RADIUS + 1e-9, PLACEMENT_SPACING)
+_PLACEMENT_OFFSETS = np.stack(np.meshgrid(_GRID, _GRID, indexing="ij"), axis=-1).reshape(-1, 2)
+
+
+def choose_body_xy(tri: np.ndarray, p0: np.ndarray, feet: np.ndarray, z: float, pitch: float, yaw: float,
+                   margin: float) -> tuple[np.ndarray, bool]:
+    """Trunk xy for a swing: inside the support triangle ``tri`` (3, 2) by up to ``margin`` and
+    with every foot of ``feet`` (k, 4) rows (leg, x, y, z centre) reachable, nearest ``p0``.
+
+    Grid search around ``p0`` and the triangle's incentre; returns (xy, feasible). When no grid
+    point keeps all feet in reach, falls back to ``_support_point`` and reports False.
+    """
+    inc = _support_point(tri, tri.mean(axis=0), 1e9)
+    pts = np.concatenate([p0 + _PLACEMENT_OFFSETS, inc + _PLACEMENT_OFFSETS])
+    ok = np.ones(len(pts), dtype=bool)
+    cy, sy, cp, sp = math.cos(yaw), math.sin(yaw), math.cos(pitch), math.sin(pitch)
+    for leg, fx, fy, fz in feet.tolist():
+        dx, dy, dz = fx - pts[:, 0], fy - pts[:, 1], fz - z
+        bx = cy * dx + sy * dy
+        fb = np.stack([cp * bx - sp * dz, -sy * dx + cy * dy, sp * bx + cp * dz], axis=1)
+        ok &= K.is_reachable(int(leg), fb, reach_margin=0.003, joint_margin=0.02)
+    if not ok.any():
+        return _support_point(tri, p0, margin), False
+    pts = pts[ok]
+    m = np.minimum(_edge_margins(tri, pts), margin)
+    d = np.linalg.norm(pts - p0, axis=1)
+    best = int(np.argmax(m - 1e-3 * d))
+    return pts[best], True
+
+
 def _max_terrain_along(board: BoardLike, p0: np.ndarray, p1: np.ndarray) -> float:
     """Highest terrain within a foot radius of the straight line p0 -> p1 (xy)."""
     n = max(2, int(np.linalg.norm(p1[:2] - p0[:2]) / 0.005) + 2)
@@ -164,12 +224,39 @@ def _max_terrain_along(board: BoardLike, p0: np.ndarray, p1: np.ndarray) -> floa
     return float(np.max(K.terrain_height(board, xs, ys)))
 
 
+_HOME_LIST = K.HOME_FOOT_POSITIONS.tolist()
+PROJECTION_ITERATIONS = 8  # bisection steps towards the home point: 0.4% of the distance
+
+
+def _reachable_towards_home(leg: int, p: list):
+    """IK of the point nearest ``p`` on the segment to the leg's home point that is in reach.
+
+    Used when a swing foot (e.g. lifted far to the side, past the 0.6 rad hip roll) or a
+    stance foot leaves the workspace: the foot keeps moving smoothly instead of freezing or
+    dragging. Returns None if even the home point fails (never for the nominal trunk height).
+    """
+    h = _HOME_LIST[leg]
+    best = K.ik_leg_fast(leg, *h)
+    if best is None:
+        return None
+    lo, hi = 0.0, 1.0
+    for _ in range(PROJECTION_ITERATIONS):
+        mid = 0.5 * (lo + hi)
+        q = K.ik_leg_fast(leg, h[0] + mid * (p[0] - h[0]), h[1] + mid * (p[1] - h[1]), h[2] + mid * (p[2] - h[2]))
+        if q is None:
+            hi = mid
+        else:
+            lo, best = mid, q
+    return best
+
+
 @dataclass
 class _Events:
     falls: int = 0
     slips: int = 0
     missed_touchdowns: int = 0
     ik_failures: int = 0
+    unreachable_steps: int = 0  # footsteps for which no trunk position kept every foot in reach
     fall_reason: str = ""
 
 
@@ -192,12 +279,12 @@ class CrawlController:
         self._stance_ref = self.feet[:, :2].tolist()  # touchdown xy, for slip detection
         self._slipped = [False] * 4
         self.swing_leg = -1
-        self.swing_pos = np.zeros(3)
+        self.swing_pos = [0.0, 0.0, 0.0]  # plain lists in the per-tick path: numpy is slower for 3 numbers
         pos = sim.body_position()
-        self.body = np.array([pos[0], pos[1], pos[2], 0.0, sim.body_rpy()[2]])  # x, y, z, pitch, yaw
+        self.body = [float(pos[0]), float(pos[1]), float(pos[2]), 0.0, float(sim.body_rpy()[2])]  # x, y, z, pitch, yaw
+        self._yaw0 = self.body[4]
         self.phase = Phase.DONE
         self._t0 = 0.0
-        self._seg: tuple = ()
         self._last_q = sim.data.ctrl.tolist()
         self._dt = sim.model.opt.timestep * params.control_decimation
         self.fallen = False
@@ -219,7 +306,7 @@ class CrawlController:
         """Commanded trunk height, pitch and yaw for a set of foot positions (4, 3)."""
         front, hind = feet[:2].mean(axis=0), feet[2:].mean(axis=0)
         heading = front[:2] - hind[:2]
-        yaw = math.atan2(heading[1], heading[0])
+        yaw = math.atan2(heading[1], heading[0]) if self.params.heading_from_feet else self._yaw0
         dx = max(float(np.linalg.norm(heading)), 1e-3)
         pitch = float(np.clip(-math.atan2(front[2] - hind[2], dx), -self.params.max_pitch, self.params.max_pitch))
         z = float(feet[:, 2].mean()) + self.params.body_height
@@ -234,12 +321,18 @@ class CrawlController:
         tri = self.feet[stance, :2]
         after = self.feet.copy()
         after[step.leg] = self.target
-        p0 = after[:, :2].mean(axis=0)
-        xy = _support_point(tri, p0, p.stability_margin)
+        if math.isfinite(step.body_x) and math.isfinite(step.body_y):
+            p0 = np.array([step.body_x, step.body_y])
+        else:
+            p0 = after[:, :2].mean(axis=0)
         z, pitch, yaw = self._pose_for(after)
+        check = np.array([[l, *self.feet[l]] for l in range(4)] + [[step.leg, *self.target]])
+        xy, feasible = choose_body_xy(tri, p0, check, z, pitch, yaw, p.stability_margin)
+        if not feasible:
+            self.events.unreachable_steps += 1
         self._shift_from = self.body.copy()
-        self._shift_to = np.array([xy[0], xy[1], z, pitch, yaw])
-        dist = float(np.linalg.norm(self._shift_to[:2] - self._shift_from[:2]))
+        self._shift_to = [float(xy[0]), float(xy[1]), float(z), float(pitch), float(yaw)]
+        dist = math.hypot(self._shift_to[0] - self._shift_from[0], self._shift_to[1] - self._shift_from[1])
         self._shift_time = max(p.min_shift_time, dist / p.shift_speed)
         self.phase = Phase.SHIFT
         self._t0 = self.sim.time
@@ -251,8 +344,9 @@ class CrawlController:
         start[2] += p.preload
         ground = _max_terrain_along(self.sim.board, start, self.target)
         top = max(start[2], self.target[2], ground + K.FOOT_RADIUS) + p.swing_clearance
-        self._swing_start, self._swing_top = start, top
-        self.swing_pos = start.copy()
+        self._swing_start, self._swing_top = start.tolist(), float(top)
+        self._goal = self.target.tolist()
+        self.swing_pos = start.tolist()
         self.phase = Phase.LIFT
         self._t0 = self.sim.time
 
@@ -262,34 +356,34 @@ class CrawlController:
         el = t - self._t0
         if self.phase == Phase.SHIFT:
             u = _smooth(el / self._shift_time)
-            self.body = self._shift_from + u * (self._shift_to - self._shift_from)
+            self.body = [f + u * (t - f) for f, t in zip(self._shift_from, self._shift_to)]
             if el >= self._shift_time + p.settle_time:
                 self._begin_swing()
         elif self.phase == Phase.LIFT:
             s, top = self._swing_start, self._swing_top
             dur = max((top - s[2]) / p.lift_speed, self._dt)
-            self.swing_pos = np.array([s[0], s[1], s[2] + _smooth(el / dur) * (top - s[2])])
+            self.swing_pos = [s[0], s[1], s[2] + _smooth(el / dur) * (top - s[2])]
             if el >= dur:
                 self.phase, self._t0 = Phase.SWING, t
         elif self.phase == Phase.SWING:
-            s, top, g = self._swing_start, self._swing_top, self.target
-            dur = max(float(np.linalg.norm(g[:2] - s[:2])) / p.swing_speed, self._dt)
+            s, top, g = self._swing_start, self._swing_top, self._goal
+            dur = max(math.hypot(g[0] - s[0], g[1] - s[1]) / p.swing_speed, self._dt)
             u = _smooth(el / dur)
-            self.swing_pos = np.array([s[0] + u * (g[0] - s[0]), s[1] + u * (g[1] - s[1]), top])
+            self.swing_pos = [s[0] + u * (g[0] - s[0]), s[1] + u * (g[1] - s[1]), top]
             if el >= dur:
                 self.phase, self._t0 = Phase.LOWER, t
         elif self.phase == Phase.LOWER:
-            g, top = self.target, self._swing_top
+            g, top = self._goal, self._swing_top
             dur = max((top - g[2]) / p.lift_speed, self._dt)
-            self.swing_pos = np.array([g[0], g[1], top + _smooth(el / dur) * (g[2] + 0.005 - top)])
+            self.swing_pos = [g[0], g[1], top + _smooth(el / dur) * (g[2] + 0.005 - top)]
             if self._touching():
                 self._touchdown()
             elif el >= dur:
                 self.phase, self._t0 = Phase.SEARCH, t
         elif self.phase == Phase.SEARCH:
-            g = self.target
+            g = self._goal
             depth = min(el * p.search_speed, p.search_depth + 0.005)
-            self.swing_pos = np.array([g[0], g[1], g[2] + 0.005 - depth])
+            self.swing_pos = [g[0], g[1], g[2] + 0.005 - depth]
             if self._touching():
                 self._touchdown()
             elif depth >= p.search_depth + 0.005:
@@ -314,16 +408,22 @@ class CrawlController:
             z, pitch, yaw = self._pose_for(self.feet)
             centre = self.feet[:, :2].mean(axis=0)
             self._shift_from = self.body.copy()
-            self._shift_to = np.array([centre[0], centre[1], z, pitch, yaw])
+            self._shift_to = [float(centre[0]), float(centre[1]), float(z), float(pitch), float(yaw)]
             self.phase = Phase.DONE
             self._t0 = self.sim.time
 
     def joint_targets(self) -> list:
         """Joint targets (12 floats) for the commanded trunk pose and foot positions."""
-        x, y, z, pitch, yaw = self.body.tolist()
+        x, y, z, pitch, yaw = self.body
+        k = self.params.trunk_feedback
+        if k > 0.0:  # push the trunk back towards its command against servo compliance
+            ax, ay = self.sim.data.qpos[0], self.sim.data.qpos[1]
+            lim = self.params.max_feedback
+            x += max(-lim, min(lim, k * (x - ax)))
+            y += max(-lim, min(lim, k * (y - ay)))
         feet = self.feet.tolist()
         if self.swing_leg >= 0 and self.phase != Phase.SHIFT:
-            feet[self.swing_leg] = self.swing_pos.tolist()
+            feet[self.swing_leg] = list(self.swing_pos)
         # world -> body: R^T (p - c) with R = Rz(yaw) Ry(pitch), scalar for speed
         cy, sy, cp, sp = math.cos(yaw), math.sin(yaw), math.cos(pitch), math.sin(pitch)
         fb = []
@@ -337,9 +437,10 @@ class CrawlController:
         q = K.ik_legs_fast(fb)
         last = self._last_q
         for leg in range(4):
-            if q[3 * leg] != q[3 * leg]:  # NaN: unreachable, hold the leg where it was
+            if q[3 * leg] != q[3 * leg]:  # NaN: out of reach, pull the foot towards its home point
                 self.events.ik_failures += 1
-                q[3 * leg : 3 * leg + 3] = last[3 * leg : 3 * leg + 3]
+                sol = _reachable_towards_home(leg, fb[leg])
+                q[3 * leg : 3 * leg + 3] = sol if sol is not None else last[3 * leg : 3 * leg + 3]
         self._last_q = q
         return q
 
@@ -351,7 +452,7 @@ class CrawlController:
             el = t - self._t0
             if hasattr(self, "_shift_to"):
                 u = _smooth(el / max(self.params.min_shift_time, 0.3))
-                self.body = self._shift_from + u * (self._shift_to - self._shift_from)
+                self.body = [f + u * (t - f) for f, t in zip(self._shift_from, self._shift_to)]
         else:
             self._update_phase(t)
         sim.data.ctrl[:] = self.joint_targets()

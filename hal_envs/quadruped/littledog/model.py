@@ -66,8 +66,8 @@ SHANK_MASS = 0.070  # kg, foot included -> legs 0.23 kg each, total 2.72 kg
 LEG_RADIUS = 0.008  # thigh/shank capsule radius (m)
 JOINT_ARMATURE = 0.003  # reflected rotor inertia of the geared servos (kg m^2)
 JOINT_DAMPING = 0.05  # passive joint damping (N m s / rad)
-SERVO_KP = 25.0  # position gain (N m / rad): ~2 mm foot sag under a third of the body weight
-SERVO_KV = 1.0  # velocity gain (N m s / rad): damps the foot chatter of the stiff contacts
+SERVO_KP = 50.0  # position gain (N m / rad): ~1 mm foot sag; softer servos let the trunk drift out of the support triangle
+SERVO_KV = 1.5  # velocity gain (N m s / rad): damps the foot chatter of the stiff contacts
 SERVO_TORQUE = 4.0  # torque limit (N m), generous for a 2.7 kg robot
 FOOT_SITE_RADIUS = 1.3 * K.FOOT_RADIUS  # touch-sensor site, slightly larger than the foot sphere
 
