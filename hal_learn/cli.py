@@ -35,6 +35,12 @@ def _add_sweep_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--resume", action="store_true", help="run only jobs missing from the rows file")
     p.add_argument("--out", type=Path, default=None, help="output folder (default leaderboards/, or leaderboards/quick/ with --quick)")
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    p.add_argument(
+        "--room-advice",
+        choices=("optimal", "trajectory"),
+        default="optimal",
+        help="HAL's room path: optimal in the room MDP (default, Section 3.2) or the rooms of the expert's trajectory",
+    )
 
 
 def _positive(name: str, value: int | None) -> None:
@@ -59,8 +65,11 @@ def _run_fig2(name: str, args: argparse.Namespace) -> int:
         runs=args.runs or proto.runs,
         holdout=args.holdout or proto.holdout,
         seed=args.seed,
+        room_advice=args.room_advice,
     )
-    jobs = gw.fig2b_jobs(proto) if name.endswith("fig2b") else gw.fig2c_jobs(proto)
+    if args.room_advice != "optimal":
+        name = f"{name}-{args.room_advice}-advice"
+    jobs = gw.fig2b_jobs(proto) if "fig2b" in name else gw.fig2c_jobs(proto)
     out = args.out if args.out is not None else (DEFAULT_OUT / "quick" if args.quick else DEFAULT_OUT)
     out.mkdir(parents=True, exist_ok=True)
     path = rows_path(out, name)
@@ -78,7 +87,7 @@ def _run_fig2(name: str, args: argparse.Namespace) -> int:
     wall = time.perf_counter() - t0
     ids = {j.id for j in jobs}
     rows = {k: v for k, v in latest_rows(path).items() if k in ids}
-    command = "hal gridworld " + name.split("-")[-1] + " " + " ".join(shlex.quote(a) for a in sys.argv[3:])
+    command = "hal " + " ".join(shlex.quote(a) for a in sys.argv[1:])
     doc = build_fig2(name, rows, out, command=command.strip())
     print((out / f"{name}.md").read_text())
     print(f"{len(jobs)} jobs ({result.n_run} run, {result.n_skipped} resumed) in {wall:.1f} s; wrote {out}/{name}.{{json,md,png}}")

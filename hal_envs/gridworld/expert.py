@@ -2,9 +2,12 @@
 
 - Full demonstration (for flat apprenticeship learning): its optimal trajectory on the whole
   grid under R = w* . phi (exact shortest path, equal to full value iteration).
-- High-level advice: its room path, psi applied along that trajectory (Section 3.2). This is
-  the route the expert actually takes, which need not be optimal in the averaged room MDP:
-  the expert knows the cells, the room MDP only their averages.
+- High-level advice (Section 3.2): a full policy *in the high-level MDP*, i.e. the optimal
+  room path of the room MDP under the true averaged reward (eq. 2): ``optimal_room_path``.
+  The rooms its low-level trajectory passes through (psi applied along it) are also
+  available as ``room_path``; that route need not be optimal in the averaged room MDP (the
+  expert knows the cells, the room MDP only their averages), so as high-level advice it
+  contradicts the high-level model the learner uses.
 - Low-level advice (Section 3.3): at a chosen state s_l, the greedy next state
   s'_l = argmax_{s'' reachable from s_l} w* . phi(s'') together with every reachable s''.
   "Reachable" is the paper's: P(s'' | s_l, a) > 0 for some a, so a wall next to s_l makes s_l
@@ -19,9 +22,9 @@ from functools import cached_property
 
 import numpy as np
 
-from hal_envs.gridworld.hierarchy import flat_plan, room_path_of
+from hal_envs.gridworld.hierarchy import flat_plan, room_mdp, room_path_of
 from hal_envs.gridworld.layout import GridWorld
-from hal_envs.tabular import check_weights, reachable_states
+from hal_envs.tabular import TabularMDP, best_path, check_weights, reachable_states
 
 __all__ = ["Expert", "GreedyChoice"]
 
@@ -68,6 +71,16 @@ class Expert:
     def room_path(self) -> np.ndarray:
         """The rooms the optimal trajectory passes through, in order."""
         return room_path_of(self.world.layout, self.trajectory)
+
+    @cached_property
+    def high_mdp(self) -> TabularMDP:
+        """The room MDP with averaged features (eq. 2)."""
+        return room_mdp(self.world)
+
+    @cached_property
+    def optimal_room_path(self) -> np.ndarray:
+        """The optimal path of the room MDP under the true averaged reward w* . phi_h."""
+        return best_path(self.high_mdp, self.high_mdp.features @ self.w)
 
     def greedy(self, state: int) -> GreedyChoice:
         """The expert's greedy choice at ``state``."""

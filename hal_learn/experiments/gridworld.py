@@ -7,8 +7,12 @@ demonstration:
 
 - flat apprenticeship learning gets its full optimal trajectory (one training example per
   action); the learner plans on the full grid (exact, = full value iteration);
-- HAL gets its room path (one example per room-to-room action) plus an equal number of greedy
-  low-level actions at states drawn from its trajectory; it plans hierarchically.
+- HAL gets a room path (one example per room-to-room action) plus an equal number of greedy
+  low-level actions at states drawn from its trajectory; it plans hierarchically. The room
+  path is, by default, the expert's optimal policy in the room MDP (``room_advice="optimal"``:
+  Section 3.2's high-level advice is a policy of the high-level MDP); with
+  ``room_advice="trajectory"`` it is the rooms the expert's optimal low-level trajectory
+  passes through, which the averaged room model need not find optimal.
 
 Figure 2(b) gives both learners the same number of training examples: demonstrations are taken
 whole, MDP after MDP, and the last one is cut to a prefix so that the count is exact (for HAL:
@@ -30,7 +34,7 @@ from typing import Sequence
 
 import numpy as np
 
-from hal_envs.gridworld import Expert, flat_plan, hierarchical_plan, make_gridworld, room_mdp, true_weights
+from hal_envs.gridworld import Expert, flat_plan, hierarchical_plan, make_gridworld, true_weights
 from hal_envs.tabular import path_return
 from hal_learn.advice import GreedyAdvice, PathDemo
 from hal_learn.flat import FlatApprenticeship
@@ -50,6 +54,7 @@ __all__ = [
     "suboptimality",
 ]
 
+ROOM_ADVICE = ("optimal", "trajectory")
 METHODS_2B = ("hal", "flat")
 METHODS_2C = ("hal", "high", "low")
 _MODE = {"hal": "both", "high": "high", "low": "low"}
@@ -70,8 +75,12 @@ class Protocol:
     """Training examples (2b) or training MDPs (2c)."""
     seed: int = 0
     """Base seed of the whole experiment."""
+    room_advice: str = "optimal"
+    """HAL's room path: "optimal" in the room MDP, or "trajectory" (psi of the expert's path)."""
 
     def __post_init__(self) -> None:
+        if self.room_advice not in ROOM_ADVICE:
+            raise ValueError(f"room_advice must be one of {ROOM_ADVICE}, got {self.room_advice!r}")
         if self.runs < 1 or self.holdout < 1:
             raise ValueError(f"runs and holdout must be >= 1, got runs={self.runs}, holdout={self.holdout}")
         if not self.xs or any(int(x) != x or x < 1 for x in self.xs):
@@ -133,10 +142,13 @@ def _evaluate(w: np.ndarray, controller: str, seed: int, run: int, holdout: int)
     return subs
 
 
-def _hal_data(seed: int, run: int, mdp_index: int, n_high: int | None = None) -> tuple[PathDemo, list[GreedyAdvice]]:
+def _hal_data(
+    seed: int, run: int, mdp_index: int, room_advice: str, n_high: int | None = None
+) -> tuple[PathDemo, list[GreedyAdvice]]:
     """HAL's advice from training MDP mdp_index: room path (or its prefix) + as many greedy actions."""
     ex = _expert(_run_base(seed, run) + mdp_index, _reward_seed(seed, run))
-    demo = PathDemo(room_mdp(ex.world), ex.room_path, low_level_steps=int(ex.trajectory.size - 1), name=f"mdp{mdp_index}")
+    rooms = ex.optimal_room_path if room_advice == "optimal" else ex.room_path
+    demo = PathDemo(ex.high_mdp, rooms, low_level_steps=int(ex.trajectory.size - 1), name=f"mdp{mdp_index}")
     if n_high is not None and n_high < demo.n_actions:
         demo = demo.prefix(n_high)
     rng = np.random.default_rng([int(seed), int(run), int(mdp_index), 0xAD71CE])
@@ -162,14 +174,14 @@ def _fit_summary(res) -> dict:
     }
 
 
-def _hal_budget(seed: int, run: int, budget: int) -> tuple[list[PathDemo], list[GreedyAdvice], int]:
+def _hal_budget(seed: int, run: int, budget: int, room_advice: str) -> tuple[list[PathDemo], list[GreedyAdvice], int]:
     demos, advice, used, i = [], [], 0, 0
     while used < budget:
-        demo, adv = _hal_data(seed, run, i)
+        demo, adv = _hal_data(seed, run, i, room_advice)
         per = 2 * demo.n_actions
         if used + per > budget:
             n_high = (budget - used + 1) // 2
-            demo, adv = _hal_data(seed, run, i, n_high=n_high)
+            demo, adv = _hal_data(seed, run, i, room_advice, n_high=n_high)
             adv = adv[: budget - used - demo.n_actions]
         demos.append(demo)
         advice.extend(adv)
@@ -190,10 +202,10 @@ def _flat_budget(seed: int, run: int, budget: int) -> tuple[list[PathDemo], int]
     return demos, i
 
 
-def fig2b_job(*, seed: int, run: int, budget: int, method: str, holdout: int) -> dict:
+def fig2b_job(*, seed: int, run: int, budget: int, method: str, holdout: int, room_advice: str = "optimal") -> dict:
     """One point of Figure 2(b): a learner trained on ``budget`` expert actions, evaluated."""
     if method == "hal":
-        demos, advice, n_mdps = _hal_budget(seed, run, budget)
+        demos, advice, n_mdps = _hal_budget(seed, run, budget, room_advice)
         res = HAL(mode="both").fit(demos, advice)
         examples = sum(d.n_actions for d in demos) + len(advice)
         controller = "hierarchical"
@@ -215,13 +227,13 @@ def fig2b_job(*, seed: int, run: int, budget: int, method: str, holdout: int) ->
     }
 
 
-def fig2c_job(*, seed: int, run: int, n_mdps: int, method: str, holdout: int) -> dict:
+def fig2c_job(*, seed: int, run: int, n_mdps: int, method: str, holdout: int, room_advice: str = "optimal") -> dict:
     """One point of Figure 2(c): HAL or a single-level variant on n_mdps training MDPs."""
     if method not in METHODS_2C:
         raise ValueError(f"method must be one of {METHODS_2C}, got {method!r}")
     demos, advice = [], []
     for i in range(n_mdps):
-        d, a = _hal_data(seed, run, i)
+        d, a = _hal_data(seed, run, i, room_advice)
         demos.append(d)
         advice.extend(a)
     res = HAL(mode=_MODE[method]).fit(demos, advice)
@@ -236,12 +248,46 @@ def fig2c_job(*, seed: int, run: int, n_mdps: int, method: str, holdout: int) ->
     }
 
 
-def fig2b_jobs(p: Protocol) -> list[Job]:
+def _advice_tag(p: Protocol) -> str:
+    return "" if p.room_advice == "optimal" else f"/advice={p.room_advice}"
+
+
+REFERENCE_WEIGHTS = ("true", "uniform", "zero")
+CONTROLLERS = ("flat", "hierarchical")
+
+
+def reference_job(*, seed: int, run: int, weights: str, controller: str, holdout: int) -> dict:
+    """Suboptimality of fixed, unlearned weights: the true w* (each controller's floor), the
+    uniform cost w = -1 (every active feature costs 1) and w = 0 (fewest steps)."""
+    if weights not in REFERENCE_WEIGHTS:
+        raise ValueError(f"weights must be one of {REFERENCE_WEIGHTS}, got {weights!r}")
+    if controller not in CONTROLLERS:
+        raise ValueError(f"controller must be one of {CONTROLLERS}, got {controller!r}")
+    n = int(true_weights(0).size)
+    w = {"true": true_weights(_reward_seed(seed, run)), "uniform": -np.ones(n), "zero": np.zeros(n)}[weights]
+    subs = _evaluate(w, controller, seed, run, holdout)
+    return {"suboptimality": float(np.mean(subs)), "per_mdp": [round(v, 9) for v in subs]}
+
+
+def reference_jobs(p: Protocol) -> list[Job]:
     return [
         Job(
-            id=f"fig2b/seed={p.seed}/run={r}/budget={b}/method={m}",
+            id=f"reference/seed={p.seed}/run={r}/weights={wt}/controller={c}",
+            fn="hal_learn.experiments.gridworld:reference_job",
+            kwargs={"seed": p.seed, "run": r, "weights": wt, "controller": c, "holdout": p.holdout},
+        )
+        for r in range(p.runs)
+        for wt in REFERENCE_WEIGHTS
+        for c in CONTROLLERS
+    ]
+
+
+def fig2b_jobs(p: Protocol) -> list[Job]:
+    return reference_jobs(p) + [
+        Job(
+            id=f"fig2b/seed={p.seed}/run={r}/budget={b}/method={m}{_advice_tag(p)}",
             fn="hal_learn.experiments.gridworld:fig2b_job",
-            kwargs={"seed": p.seed, "run": r, "budget": b, "method": m, "holdout": p.holdout},
+            kwargs={"seed": p.seed, "run": r, "budget": b, "method": m, "holdout": p.holdout, "room_advice": p.room_advice},
         )
         for r in range(p.runs)
         for b in p.xs
@@ -250,11 +296,11 @@ def fig2b_jobs(p: Protocol) -> list[Job]:
 
 
 def fig2c_jobs(p: Protocol) -> list[Job]:
-    return [
+    return reference_jobs(p) + [
         Job(
-            id=f"fig2c/seed={p.seed}/run={r}/mdps={k}/method={m}",
+            id=f"fig2c/seed={p.seed}/run={r}/mdps={k}/method={m}{_advice_tag(p)}",
             fn="hal_learn.experiments.gridworld:fig2c_job",
-            kwargs={"seed": p.seed, "run": r, "n_mdps": k, "method": m, "holdout": p.holdout},
+            kwargs={"seed": p.seed, "run": r, "n_mdps": k, "method": m, "holdout": p.holdout, "room_advice": p.room_advice},
         )
         for r in range(p.runs)
         for k in p.xs

@@ -17,7 +17,7 @@ import numpy as np
 from hal_learn.advice import atomic_write_bytes
 from hal_learn.runner import latest_rows
 
-__all__ = ["FIGURES", "build_fig2", "rows_path", "rebuild"]
+__all__ = ["FIGURES", "build_fig2", "figure_spec", "rows_path", "rebuild"]
 
 #: benchmark name -> (x key in job kwargs, x label, methods in plotting order, title)
 FIGURES = {
@@ -38,12 +38,22 @@ def _stats(values: Iterable[float]) -> tuple[float, float]:
     return float(v.mean()), se
 
 
+def figure_spec(name: str) -> tuple[str, str, tuple[str, ...], str]:
+    """The FIGURES entry of a leaderboard name; a variant ``<figure>-<tag>`` shares its figure's."""
+    for key, spec in FIGURES.items():
+        if name == key or name.startswith(key + "-"):
+            if name != key:
+                return spec[0], spec[1], spec[2], f"{spec[3]} [{name[len(key) + 1:]}]"
+            return spec
+    raise ValueError(f"unknown leaderboard {name!r}; known: {sorted(FIGURES)} (and their -<variant> names)")
+
+
 def build_fig2(name: str, rows: dict[str, dict], out_dir: Path, *, command: str = "") -> dict:
     """Write ``<name>.{json,md,png}`` from ok rows and return the JSON document."""
-    if name not in FIGURES:
-        raise ValueError(f"unknown leaderboard {name!r}; known: {sorted(FIGURES)}")
-    x_key, x_label, methods, title = FIGURES[name]
-    ok = [r for r in rows.values() if r.get("status") == "ok"]
+    x_key, x_label, methods, title = figure_spec(name)
+    ok_all = [r for r in rows.values() if r.get("status") == "ok"]
+    refs = [r for r in ok_all if "controller" in r["kwargs"]]
+    ok = [r for r in ok_all if "method" in r["kwargs"]]
     if not ok:
         raise ValueError(f"no finished rows for {name}: run the sweep first")
     groups: dict[tuple[int, str], list[dict]] = defaultdict(list)
@@ -73,13 +83,27 @@ def build_fig2(name: str, rows: dict[str, dict], out_dir: Path, *, command: str 
                     "per_run": [round(r["result"]["suboptimality"], 6) for r in g],
                 }
             )
+    ref_groups: dict[tuple[str, str], list[float]] = defaultdict(list)
+    for r in sorted(refs, key=lambda r: r["kwargs"]["run"]):
+        ref_groups[(r["kwargs"]["weights"], r["kwargs"]["controller"])].append(r["result"]["suboptimality"])
+    references = [
+        {"weights": wt, "controller": c, "suboptimality_mean": round(_stats(v)[0], 6), "suboptimality_se": round(_stats(v)[1], 6), "runs": len(v)}
+        for (wt, c), v in sorted(ref_groups.items())
+    ]
     doc = {
         "benchmark": name,
+        "references": references,
         "title": title,
         "metric": "suboptimality (V* - V^pi) / |V*| under the true reward, mean over held-out MDPs; mean and standard error over runs",
         "x": x_key,
         "x_label": x_label,
-        "protocol": {"runs": len(runs), "holdout": int(kw0["holdout"]), "seed": int(kw0["seed"]), "xs": xs},
+        "protocol": {
+            "runs": len(runs),
+            "holdout": int(kw0["holdout"]),
+            "seed": int(kw0["seed"]),
+            "xs": xs,
+            "room_advice": kw0.get("room_advice", "optimal"),
+        },
         "command": command,
         "points": points,
     }
@@ -99,7 +123,8 @@ def _markdown(doc: dict, methods: tuple[str, ...]) -> str:
         f"# {doc['title']}",
         "",
         f"Metric: {doc['metric']}.",
-        f"Protocol: {doc['protocol']['runs']} runs x {doc['protocol']['holdout']} held-out MDPs, seed {doc['protocol']['seed']}.",
+        f"Protocol: {doc['protocol']['runs']} runs x {doc['protocol']['holdout']} held-out MDPs, seed {doc['protocol']['seed']}, "
+        f"HAL's room advice: {doc['protocol']['room_advice']} room path.",
         "",
         head,
         sep,
@@ -114,6 +139,22 @@ def _markdown(doc: dict, methods: tuple[str, ...]) -> str:
             extra = f" ({p['examples_mean']:.0f} ex.)" if doc["x"] == "n_mdps" else f" ({p['training_mdps_mean']:.1f} MDPs)"
             cells.append(f"{p['suboptimality_mean']:.4f} ± {p['suboptimality_se']:.4f}{extra}")
         lines.append(f"| {x} | " + " | ".join(cells) + " |")
+    if doc.get("references"):
+        lines += [
+            "",
+            "Reference policies on the same held-out MDPs (no learning): the true weights show each",
+            "controller's floor; `uniform` is w = -1 (every active feature costs 1), `zero` is w = 0.",
+            "",
+            "| weights | flat controller | hierarchical controller |",
+            "|---|---:|---:|",
+        ]
+        ref = {(r["weights"], r["controller"]): r for r in doc["references"]}
+        for wt in ("true", "uniform", "zero"):
+            cells = [
+                f"{ref[(wt, c)]['suboptimality_mean']:.4f} ± {ref[(wt, c)]['suboptimality_se']:.4f}" if (wt, c) in ref else ""
+                for c in ("flat", "hierarchical")
+            ]
+            lines.append(f"| {wt} | " + " | ".join(cells) + " |")
     if doc.get("command"):
         lines += ["", f"Made by: `{doc['command']}`"]
     return "\n".join(lines) + "\n"
@@ -161,8 +202,7 @@ def _plot(doc: dict, methods: tuple[str, ...], path: Path) -> None:
 
 def rebuild(name: str, out_dir: Path, *, command: str = "") -> dict:
     """Rebuild a leaderboard from its rows file alone."""
-    if name not in FIGURES:
-        raise ValueError(f"unknown leaderboard {name!r}; known: {sorted(FIGURES)}")
+    figure_spec(name)
     path = rows_path(out_dir, name)
     if not path.exists():
         raise ValueError(f"no rows file {path}: run the sweep first")

@@ -316,6 +316,76 @@ def policy_for(model: Any, obs_mode: str) -> Any:
     return _ObsAdapter(model) if obs_mode == "neighbours" else model
 
 
+# --- footsteps (hal/Footstep-v0) ---------------------------------------------------------------
+FOOTSTEP_ENV_ID = "hal/Footstep-v0"
+
+
+def footstep_true_reward() -> LinearReward:
+    """The footstep env's own reward w . phi with its default weights, the truth it reports."""
+    from hal_envs.quadruped import DEFAULT_WEIGHTS, FOOTSTEP_FEATURE_NAMES
+
+    return LinearReward(np.asarray(DEFAULT_WEIGHTS), tuple(FOOTSTEP_FEATURE_NAMES))
+
+
+def footstep_success(terminated: bool, truncated: bool, info: Mapping[str, Any]) -> bool:
+    """Crossed: the path's end was reached, not ended by an infeasible foothold or a dead end."""
+    return bool(terminated and not info.get("infeasible_action") and not info.get("stuck"))
+
+
+def _footstep_task_penalty(info: Mapping[str, Any]) -> float:
+    from hal_envs.quadruped.envs import INFEASIBLE_REWARD
+
+    return INFEASIBLE_REWARD if info.get("stuck") else 0.0
+
+
+def make_footstep_env(reward: LinearReward, *, board: str = "training", reward_scale: float = 0.1) -> gym.Env:
+    """Footstep-v0 under the true (default) weights, paying the learned w . phi(foothold).
+
+    phi comes from the step's ``info["features"]``. The weight-free task penalties stay: an
+    infeasible foothold pays INFEASIBLE_REWARD (the step has no features), and so does a step
+    after which no foothold is feasible. The body path is the env's (planned under the true
+    weights), so a learned reward only chooses footholds.
+    """
+    from hal_envs.quadruped.envs import INFEASIBLE_REWARD
+
+    from hal_learn.rewards import info_features
+
+    env = gym.make(FOOTSTEP_ENV_ID, board=board)
+    return LearnedRewardWrapper(
+        env, reward, features=info_features("features"), missing_reward=INFEASIBLE_REWARD,
+        task_reward=_footstep_task_penalty, scale=reward_scale,
+    )
+
+
+def footstep_planner(w: np.ndarray) -> Callable[[gym.Env], list[int]]:
+    """The receding-horizon footstep planner under w along the env's body path, as actions."""
+    from hal_envs.quadruped import plan_footsteps
+
+    def plan(env: gym.Env) -> list[int]:
+        fp = plan_footsteps(env.problem, w)
+        # -1 marks a step with no feasible foothold; the env has ended the episode by then.
+        return [int(a) if a >= 0 else 0 for a in fp.actions]
+
+    return plan
+
+
+def footstep_problems(boards: Sequence[str] = ("training", "testing")) -> list[HeldOutProblem]:
+    """One problem per board, V* = the true-weight planner's true return on it.
+
+    The planner is a five-step receding-horizon search, not an exact optimum, so a policy can
+    score a (slightly) negative suboptimality.
+    """
+    from hal_learn.evaluate import PlanPolicy
+
+    out = []
+    w_true = footstep_true_reward().w
+    for b in boards:
+        ref = HeldOutProblem(name=f"board={b}", env_id=FOOTSTEP_ENV_ID, env_kwargs={"board": b}, v_star=None)
+        rep = evaluate(PlanPolicy(footstep_planner(w_true), name="true planner"), [ref], success=footstep_success)
+        out.append(dataclasses.replace(ref, v_star=rep.episodes[0].true_return))
+    return out
+
+
 # --- planner rows ----------------------------------------------------------------------------
 def planner_rows(
     weights: Mapping[str, LinearReward],
