@@ -13,6 +13,7 @@ from hal_envs.quadruped.bodypath import AGGREGATE_OFFSETS, TRUNK_HALF_LENGTH, TR
 from hal_envs.quadruped.expert import expert_body_path, expert_crossing, expert_footstep_costs, footstep_corrections
 from hal_envs.quadruped.features import DEFAULT_WEIGHTS, FOOTSTEP_FEATURE_NAMES, N_FEATURES, N_TERRAIN, terrain_features
 from hal_envs.quadruped.footstep import (
+    CANDIDATE_EDGE_MARGIN,
     CANDIDATE_OFFSETS,
     CRAWL_ORDER,
     FOOT_LEAD,
@@ -107,7 +108,7 @@ def _independent_feasibility(problem, k):
     ok = np.zeros(len(CANDIDATE_OFFSETS), dtype=bool)
     for i, off in enumerate(CANDIDATE_OFFSETS):
         cx, cy = home + off
-        if not board.contains(cx, cy, margin=kin.FOOT_RADIUS):
+        if not board.contains(cx, cy, margin=CANDIDATE_EDGE_MARGIN):
             continue
         ix, iy = int(round(cx / board.resolution)), int(round((cy + board.width / 2) / board.resolution))
         z = board.heights[max(ix - 1, 0) : ix + 2, max(iy - 1, 0) : iy + 2].max()

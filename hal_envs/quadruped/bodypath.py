@@ -26,7 +26,7 @@ from scipy import ndimage
 from .. import tabular
 from . import kinematics as kin
 from .features import FOOTSTEP_FEATURE_NAMES, N_FEATURES, assemble_features, check_weights, support_features, terrain_features
-from .footstep import CANDIDATE_OFFSETS, HOME_XY, SUPPORT_AREA_REF, SUPPORT_INRADIUS_REF, body_attitude, body_rotation, foot_ground
+from .footstep import CANDIDATE_EDGE_MARGIN, CANDIDATE_OFFSETS, HOME_XY, SUPPORT_AREA_REF, SUPPORT_INRADIUS_REF, body_attitude, body_rotation, foot_ground
 from .terrain import Board
 
 __all__ = [
@@ -110,13 +110,16 @@ def build_body_path_model(board: Board) -> BodyPathModel:
     gx = np.arange(nx) * BODY_GRID
     gy = np.arange(ny) * BODY_GRID - (ny - 1) * BODY_GRID / 2
     X, Y = np.meshgrid(gx, gy, indexing="ij")
-    # Every aggregated candidate of every home foot must be on the board.
+    # Every aggregated candidate of every home foot must be on the board, and sideways every
+    # footstep candidate must keep CANDIDATE_EDGE_MARGIN from the edge (feet near the edge of
+    # a real board slip off it).
     reach = np.max(np.abs(AGGREGATE_OFFSETS), axis=0)
+    side = np.max(np.abs(CANDIDATE_OFFSETS[:, 1])) + CANDIDATE_EDGE_MARGIN
     ok = (
         (X + HOME_XY[:, 0].min() - reach[0] >= 0)
         & (X + HOME_XY[:, 0].max() + reach[0] <= board.length)
-        & (Y + HOME_XY[:, 1].min() - reach[1] >= -board.width / 2)
-        & (Y + HOME_XY[:, 1].max() + reach[1] <= board.width / 2)
+        & (Y + HOME_XY[:, 1].min() - side >= -board.width / 2 - 1e-9)
+        & (Y + HOME_XY[:, 1].max() + side <= board.width / 2 + 1e-9)
     )
     Xc, Yc = X[ok], Y[ok]
     z, pitch, roll = body_attitude(board, Xc, Yc)
@@ -131,7 +134,7 @@ def build_body_path_model(board: Board) -> BodyPathModel:
     for leg in range(4):
         fx = Xc[:, None] + HOME_XY[leg, 0] + FEASIBILITY_OFFSETS[None, :, 0]
         fy = Yc[:, None] + HOME_XY[leg, 1] + FEASIBILITY_OFFSETS[None, :, 1]
-        on = board.contains(fx, fy, margin=kin.FOOT_RADIUS)
+        on = board.contains(fx, fy, margin=CANDIDATE_EDGE_MARGIN)
         foot = np.stack([fx, fy, foot_ground(board, fx, fy) + kin.FOOT_RADIUS], axis=-1)
         # World to body: R^T (p - position), batched over cells.
         body = np.einsum("nji,nkj->nki", rot, foot - pose_pos[:, None, :])

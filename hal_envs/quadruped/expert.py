@@ -33,6 +33,7 @@ from .footstep import (
     FootstepPlan,
     FootstepProblem,
     apply_footstep,
+    body_attitude,
     candidate_features,
     make_problem,
     _stance_partners,
@@ -58,6 +59,7 @@ FLAT_TOLERANCE = 0.5  # height spread under the foot (cm) that still counts as f
 EDGE_SPREAD = 1.5  # a cell is an edge when the height spread within 1 cm exceeds this (cm)
 EDGE_SAFE_DISTANCE = 3.0  # feet closer than this to an edge (cm) are penalised
 SLOPE_TOLERANCE = 0.25  # slope (m/m) the foot tolerates without slipping
+CURVATURE_TOLERANCE = 0.2  # plane-fit residual (cm) in 5 cm: a log top or a rock crown rolls the foot
 STABILITY_MARGIN = 3.0  # desired distance of the centre of mass inside the support triangle (cm)
 REACH_TOLERANCE = 0.85  # fraction of full leg stretch that is still comfortable
 SWING_CLEARANCE = 4.0  # obstacle height the swing clears without risk (cm)
@@ -65,6 +67,7 @@ HOME_COST = 0.02  # per cm^2 away from home
 BODY_TERRAIN_WEIGHT = 0.6  # body path: weight of the footholds' terrain cost per foot
 BODY_TERRAIN_QUANTILE = 30  # body path: percentile of terrain cost near each home foot
 BODY_TERRAIN_WINDOW = 9  # body path: window (cells) around each home foot for that percentile
+BODY_TILT_SCALE = 0.1  # body path: trunk pitch or roll (rad) that costs as much as one grid move
 #: Corrections returned by default (the paper's "20 low-level footstep demonstrations").
 DEFAULT_N_CORRECTIONS = 20
 
@@ -79,12 +82,14 @@ class ExpertMaps:
     """Distance (cm) to the nearest edge cell."""
     slope: np.ndarray
     """Plane-fit slope magnitude (m/m) in a 5 cm window."""
+    curvature: np.ndarray
+    """Plane-fit residual (cm) in a 5 cm window: how far the surface is from flat or planar."""
     terrain_cost: np.ndarray
     """The stance-independent part of the footstep cost (flatness, edges, slope) per cell."""
 
 
-def _terrain_cost(spread: np.ndarray, edge: np.ndarray, slope: np.ndarray) -> np.ndarray:
-    flat = np.maximum(0.0, spread - FLAT_TOLERANCE) ** 2
+def _terrain_cost(spread: np.ndarray, edge: np.ndarray, slope: np.ndarray, curvature: np.ndarray) -> np.ndarray:
+    flat = np.maximum(0.0, spread - FLAT_TOLERANCE) ** 2 + 4.0 * np.maximum(0.0, curvature - CURVATURE_TOLERANCE) ** 2
     edge_t = 3.0 * (np.maximum(0.0, EDGE_SAFE_DISTANCE - edge) / EDGE_SAFE_DISTANCE) ** 2
     slope_t = 40.0 * np.maximum(0.0, slope - SLOPE_TOLERANCE) ** 2
     # The worst term counts twice: one bad property is enough to lose a foot.
@@ -106,7 +111,11 @@ def _compute_maps(board: Board) -> ExpertMaps:
     b = ndimage.correlate1d(ndimage.correlate1d(board.heights, off, axis=0, mode="nearest"), ones, axis=1, mode="nearest") / suu
     c = ndimage.correlate1d(ndimage.correlate1d(board.heights, ones, axis=0, mode="nearest"), off, axis=1, mode="nearest") / suu
     slope = np.hypot(b, c)
-    return ExpertMaps(spread=spread, edge_distance=edge_distance, slope=slope, terrain_cost=_terrain_cost(spread, edge_distance, slope))
+    mean = ndimage.uniform_filter(board.heights, size=k, mode="nearest")
+    var = np.maximum(ndimage.uniform_filter(board.heights**2, size=k, mode="nearest") - mean**2, 0.0)
+    curvature = np.sqrt(np.maximum(var - (b * b + c * c) * suu / (k * k), 0.0)) * CM
+    return ExpertMaps(spread=spread, edge_distance=edge_distance, slope=slope, curvature=curvature,
+                      terrain_cost=_terrain_cost(spread, edge_distance, slope, curvature))
 
 
 _MAPS: "weakref.WeakKeyDictionary[Board, ExpertMaps]" = weakref.WeakKeyDictionary()
@@ -184,15 +193,20 @@ def expert_foothold(problem: FootstepProblem, feet: np.ndarray, k: int) -> int:
 
 def expert_body_costs(board: Board) -> np.ndarray:
     """Per-state cost (>= 0) of the expert's body path on the board's body-path MDP: 1 per grid
-    move plus, for each foot, a low percentile of the footstep terrain cost around its home
-    (there should be good footholds nearby), which is nonlinear in the learner's features."""
+    move, plus, for each foot, a low percentile of the footstep terrain cost around its home
+    (there should be good footholds nearby), plus the squared trunk pitch and roll in units of
+    BODY_TILT_SCALE; nonlinear in the learner's features."""
     model = body_path_model(board)
     maps = expert_maps(board)
     local = ndimage.percentile_filter(maps.terrain_cost, BODY_TERRAIN_QUANTILE, size=BODY_TERRAIN_WINDOW, mode="nearest")
     fx = model.positions[:, None, 0] + HOME_XY[None, :, 0]
     fy = model.positions[:, None, 1] + HOME_XY[None, :, 1]
     ix, iy = _cells(board, fx, fy)
-    return 1.0 + BODY_TERRAIN_WEIGHT * local[ix, iy].sum(axis=1)
+    # A tilted trunk (climbing a step, straddling a rock) moves the centre of mass towards the
+    # support edges; the expert prefers level routes when they exist.
+    _, pitch, roll = body_attitude(board, model.positions[:, 0], model.positions[:, 1])
+    tilt = (pitch / BODY_TILT_SCALE) ** 2 + (roll / BODY_TILT_SCALE) ** 2
+    return 1.0 + BODY_TERRAIN_WEIGHT * local[ix, iy].sum(axis=1) + tilt
 
 
 def expert_body_path(board: Board) -> np.ndarray:

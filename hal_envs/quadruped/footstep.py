@@ -43,6 +43,7 @@ __all__ = [
     "CANDIDATE_SPACING",
     "CANDIDATE_OFFSETS",
     "N_CANDIDATES",
+    "CANDIDATE_EDGE_MARGIN",
     "LOOKAHEAD",
     "BEAM_WIDTH",
     "CRAWL_ORDER",
@@ -62,12 +63,19 @@ __all__ = [
 
 # Body advance along the path per footstep (m); four steps make a 10 cm gait cycle.
 STEP_ADVANCE = 0.025
+# Sideways travel per step, and the sideways foot lead, relative to forward travel: the stance is
+# 16 cm wide but 20 cm long, so a crab must take shorter steps to keep the support triangles
+# from thinning out (a full-speed crab to the right from the standing stance tips LittleDog over).
+LATERAL_STRIDE_FACTOR = 0.6
 # How far ahead of its hip-relative home a foot is aimed (m): half a cycle, so that each foot
 # spends its stance symmetric about its home position.
 FOOT_LEAD = 2 * STEP_ADVANCE
 # Candidate footholds: a (2 * CANDIDATE_HALF + 1)^2 grid at this spacing around the aimed home (m).
 CANDIDATE_SPACING = 0.02
 CANDIDATE_HALF = 3  # 7 x 7 candidates, +-6 cm
+# Candidates closer than this to the board's edge are infeasible (m): a foot sphere there can
+# slide off the edge.
+CANDIDATE_EDGE_MARGIN = 0.02
 # Steps searched ahead by the receding-horizon planner (the paper's five-step lookahead).
 LOOKAHEAD = 5
 # Partial plans kept per depth of the lookahead search.
@@ -142,7 +150,8 @@ class FootstepProblem:
     """(K + 1, 6) body poses x, y, z, yaw, pitch, roll (m, rad; the order of kinematics.BodyPose)
     before each footstep; pose K is the end of the path."""
     tangents: np.ndarray
-    """(K + 1, 2) unit direction of travel at each pose."""
+    """(K + 1, 2) direction of travel at each pose, scaled to unit length in the gait metric
+    (its sideways part shrunk by LATERAL_STRIDE_FACTOR); the foot lead is FOOT_LEAD * tangent."""
     initial_feet: np.ndarray
     """(4, 3) foot ground points at the start (all feet at home under pose 0)."""
     body_path: np.ndarray
@@ -231,8 +240,11 @@ def body_rotation(pitch: np.ndarray, roll: np.ndarray) -> np.ndarray:
     return ry @ rx
 
 
-def _smooth_and_resample(path: np.ndarray, spacing: float) -> tuple[np.ndarray, np.ndarray]:
-    """Moving-average smoothing (endpoints fixed) and arc-length resampling at ``spacing``."""
+def _smooth_and_resample(path: np.ndarray, spacing: float, lateral_factor: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """Moving-average smoothing (endpoints fixed) and resampling at ``spacing`` in the gait
+    metric ds^2 = dx^2 + (dy / lateral_factor)^2, where sideways travel counts 1 / lateral_factor
+    times as far as forward travel. Returns the points and the per-step direction vectors
+    scaled to unit length in that metric (so their y part is at most lateral_factor)."""
     p = np.asarray(path, dtype=np.float64)
     if len(p) >= 3:
         k = min(PATH_SMOOTHING, len(p) - (len(p) % 2 == 0))
@@ -243,17 +255,18 @@ def _smooth_and_resample(path: np.ndarray, spacing: float) -> tuple[np.ndarray, 
         padded = np.concatenate([head, p, tail])
         kernel = np.ones(k) / k
         p = np.stack([np.convolve(padded[:, i], kernel, mode="valid") for i in range(2)], axis=1)
-    seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
+    scale = np.array([1.0, 1.0 / lateral_factor])
+    seg = np.linalg.norm(np.diff(p, axis=0) * scale, axis=1)
     keep = np.concatenate([[True], seg > 1e-9])
     p = p[keep]
-    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0) * scale, axis=1))])
     if s[-1] <= 0:
         return p[:1].copy(), np.array([[1.0, 0.0]])
     n = int(np.ceil(s[-1] / spacing - 1e-9))
     t = np.minimum(np.arange(n + 1) * spacing, s[-1])
     out = np.stack([np.interp(t, s, p[:, 0]), np.interp(t, s, p[:, 1])], axis=1)
     d = np.gradient(out, axis=0) if len(out) > 1 else np.array([[1.0, 0.0]])
-    norm = np.linalg.norm(d, axis=1, keepdims=True)
+    norm = np.linalg.norm(d * scale, axis=1, keepdims=True)
     tangents = np.where(norm > 1e-12, d / np.maximum(norm, 1e-12), np.array([1.0, 0.0]))
     return out, tangents
 
@@ -277,7 +290,7 @@ def make_problem(board: Board, body_path: np.ndarray) -> FootstepProblem:
             f"body path leaves the board at point {i} ({p[i, 0]:.3f}, {p[i, 1]:.3f}) m: the home feet "
             f"must lie on the {board.length:.2f} x {board.width:.2f} m board"
         )
-    xy, tangents = _smooth_and_resample(p, STEP_ADVANCE)
+    xy, tangents = _smooth_and_resample(p, STEP_ADVANCE, LATERAL_STRIDE_FACTOR)
     z, pitch, roll = body_attitude(board, xy[:, 0], xy[:, 1])
     poses = np.column_stack([xy, z, np.zeros(len(xy)), pitch, roll])
     home = np.column_stack([xy[0] + HOME_XY, np.zeros(4)])
@@ -297,7 +310,7 @@ def _step_candidates(problem: FootstepProblem, k: int) -> StepCandidates:
     xy = home_xy + CANDIDATE_OFFSETS
     z = foot_ground(board, xy[:, 0], xy[:, 1])
     pos = np.column_stack([xy, z])
-    on = board.contains(xy[:, 0], xy[:, 1], margin=kin.FOOT_RADIUS)
+    on = board.contains(xy[:, 0], xy[:, 1], margin=CANDIDATE_EDGE_MARGIN)
     centre = pos + np.array([0.0, 0.0, kin.FOOT_RADIUS])
     feasible = on.copy()
     # Reachable where the foot lands and at the last pose it supports before its next swing.
