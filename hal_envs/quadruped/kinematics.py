@@ -287,8 +287,10 @@ _KNEE_LIST = KNEE_SIGN.tolist()
 _LIMIT_LIST = JOINT_LIMITS.tolist()
 
 
-def _ik_raw(leg: int, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """IK without limit checks: (q, geometric_ok). Angles of impossible targets are clipped junk."""
+def _ik_raw(leg: int, p: np.ndarray, with_distance: bool = False):
+    """IK without limit checks: (q, geometric_ok[, pitch-joint-to-foot distance]).
+
+    Angles of impossible targets are clipped junk."""
     v = p - HIP_POSITIONS[leg]
     vx, vy, vz = v[..., 0], v[..., 1], v[..., 2]
     d = LATERAL_SIGN[leg] * HIP_LATERAL_OFFSET
@@ -304,6 +306,8 @@ def _ik_raw(leg: int, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     q3 = KNEE_SIGN[leg] * np.arccos(np.clip(cos_knee, -1.0, 1.0))
     q2 = np.arctan2(-vx, -zp) - np.arctan2(LOWER_LEG_LENGTH * np.sin(q3), UPPER_LEG_LENGTH + LOWER_LEG_LENGTH * np.cos(q3))
     q = np.stack([q1, q2, q3], axis=-1)
+    if with_distance:
+        return q, ok, np.sqrt(dist2)
     return q, ok
 
 
@@ -338,12 +342,9 @@ def is_reachable(
     p = np.asarray(foot_pos_body, dtype=float)
     if p.shape[-1] != 3:
         raise ValueError(f"foot positions must have a last axis of 3, got shape {p.shape}")
-    q, ok = _ik_raw(leg, p)
-    pts = leg_joint_positions(leg, q)
-    dist = np.linalg.norm(p - pts[..., 1, :], axis=-1)
+    q, ok, dist = _ik_raw(leg, p, with_distance=True)
     ok &= dist <= UPPER_LEG_LENGTH + LOWER_LEG_LENGTH - reach_margin
     ok &= dist >= abs(UPPER_LEG_LENGTH - LOWER_LEG_LENGTH) + reach_margin
-    ok &= np.linalg.norm(forward_kinematics(leg, q) - p, axis=-1) < 1e-6
     ok &= _within_limits(leg, q, joint_margin)
     return ok & np.all(np.isfinite(p), axis=-1)
 

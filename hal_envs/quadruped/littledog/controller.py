@@ -167,8 +167,9 @@ def _support_point(tri: np.ndarray, p0: np.ndarray, margin: float) -> np.ndarray
 
 
 # Body placement search: a grid around the reference point, at this spacing and radius.
-PLACEMENT_SPACING = 0.01  # m
-PLACEMENT_RADIUS = 0.08  # m
+PLACEMENT_SPACING = 0.015  # m: finer grids cost controller time for no measurable stability
+PLACEMENT_RADIUS = 0.075  # m (a multiple of the spacing: symmetric grid)
+BODY_HEIGHT_OFFSETS = (0.0, -0.01, -0.02, -0.03, 0.01)  # m tried in order around the nominal trunk height
 
 
 def _edge_margins(tri: np.ndarray, pts: np.ndarray) -> np.ndarray:
@@ -325,9 +326,17 @@ class CrawlController:
             p0 = np.array([step.body_x, step.body_y])
         else:
             p0 = after[:, :2].mean(axis=0)
-        z, pitch, yaw = self._pose_for(after)
+        z0, pitch, yaw = self._pose_for(after)
         check = np.array([[l, *self.feet[l]] for l in range(4)] + [[step.leg, *self.target]])
-        xy, feasible = choose_body_xy(tri, p0, check, z, pitch, yaw, p.stability_margin)
+        best = None
+        for dz in BODY_HEIGHT_OFFSETS:  # lower the trunk when feet at different heights need it
+            xy_dz, ok = choose_body_xy(tri, p0, check, z0 + dz, pitch, yaw, p.stability_margin)
+            score = min(float(_edge_margins(tri, xy_dz[None])[0]), p.stability_margin) if ok else -np.inf
+            if best is None or score > best[0] + 1e-4:
+                best = (score, xy_dz, z0 + dz, ok)
+            if ok and score >= p.stability_margin - 1e-4:
+                break
+        _, xy, z, feasible = best
         if not feasible:
             self.events.unreachable_steps += 1
         self._shift_from = self.body.copy()

@@ -156,7 +156,7 @@ def build_spec(board: BoardLike) -> mujoco.MjSpec:
         rgba=[0, 0, 0, 0],
     )
     trunk.add_camera(
-        name="track", mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM, pos=[-0.25, -0.75, 0.45],
+        name="track", mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM, pos=[-0.35, -0.9, 0.6],
         xyaxes=[1.0, -0.3, 0.0, 0.15, 0.5, 0.85],
     )
 
