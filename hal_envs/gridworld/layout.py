@@ -142,7 +142,7 @@ class GridLayout:
 def make_layout(rooms_per_side: int = 10, room_size: int = 10, door_width: int = 2) -> GridLayout:
     """Build (and cache: layouts are immutable) the walls, doors and state graph."""
     for name, val, lo in (("rooms_per_side", rooms_per_side, 1), ("room_size", room_size, 1), ("door_width", door_width, 1)):
-        if int(val) != val or val < lo:
+        if isinstance(val, bool) or not isinstance(val, (int, np.integer)) or val < lo:
             raise ValueError(f"{name} must be an integer >= {lo}, got {val!r}")
     if door_width > room_size:
         raise ValueError(f"door_width ({door_width}) cannot exceed room_size ({room_size})")
