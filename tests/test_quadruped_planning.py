@@ -271,3 +271,9 @@ def test_nine_cm_step_is_climbed_with_pitch():
     assert pitch.min() < -0.2 and pitch.max() > 0.2  # nose up climbing, nose down descending
     on_top = [s for s in plan.footsteps if 1.05 < s[1] < 1.55]
     assert on_top and all(abs(s[3] - 0.12) < 1e-9 for s in on_top)
+
+
+def test_support_deficits_are_informative_on_flat_ground():
+    plan = plan_crossing(flat_board())
+    sup = plan.features[:, [FOOTSTEP_FEATURE_NAMES.index("support_area_deficit"), FOOTSTEP_FEATURE_NAMES.index("support_inradius_deficit")]]
+    assert np.all(sup > 0) and np.all(sup < 1)  # never clipped: bigger triangles always score better

@@ -44,6 +44,7 @@ from .terrain import Board
 __all__ = [
     "ExpertMaps",
     "expert_maps",
+    "expert_cost_terms",
     "expert_footstep_costs",
     "expert_foothold",
     "expert_body_costs",
@@ -150,9 +151,10 @@ def signed_triangle_margin(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.nd
     return np.minimum(np.minimum(side(a, b, c), side(b, c, a)), side(c, a, b))
 
 
-def expert_footstep_costs(problem: FootstepProblem, feet: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
-    """The expert's cost (lower is better) of every candidate of step k from stance ``feet``,
-    and the feasibility mask (N_CANDIDATES,) bool. Infeasible candidates cost +inf."""
+def expert_cost_terms(problem: FootstepProblem, feet: np.ndarray, k: int) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """The terms of the expert's footstep cost for every candidate of step k from stance
+    ``feet``: a dict of (N_CANDIDATES,) arrays (terrain = flatness + edges + slope + curvature,
+    stability, reach, clearance, home) and the feasibility mask (N_CANDIDATES,) bool."""
     _, pos, mask = candidate_features(problem, feet, k)
     board = problem.board
     maps = expert_maps(board)
@@ -180,8 +182,16 @@ def expert_footstep_costs(problem: FootstepProblem, feet: np.ndarray, k: int) ->
     obstacle = (board.heights[lx, ly].max(axis=1) - np.maximum(start[2], pos[:, 2])) * CM
     clearance = 0.5 * np.maximum(0.0, obstacle - SWING_CLEARANCE) ** 2
     home = HOME_COST * (np.linalg.norm(CANDIDATE_OFFSETS, axis=1) * CM) ** 2
-    cost = terrain + stability + reach + clearance + home
-    ok = mask.astype(bool)
+    terms = dict(terrain=terrain, stability=stability, reach=reach, clearance=clearance, home=home)
+    return terms, mask.astype(bool)
+
+
+def expert_footstep_costs(problem: FootstepProblem, feet: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """The expert's cost (lower is better) of every candidate of step k from stance ``feet``,
+    the sum of :func:`expert_cost_terms`, and the feasibility mask (N_CANDIDATES,) bool.
+    Infeasible candidates cost +inf."""
+    terms, ok = expert_cost_terms(problem, feet, k)
+    cost = sum(terms.values())
     return np.where(ok, cost, np.inf), ok
 
 

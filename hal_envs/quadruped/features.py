@@ -202,7 +202,8 @@ def support_features(a: np.ndarray, b: np.ndarray, c: np.ndarray, area_ref: floa
     """(..., 2) support-triangle features: relative area and inradius deficits, each in [0, 1].
 
     max(0, 1 - A / A_ref) and max(0, 1 - r / r_ref): the paper's area and inradius, turned into
-    non-negative costs against the flat-ground gait's triangle (A_ref, r_ref).
+    non-negative costs against generous references (A_ref, r_ref; footstep.SUPPORT_AREA_REF is
+    twice the flat-ground gait's mean triangle), so they are affine in A and r nearly always.
     """
     area = triangle_area(a, b, c)
     r = triangle_inradius(a, b, c)

@@ -101,10 +101,16 @@ HOME_CANDIDATE = N_CANDIDATES // 2
 HOME_XY = kin.HOME_FOOT_POSITIONS[:, :2]
 
 
+# The support-deficit references are this multiple of the flat-ground gait's mean triangle, so
+# that the deficits are almost never clipped at 0 and a bigger triangle always scores better.
+SUPPORT_REF_FACTOR = 2.0
+
+
 def _reference_support() -> tuple[float, float]:
-    """Mean area and inradius of the support triangles of the steady crawl gait on flat ground
-    (the references of the support-deficit features). Relative to the pose the next swing starts
-    from, the foot placed 1, 2, 3 steps ago sits FOOT_LEAD - 1, 2, 3 advances ahead of home."""
+    """SUPPORT_REF_FACTOR times the mean area and inradius of the support triangles of the
+    steady crawl gait on flat ground (the references of the support-deficit features).
+    Relative to the pose the next swing starts from, the foot placed 1, 2, 3 steps ago sits
+    FOOT_LEAD - 1, 2, 3 advances ahead of home."""
     areas, radii = [], []
     for k in range(4):
         feet = HOME_XY.copy()
@@ -115,7 +121,7 @@ def _reference_support() -> tuple[float, float]:
         tri = [feet[l] for l in range(4) if l != swing]
         areas.append(float(triangle_area(*tri)))
         radii.append(float(triangle_inradius(*tri)))
-    return float(np.mean(areas)), float(np.mean(radii))
+    return SUPPORT_REF_FACTOR * float(np.mean(areas)), SUPPORT_REF_FACTOR * float(np.mean(radii))
 
 
 #: Support-triangle references (m^2, m) for the deficit features.
