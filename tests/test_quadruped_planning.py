@@ -277,3 +277,12 @@ def test_support_deficits_are_informative_on_flat_ground():
     plan = plan_crossing(flat_board())
     sup = plan.features[:, [FOOTSTEP_FEATURE_NAMES.index("support_area_deficit"), FOOTSTEP_FEATURE_NAMES.index("support_inradius_deficit")]]
     assert np.all(sup > 0) and np.all(sup < 1)  # never clipped: bigger triangles always score better
+
+
+def test_zero_weights_give_a_shortest_body_path():
+    board = hard_board()
+    path = plan_body_path(board, np.zeros(N_FEATURES))
+    model = body_path_model(board)
+    start_x = model.positions[model.mdp.start_state, 0]
+    # Every move goes forward: the path is as short as the goal allows.
+    assert len(path) == int(round((model.positions[path[-1], 0] - start_x) / 0.02)) + 1

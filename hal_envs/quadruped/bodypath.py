@@ -49,6 +49,8 @@ TRUNK_HALF_WIDTH = 0.06
 TRUNK_HALF_HEIGHT = 0.03
 # The trunk's underside must stay this far above every terrain cell beneath it (m).
 TRUNK_CLEARANCE = 0.01
+# Per-state cost added when planning so that ties between equally good paths go to the shorter.
+TIE_BREAK_COST = 1e-6
 
 
 class BodyAction(IntEnum):
@@ -200,7 +202,7 @@ def body_path_model(board: Board) -> BodyPathModel:
 def plan_body_path(board: Board, weights: np.ndarray | None = None, *, reward: np.ndarray | None = None) -> np.ndarray:
     """Optimal state path from the start to the goal line under R(s) = w . phi(s) (or a given
     per-state ``reward``), by the tabular core: exact Dijkstra when R <= 0, else finite-horizon
-    value iteration."""
+    value iteration. Ties go to the shorter path (a TIE_BREAK_COST per state)."""
     model = body_path_model(board)
     if reward is None:
         w = check_weights(weights)
@@ -209,4 +211,6 @@ def plan_body_path(board: Board, weights: np.ndarray | None = None, *, reward: n
         r = tabular.check_reward(model.mdp, reward)
     if not np.isfinite(tabular.shortest_path(model.mdp, np.minimum(r, 0.0)).values[model.mdp.start_state]):
         raise ValueError(f"board {board.name!r}: the goal is not reachable from the start")
-    return tabular.best_path(model.mdp, r)
+    # Among equally good paths take the shortest (weights with no per-step cost, e.g. w = 0,
+    # would otherwise let Dijkstra return any of them, however long).
+    return tabular.best_path(model.mdp, r - TIE_BREAK_COST)
