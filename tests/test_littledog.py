@@ -212,7 +212,7 @@ def test_crossing_env_nominal_actions_cross_flat(flat):
             break
     assert term and info["success"] and info["falls"] == 0
     assert info["crossing_time"] == pytest.approx(info["sim_time"])
-    assert total > 1.5  # 2.3 m of progress minus 0.01 per simulated second
+    assert total > 1.0  # 2.3 m of progress minus 0.01 per simulated second (~80 s)
 
 
 def test_crossing_env_reports_fall_on_bad_footholds(steps_board):

@@ -42,7 +42,7 @@ __all__ = [
 
 # --- failure detection knobs -------------------------------------------------------------------
 FALL_TILT = 0.6  # rad (~34 deg) of trunk tilt: past it a static gait cannot recover
-MIN_BODY_CLEARANCE = 0.045  # m between trunk centre and terrain below it (trunk half height 0.025)
+MIN_BODY_CLEARANCE = 0.05  # m of trunk centre above the mean foot centre (nominal 0.13): below it the legs have folded
 SLIP_DISTANCE = 0.015  # m a stance foot may move horizontally from its touchdown point before it counts as a slip
 
 
@@ -117,6 +117,7 @@ class GaitParams:
     body_height: float = K.NOMINAL_BODY_HEIGHT - K.FOOT_RADIUS  #: m trunk centre above mean foot centre
     max_pitch: float = 0.3  #: rad of commanded trunk pitch on slopes and steps
     max_leg_lift: float = -0.045  #: highest foot z in the body frame (m): keeps the leg out of the trunk
+    resync_stance: bool = True  #: re-read the stance feet before each footstep (else keep touchdown points)
     trunk_feedback: float = 0.0  #: gain on the trunk's horizontal tracking error (0: open loop)
     max_feedback: float = 0.02  #: m, bound on that correction
     heading_from_feet: bool = False  #: turn the trunk towards front-minus-hind feet; off: keep the start heading (the planners' body paths carry no heading, and staggered sideways stances would swing the yaw)
@@ -316,6 +317,10 @@ class CrawlController:
     def _begin_step(self) -> None:
         p = self.params
         step = self.queue.pop(0)
+        if p.resync_stance:  # stance feet that crept since touchdown: stop the legs fighting them
+            meas = self.sim.data.geom_xpos[self.sim.idx.foot_geoms]
+            self.feet[:, :2] = meas[:, :2]
+            self.feet[:, 2] = meas[:, 2] - p.preload
         self.swing_leg = step.leg
         self.target = np.array([step.x, step.y, step.z + K.FOOT_RADIUS])
         stance = [l for l in range(4) if l != step.leg]
@@ -490,15 +495,20 @@ class CrawlController:
 
 
 def fall_reason(sim: LittleDogSim) -> str:
-    """Why the robot counts as fallen now ("" if it has not): NaN, tilt, low trunk, trunk contact."""
+    """Why the robot counts as fallen now ("" if it has not): NaN, tilt, collapsed legs, trunk contact.
+
+    Trunk-terrain contact (a touch sensor around the trunk box) covers a trunk resting on an
+    obstacle; the height test covers legs folding under the trunk.
+    """
     d = sim.data
     x, y, z = d.qpos[:3].tolist()
     if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
         return "non-finite state"
     if d.xmat[sim.idx.trunk_body, 8] < _COS_FALL_TILT:
         return f"tilt > {FALL_TILT} rad"
-    if z - sim.ground_height(x, y) < MIN_BODY_CLEARANCE:
-        return f"trunk centre less than {MIN_BODY_CLEARANCE} m above the terrain"
+    feet_z = d.geom_xpos[sim.idx.foot_geoms, 2]
+    if z - (feet_z[0] + feet_z[1] + feet_z[2] + feet_z[3]) / 4.0 < MIN_BODY_CLEARANCE:
+        return f"trunk centre less than {MIN_BODY_CLEARANCE} m above the feet (collapsed)"
     if d.sensordata[sim.idx.trunk_touch_adr] > 0.0:
         return "trunk touches the terrain"
     return ""

@@ -145,7 +145,7 @@ class LittleDogCrossingEnv(_LittleDogBase):
     ## Episode End
     Terminated when the trunk centre passes ``board.goal_x`` (``info["success"]``) or on a fall:
     trunk tilt above ``FALL_TILT`` = 0.6 rad, the trunk touching the terrain, or the trunk centre
-    less than 4.5 cm above the terrain under it. Truncated when the episode exceeds
+    less than 5 cm above the mean foot centre (legs collapsed; nominal 13 cm). Truncated when the episode exceeds
     ``time_limit`` simulated seconds, a single footstep takes more than ``STEP_TIME_LIMIT``, or by
     the registry's ``max_episode_steps`` (400 footsteps).
 
@@ -324,7 +324,7 @@ class LittleDogJointsEnv(_LittleDogBase):
 
     ## Episode End
     Terminated on a fall (as in the Crossing env: tilt > 0.6 rad, trunk-terrain contact, trunk
-    centre below 4.5 cm above the terrain) or when the trunk passes ``board.goal_x``
+    centre less than 5 cm above the mean foot centre) or when the trunk passes ``board.goal_x``
     (``info["success"]``). Truncated on a numerical blow-up (NaN state, MuJoCo's bad-acceleration
     warning, or a joint speed above 100 rad/s) with ``info["numerical_instability"] = True``; the
     observation is then the last finite one. Time limits come from ``max_episode_steps``

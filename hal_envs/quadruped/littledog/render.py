@@ -119,13 +119,18 @@ def _main() -> None:
     from hal_envs.quadruped import terrain
 
     ap = argparse.ArgumentParser(description="Render a LittleDog crossing as a Figure-4-style strip")
-    ap.add_argument("--board", default="testing", choices=["training", "testing", "flat"])
+    ap.add_argument("--board", default="testing", choices=["training", "testing", "flat", "procedural"])
+    ap.add_argument("--seed", type=int, default=1, help="procedural board seed")
+    ap.add_argument("--difficulty", type=float, default=1.0, help="procedural board difficulty in [0, 1]")
     ap.add_argument("--plan", default="expert", choices=["expert", "default", "nominal"],
                     help="expert: the synthetic expert's crossing; default: planner with default weights; nominal: blind crawl")
     ap.add_argument("--out", default=None, help="PNG path (default leaderboards/littledog-strip-<board>.png)")
     ap.add_argument("--frames", type=int, default=STRIP_FRAMES)
     args = ap.parse_args()
-    board = {"training": terrain.training_board, "testing": terrain.testing_board, "flat": terrain.flat_board}[args.board]()
+    if args.board == "procedural":
+        board = terrain.procedural_board(args.seed, args.difficulty)
+    else:
+        board = {"training": terrain.training_board, "testing": terrain.testing_board, "flat": terrain.flat_board}[args.board]()
     if args.plan == "nominal":
         from .controller import nominal_footsteps
 
