@@ -202,7 +202,9 @@ def body_path_model(board: Board) -> BodyPathModel:
 def plan_body_path(board: Board, weights: np.ndarray | None = None, *, reward: np.ndarray | None = None) -> np.ndarray:
     """Optimal state path from the start to the goal line under R(s) = w . phi(s) (or a given
     per-state ``reward``), by the tabular core: exact Dijkstra when R <= 0, else finite-horizon
-    value iteration. Ties go to the shorter path (a TIE_BREAK_COST per state)."""
+    value iteration. Ties go to the shorter path (a TIE_BREAK_COST per state). Where some
+    rewards are positive the optimum may wander to collect them (the horizon is the number of
+    states), so learners that want goal-directed paths keep w . phi <= 0."""
     model = body_path_model(board)
     if reward is None:
         w = check_weights(weights)

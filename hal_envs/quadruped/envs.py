@@ -55,8 +55,9 @@ class FootstepEnv(gym.Env):
 
     The footstep level of the quadruped hierarchy of Kolter, Abbeel & Ng (NIPS 2007, Section
     4.2.1). A LittleDog walks a static crawl gait (legs in the fixed order HR, FR, HL, FL) along a
-    body path across a terrain board; the body advances 2.5 cm along the path per footstep, and
-    at each step the agent chooses where the swinging leg lands among 49 candidate footholds
+    body path across a terrain board; the body advances 2.5 cm along the path per footstep
+    (1.5 cm when crabbing sideways), and at each step the agent chooses where the swinging leg
+    lands among 49 candidate footholds
     (a 7 x 7 grid at 2 cm spacing around the leg's home position, aimed 5 cm ahead). The body
     path is the body-path planner's optimum under the same weights (or one passed in).
 

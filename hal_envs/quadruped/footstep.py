@@ -2,8 +2,9 @@
 
 Given a body path (the high level's plan for the centre of mass), a static crawl gait moves one
 leg at a time in the fixed order ``kinematics.CRAWL_ORDER`` (HR, FR, HL, FL) while the body
-advances ``STEP_ADVANCE`` along the path per footstep, its trunk pitched and rolled to follow
-the ground under its feet. A state is the four foot positions, the body pose and the next leg; an action picks one of ``N_CANDIDATES`` candidate footholds on a
+advances ``STEP_ADVANCE`` along the path per footstep (less when crabbing sideways), its trunk
+pitched and rolled to follow the ground under its feet. A state is the four foot positions, the
+body pose and the next leg; an action picks one of ``N_CANDIDATES`` candidate footholds on a
 7 x 7 grid at 2 cm spacing around that leg's home position (the foot's nominal position for the
 current pose, ``FOOT_LEAD`` ahead along the path). Candidates that are off the board, out of the
 leg's reach (at the pose where the foot lands and at the last pose it supports) or whose leg
