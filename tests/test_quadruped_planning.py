@@ -286,3 +286,16 @@ def test_zero_weights_give_a_shortest_body_path():
     start_x = model.positions[model.mdp.start_state, 0]
     # Every move goes forward: the path is as short as the goal allows.
     assert len(path) == int(round((model.positions[path[-1], 0] - start_x) / 0.02)) + 1
+
+
+@settings(max_examples=15, deadline=None)
+@given(frac=st.floats(0.0, 0.999))
+def test_candidate_features_properties(testing_plan, frac):
+    problem = testing_plan.problem
+    k = int(frac * problem.n_steps)
+    phi, pos, mask = candidate_features(problem, testing_plan.footstep_plan.stances[k], k)
+    assert phi.shape == (len(CANDIDATE_OFFSETS), N_FEATURES) and mask.dtype == np.int8
+    assert np.all(phi >= 0) and np.all(phi[:, FOOTSTEP_FEATURE_NAMES.index("bias")] == 1.0)
+    np.testing.assert_allclose(phi[:, FOOTSTEP_FEATURE_NAMES.index("home_distance")], np.linalg.norm(CANDIDATE_OFFSETS, axis=1) * 100)
+    # Default rewards are never positive, so the exact shortest-path solver applies.
+    assert np.all(phi @ DEFAULT_WEIGHTS < 0)
