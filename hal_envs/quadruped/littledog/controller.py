@@ -115,7 +115,8 @@ class GaitParams:
     touch_force: float = 1.0  #: N on the touch sensor that counts as touchdown
     preload: float = 0.002  #: m the new stance foot is pushed below its touchdown height
     body_height: float = K.NOMINAL_BODY_HEIGHT - K.FOOT_RADIUS  #: m trunk centre above mean foot centre
-    max_pitch: float = 0.3  #: rad of commanded trunk pitch on slopes and steps
+    pitch_gain: float = 0.5  #: fraction of the front-to-hind foot slope the trunk pitches by
+    max_pitch: float = 0.2  #: rad of commanded trunk pitch on slopes and steps
     max_leg_lift: float = -0.045  #: highest foot z in the body frame (m): keeps the leg out of the trunk
     resync_stance: bool = True  #: re-read the stance feet before each footstep (else keep touchdown points)
     trunk_feedback: float = 0.0  #: gain on the trunk's horizontal tracking error (0: open loop)
@@ -171,6 +172,17 @@ def _support_point(tri: np.ndarray, p0: np.ndarray, margin: float) -> np.ndarray
 PLACEMENT_SPACING = 0.015  # m: finer grids cost controller time for no measurable stability
 PLACEMENT_RADIUS = 0.075  # m (a multiple of the spacing: symmetric grid)
 BODY_HEIGHT_OFFSETS = (0.0, -0.01, -0.02, -0.03, 0.01)  # m tried in order around the nominal trunk height
+
+
+TRUNK_CLEARANCE = 0.045  # m from trunk centre to the highest terrain under the trunk box (half height 0.025)
+_TRUNK_SAMPLES = np.array([[x, y] for x in np.linspace(-0.11, 0.11, 6) for y in (-0.045, 0.0, 0.045)])
+
+
+def _trunk_ground(board: BoardLike, xy: np.ndarray, yaw: float) -> float:
+    """Highest terrain under the trunk box centred at ``xy`` with heading ``yaw``."""
+    c, s_ = math.cos(yaw), math.sin(yaw)
+    pts = _TRUNK_SAMPLES @ np.array([[c, s_], [-s_, c]]) + xy
+    return float(np.max(K.terrain_height(board, pts[:, 0], pts[:, 1])))
 
 
 def _edge_margins(tri: np.ndarray, pts: np.ndarray) -> np.ndarray:
@@ -310,7 +322,8 @@ class CrawlController:
         heading = front[:2] - hind[:2]
         yaw = math.atan2(heading[1], heading[0]) if self.params.heading_from_feet else self._yaw0
         dx = max(float(np.linalg.norm(heading)), 1e-3)
-        pitch = float(np.clip(-math.atan2(front[2] - hind[2], dx), -self.params.max_pitch, self.params.max_pitch))
+        pitch = -self.params.pitch_gain * math.atan2(front[2] - hind[2], dx)
+        pitch = float(np.clip(pitch, -self.params.max_pitch, self.params.max_pitch))
         z = float(feet[:, 2].mean()) + self.params.body_height
         return np.array([z, pitch, yaw])
 
@@ -336,6 +349,8 @@ class CrawlController:
         best = None
         for dz in BODY_HEIGHT_OFFSETS:  # lower the trunk when feet at different heights need it
             xy_dz, ok = choose_body_xy(tri, p0, check, z0 + dz, pitch, yaw, p.stability_margin)
+            if dz < 0.0 and z0 + dz - _trunk_ground(self.sim.board, xy_dz, yaw) < TRUNK_CLEARANCE:
+                continue  # lowering would put the trunk onto the obstacle under it
             score = min(float(_edge_margins(tri, xy_dz[None])[0]), p.stability_margin) if ok else -np.inf
             if best is None or score > best[0] + 1e-4:
                 best = (score, xy_dz, z0 + dz, ok)
@@ -451,9 +466,10 @@ class CrawlController:
         q = K.ik_legs_fast(fb)
         last = self._last_q
         for leg in range(4):
-            if q[3 * leg] != q[3 * leg]:  # NaN: out of reach, pull the foot towards its home point
+            if q[3 * leg] != q[3 * leg]:  # NaN: out of reach
                 self.events.ik_failures += 1
-                sol = _reachable_towards_home(leg, fb[leg])
+                # a swing foot is pulled towards its home point; a stance foot holds its angles
+                sol = _reachable_towards_home(leg, fb[leg]) if leg == self.swing_leg else None
                 q[3 * leg : 3 * leg + 3] = sol if sol is not None else last[3 * leg : 3 * leg + 3]
         self._last_q = q
         return q
