@@ -24,7 +24,7 @@ import numpy as np
 from scipy import ndimage
 
 from . import kinematics as kin
-from .bodypath import body_path_model, plan_body_path
+from .bodypath import TRUNK_HALF_HEIGHT, TRUNK_HALF_LENGTH, TRUNK_HALF_WIDTH, _trunk_max_map, body_path_model, plan_body_path
 from .features import CM, N_FEATURES, check_weights
 from .footstep import (
     CANDIDATE_OFFSETS,
@@ -69,6 +69,7 @@ BODY_TERRAIN_WEIGHT = 0.6  # body path: weight of the footholds' terrain cost pe
 BODY_TERRAIN_QUANTILE = 30  # body path: percentile of terrain cost near each home foot
 BODY_TERRAIN_WINDOW = 9  # body path: window (cells) around each home foot for that percentile
 BODY_TILT_SCALE = 0.1  # body path: trunk pitch or roll (rad) that costs as much as one grid move
+BODY_CLEARANCE_CM = 5.0  # body path: trunk underside clearance (cm) below which each cm lost costs quadratically
 #: Corrections returned by default (the paper's "20 low-level footstep demonstrations").
 DEFAULT_N_CORRECTIONS = 20
 
@@ -205,7 +206,8 @@ def expert_body_costs(board: Board) -> np.ndarray:
     """Per-state cost (>= 0) of the expert's body path on the board's body-path MDP: 1 per grid
     move, plus, for each foot, a low percentile of the footstep terrain cost around its home
     (there should be good footholds nearby), plus the squared trunk pitch and roll in units of
-    BODY_TILT_SCALE; nonlinear in the learner's features."""
+    BODY_TILT_SCALE, plus the squared trunk clearance shortfall below BODY_CLEARANCE_CM;
+    nonlinear in the learner's features."""
     model = body_path_model(board)
     maps = expert_maps(board)
     local = ndimage.percentile_filter(maps.terrain_cost, BODY_TERRAIN_QUANTILE, size=BODY_TERRAIN_WINDOW, mode="nearest")
@@ -214,9 +216,15 @@ def expert_body_costs(board: Board) -> np.ndarray:
     ix, iy = _cells(board, fx, fy)
     # A tilted trunk (climbing a step, straddling a rock) moves the centre of mass towards the
     # support edges; the expert prefers level routes when they exist.
-    _, pitch, roll = body_attitude(board, model.positions[:, 0], model.positions[:, 1])
+    x, y = model.positions[:, 0], model.positions[:, 1]
+    z, pitch, roll = body_attitude(board, x, y)
     tilt = (pitch / BODY_TILT_SCALE) ** 2 + (roll / BODY_TILT_SCALE) ** 2
-    return 1.0 + BODY_TERRAIN_WEIGHT * local[ix, iy].sum(axis=1) + tilt
+    # Trunk clearance: the underside should stay well above logs and rocks it passes over.
+    lowest = z - TRUNK_HALF_HEIGHT - TRUNK_HALF_LENGTH * np.abs(np.sin(pitch)) - TRUNK_HALF_WIDTH * np.abs(np.sin(roll))
+    tx, ty = _cells(board, x, y)
+    gap_cm = (lowest - _trunk_max_map(board)[tx, ty]) * CM
+    clearance = (np.maximum(0.0, BODY_CLEARANCE_CM - gap_cm) / 1.0) ** 2
+    return 1.0 + BODY_TERRAIN_WEIGHT * local[ix, iy].sum(axis=1) + tilt + clearance
 
 
 def expert_body_path(board: Board) -> np.ndarray:
