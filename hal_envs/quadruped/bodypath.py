@@ -98,7 +98,7 @@ class BodyPathModel:
         return self.positions[np.asarray(states, dtype=np.int64)]
 
 
-def _trunk_max_map(board: Board) -> np.ndarray:
+def trunk_max_map(board: Board) -> np.ndarray:
     """Highest terrain under the trunk footprint centred on each board cell."""
     kx = 2 * int(round(TRUNK_HALF_LENGTH / board.resolution)) + 1
     ky = 2 * int(round(TRUNK_HALF_WIDTH / board.resolution)) + 1
@@ -126,7 +126,7 @@ def build_body_path_model(board: Board) -> BodyPathModel:
     Xc, Yc = X[ok], Y[ok]
     z, pitch, roll = body_attitude(board, Xc, Yc)
     rot = body_rotation(pitch, roll)  # (N, 3, 3) body to world
-    trunk_top = _lookup_map(board, _trunk_max_map(board), Xc, Yc)
+    trunk_top = _lookup_map(board, trunk_max_map(board), Xc, Yc)
     # The lowest corner of the tilted trunk box must clear the highest terrain under it.
     lowest = z - TRUNK_HALF_HEIGHT - TRUNK_HALF_LENGTH * np.abs(np.sin(pitch)) - TRUNK_HALF_WIDTH * np.abs(np.sin(roll))
     feasible = trunk_top <= lowest - TRUNK_CLEARANCE

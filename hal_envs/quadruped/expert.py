@@ -24,7 +24,7 @@ import numpy as np
 from scipy import ndimage
 
 from . import kinematics as kin
-from .bodypath import TRUNK_HALF_HEIGHT, TRUNK_HALF_LENGTH, TRUNK_HALF_WIDTH, _trunk_max_map, body_path_model, plan_body_path
+from .bodypath import TRUNK_HALF_HEIGHT, TRUNK_HALF_LENGTH, TRUNK_HALF_WIDTH, trunk_max_map, body_path_model, plan_body_path
 from .features import CM, N_FEATURES, check_weights
 from .footstep import (
     CANDIDATE_OFFSETS,
@@ -36,7 +36,7 @@ from .footstep import (
     body_attitude,
     candidate_features,
     make_problem,
-    _stance_partners,
+    stance_partners,
 )
 from .planner import CrossingPlan, plan_crossing
 from .terrain import Board
@@ -162,7 +162,7 @@ def expert_cost_terms(problem: FootstepProblem, feet: np.ndarray, k: int) -> tup
     ix, iy = _cells(board, pos[:, 0], pos[:, 1])
     terrain = maps.terrain_cost[ix, iy]
     # Stability: centre of mass of the next pose inside the triangle the next swing stands on.
-    a, b = _stance_partners(problem, k)
+    a, b = stance_partners(problem, k)
     com = problem.poses[min(k + 1, problem.n_steps), :2]
     margin = signed_triangle_margin(com[None], pos[:, :2], feet[a, :2][None], feet[b, :2][None]) * CM
     stability = np.maximum(0.0, STABILITY_MARGIN - margin) ** 2 / STABILITY_MARGIN
@@ -222,7 +222,7 @@ def expert_body_costs(board: Board) -> np.ndarray:
     # Trunk clearance: the underside should stay well above logs and rocks it passes over.
     lowest = z - TRUNK_HALF_HEIGHT - TRUNK_HALF_LENGTH * np.abs(np.sin(pitch)) - TRUNK_HALF_WIDTH * np.abs(np.sin(roll))
     tx, ty = _cells(board, x, y)
-    gap_cm = (lowest - _trunk_max_map(board)[tx, ty]) * CM
+    gap_cm = (lowest - trunk_max_map(board)[tx, ty]) * CM
     clearance = (np.maximum(0.0, BODY_CLEARANCE_CM - gap_cm) / 1.0) ** 2
     return 1.0 + BODY_TERRAIN_WEIGHT * local[ix, iy].sum(axis=1) + tilt + clearance
 

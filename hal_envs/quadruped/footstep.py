@@ -334,7 +334,7 @@ def _step_candidates(problem: FootstepProblem, k: int) -> StepCandidates:
     return StepCandidates(leg=leg, home=home, positions=pos, terrain=terrain, home_distance=dist, feasible=feasible)
 
 
-def _stance_partners(problem: FootstepProblem, k: int) -> tuple[int, int]:
+def stance_partners(problem: FootstepProblem, k: int) -> tuple[int, int]:
     """The two feet that, with the one placed at step k, support the swing of step k + 1."""
     leg, nxt = problem.leg(k), problem.leg(k + 1)
     a, b = (l for l in range(4) if l not in (leg, nxt))
@@ -343,7 +343,7 @@ def _stance_partners(problem: FootstepProblem, k: int) -> tuple[int, int]:
 
 def _support(problem: FootstepProblem, k: int, feet: np.ndarray, cand_xy: np.ndarray) -> np.ndarray:
     """Support features (B, C, 2) for stances feet (B, 4, 3) and candidate points (C, 2)."""
-    a, b = _stance_partners(problem, k)
+    a, b = stance_partners(problem, k)
     return support_features(
         cand_xy[None, :, :], feet[:, None, a, :2], feet[:, None, b, :2], SUPPORT_AREA_REF, SUPPORT_INRADIUS_REF
     )
