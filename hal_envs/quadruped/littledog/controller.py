@@ -27,6 +27,7 @@ from hal_envs.quadruped import kinematics as K
 from .model import BoardLike, LittleDogSim
 
 __all__ = [
+    "choose_body_xy",
     "Footstep",
     "as_footsteps",
     "GaitParams",
@@ -102,7 +103,7 @@ def as_footsteps(steps: Iterable, board: Optional[BoardLike] = None) -> list[Foo
 class GaitParams:
     """Timing and geometry of the static crawl gait."""
 
-    control_decimation: int = 4  #: physics steps per control tick (16 ms at 4 ms: a 62 Hz servo loop)
+    control_decimation: int = 5  #: physics steps per control tick (20 ms at 4 ms: 50 Hz, plenty for a static gait)
     stability_margin: float = 0.03  #: m the trunk centre keeps inside the support triangle (2 cm tipped on narrow triangles)
     shift_speed: float = 0.15  #: m/s of the trunk during the shift (faster shifts overshoot on the compliant legs)
     min_shift_time: float = 0.12  #: s, so tiny shifts still settle
@@ -297,6 +298,7 @@ class CrawlController:
         pos = sim.body_position()
         self.body = [float(pos[0]), float(pos[1]), float(pos[2]), 0.0, float(sim.body_rpy()[2])]  # x, y, z, pitch, yaw
         self._yaw0 = self.body[4]
+        self._moved = True
         self.phase = Phase.DONE
         self._t0 = 0.0
         self._last_q = sim.data.ctrl.tolist()
@@ -347,7 +349,7 @@ class CrawlController:
         z0, pitch, yaw = self._pose_for(after)
         check = np.array([[l, *self.feet[l]] for l in range(4)] + [[step.leg, *self.target]])
         best = None
-        for dz in BODY_HEIGHT_OFFSETS:  # lower the trunk when feet at different heights need it
+        for dz in BODY_HEIGHT_OFFSETS:  # a lower trunk reaches further (uneven feet, wide stances)
             xy_dz, ok = choose_body_xy(tri, p0, check, z0 + dz, pitch, yaw, p.stability_margin)
             if dz < 0.0 and z0 + dz - _trunk_ground(self.sim.board, xy_dz, yaw) < TRUNK_CLEARANCE:
                 continue  # lowering would put the trunk onto the obstacle under it
@@ -384,8 +386,10 @@ class CrawlController:
         p = self.params
         el = t - self._t0
         if self.phase == Phase.SHIFT:
-            u = _smooth(el / self._shift_time)
-            self.body = [f + u * (t - f) for f, t in zip(self._shift_from, self._shift_to)]
+            if el < self._shift_time + self._dt:
+                u = _smooth(el / self._shift_time)
+                self.body = [f + u * (t - f) for f, t in zip(self._shift_from, self._shift_to)]
+                self._moved = True
             if el >= self._shift_time + p.settle_time:
                 self._begin_swing()
         elif self.phase == Phase.LIFT:
@@ -484,8 +488,10 @@ class CrawlController:
                 u = _smooth(el / max(self.params.min_shift_time, 0.3))
                 self.body = [f + u * (t - f) for f, t in zip(self._shift_from, self._shift_to)]
         else:
+            self._moved = self.phase != Phase.SHIFT  # swing phases move the foot every tick
             self._update_phase(t)
-        sim.data.ctrl[:] = self.joint_targets()
+        if self._moved or self.phase == Phase.DONE:
+            sim.data.ctrl[:] = self.joint_targets()  # else: settling, the targets are unchanged
         m, d = sim.model, sim.data
         for _ in range(self.params.control_decimation):
             mujoco.mj_step(m, d)
