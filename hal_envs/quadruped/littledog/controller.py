@@ -2,14 +2,17 @@
 
 The joint level of the paper's hierarchy (Section 4.2.1; the gait itself follows Kolter, Rodgers
 and Ng, ICRA 2008): for each planned footstep (leg, x, y, z) the controller (1) shifts the trunk
-until its centre lies inside the support triangle of the three stance feet with a margin,
-(2) lifts the swing foot, carries it at a height that clears the highest terrain under its path,
-(3) lowers it over the target and keeps descending slowly until the touch sensor reports contact,
-and then takes the next footstep. Joint targets come from the analytic IK of
-``hal_envs.quadruped.kinematics`` for a commanded trunk pose that follows the feet (height above
-their mean, pitch along the front-hind height difference, heading from hind to front feet).
-Plans are plain sequences of ``(leg, x, y, z)`` with ``z`` the terrain height at the foothold,
-so any planner can drive it. ``run_plan`` runs a whole plan and reports a ``CrossingResult``.
+to a point inside the support triangle of the three stance feet (margin up to 3 cm) from which
+every foot, including the swing target, is within reach - a small grid search over trunk xy and
+height near the plan's trunk pose, ``choose_body_xy`` - (2) lifts the swing foot and carries it
+at a height that clears the highest terrain under its path, (3) lowers it over the target and
+keeps descending slowly until the touch sensor reports contact, and then takes the next footstep.
+Joint targets come from the analytic IK of ``hal_envs.quadruped.kinematics`` for the commanded
+trunk pose (height above the mean foot, half the front-to-hind slope as pitch, fixed heading).
+Plans are plain sequences of ``(leg, x, y, z)`` with ``z`` the terrain height at the foothold, or
+a planner's ``CrossingPlan`` (its trunk poses are then used as references), so any planner can
+drive it. ``run_plan`` runs a whole plan and reports a ``CrossingResult``; falls and slips are
+detected here because they are the ground truth of a plan's quality.
 """
 
 from __future__ import annotations
@@ -119,6 +122,7 @@ class GaitParams:
     pitch_gain: float = 0.5  #: fraction of the front-to-hind foot slope the trunk pitches by
     max_pitch: float = 0.2  #: rad of commanded trunk pitch on slopes and steps
     max_leg_lift: float = -0.045  #: highest foot z in the body frame (m): keeps the leg out of the trunk
+    use_com: bool = False  #: shift the support triangle by the measured COM-to-trunk offset
     resync_stance: bool = True  #: re-read the stance feet before each footstep (else keep touchdown points)
     trunk_feedback: float = 0.0  #: gain on the trunk's horizontal tracking error (0: open loop)
     max_feedback: float = 0.02  #: m, bound on that correction
@@ -340,6 +344,9 @@ class CrawlController:
         self.target = np.array([step.x, step.y, step.z + K.FOOT_RADIUS])
         stance = [l for l in range(4) if l != step.leg]
         tri = self.feet[stance, :2]
+        if p.use_com:  # balance the whole robot's centre of mass, not the trunk centre
+            d = self.sim.data
+            tri = tri - (d.subtree_com[self.sim.idx.trunk_body, :2] - d.qpos[:2])
         after = self.feet.copy()
         after[step.leg] = self.target
         if math.isfinite(step.body_x) and math.isfinite(step.body_y):
