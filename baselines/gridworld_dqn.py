@@ -56,8 +56,9 @@ class Args:
     """Training MDPs the agent sees (Figure 2's training seeds of this run, at this grid size)."""
     holdout: int = 10
     """Held-out MDPs it is scored on (Figure 2's held-out seeds)."""
-    reward_scale: float = 0.01
-    """Multiplies the reward for the optimiser (cells cost about 14 under w*); changes no optimal policy."""
+    reward_scale: float = 0.15
+    """Reward per step for the optimiser: each reward is divided by its mean cell cost on the training MDPs,
+    then multiplied by this (max-margin learners fix w only up to scale); changes no optimal policy."""
     shaping: float = 0.2
     """Potential-based shaping F = gamma*Phi(s') - Phi(s), Phi(s) = -c * (moves from s to the goal), in scaled
     reward units; changes no optimal policy (Ng et al. 1999). 0 turns it off: then agents rarely find the goal."""

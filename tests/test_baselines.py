@@ -314,3 +314,69 @@ def test_script_reads_reward_file(tmp_path):
     assert row["result"]["reward_info"]["file"] == str(wfile)
     with pytest.raises(ValueError, match="--reward-file"):
         mod.main(["--reward", "true", "--reward-file", str(wfile)])
+
+
+# --- footsteps and LittleDog -----------------------------------------------------------------
+def test_footstep_wrapper_pays_learned_reward_and_penalties():
+    from hal_envs.quadruped.envs import INFEASIBLE_REWARD
+
+    w = -np.linspace(0.1, 1.0, 28)
+    names = harness.footstep_true_reward().feature_names
+    env = harness.make_footstep_env(LinearReward(w, names), reward_scale=1.0)
+    _, info = env.reset(seed=0)
+    a = int(np.flatnonzero(info["action_mask"])[0])
+    _, r, _, _, info = env.step(a)
+    assert r == pytest.approx(w @ info["features"])
+    assert info["true_reward"] == pytest.approx(harness.footstep_true_reward()(info["features"]))
+    bad = np.flatnonzero(info["action_mask"] == 0)
+    if bad.size:
+        _, r, term, _, info = env.step(int(bad[0]))
+        assert term and r == INFEASIBLE_REWARD and info["true_reward"] == INFEASIBLE_REWARD
+
+
+def test_check_env_on_footstep_env():
+    pytest.importorskip("stable_baselines3")
+    from stable_baselines3.common.env_checker import check_env
+
+    check_env(harness.make_footstep_env(harness.footstep_true_reward()), warn=True)
+
+
+def test_check_env_on_littledog_joints():
+    pytest.importorskip("stable_baselines3")
+    if "hal/LittleDogJoints-v0" not in gym.registry:
+        pytest.skip("hal/LittleDogJoints-v0 is not registered")
+    from stable_baselines3.common.env_checker import check_env
+
+    check_env(gym.make("hal/LittleDogJoints-v0", board="flat", max_episode_steps=20), warn=True)
+
+
+def test_footstep_planner_is_its_own_reference():
+    (prob,) = harness.footstep_problems(("training",))
+    (row,) = harness.footstep_planner_rows({"true": harness.footstep_true_reward()}, [prob])
+    assert row["result"]["suboptimality"] == pytest.approx(0.0, abs=1e-9)
+    assert row["result"]["success_rate"] == 1.0
+
+
+def test_footstep_and_littledog_smoke_and_leaderboard(tmp_path):
+    pytest.importorskip("stable_baselines3")
+    rows_file = tmp_path / "rows.jsonl"
+    common = ["--out-dir", str(tmp_path / "out"), "--rows-file", str(rows_file), "--no-progress"]
+    foot = _load_script("footstep_ppo").main(["--total-timesteps", "128", "--n-steps", "64", "--n-epochs", "1", *common])
+    assert [r["result"]["benchmark"] for r in foot] == ["footstep training board", "footstep testing board"]
+    dog = _load_script("littledog_joints_ppo").main(
+        ["--total-timesteps", "128", "--n-steps", "64", "--n-epochs", "1", "--max-episode-steps", "30", "--eval-boards", "flat", *common]
+    )
+    assert dog[0]["result"]["suboptimality"] is None and dog[0]["result"]["success_rate"] == 0.0
+    _load_script("gridworld_ppo").main(
+        ["--reward", "true", "--total-timesteps", "64", "--n-steps", "64", "--n-epochs", "1", "--rooms-per-side", "2",
+         "--room-size", "3", "--max-episode-steps", "20", "--train-mdps", "1", "--holdout", "2", "--budget", "25", *common]
+    )
+    for r in foot + dog:
+        assert Path(r["result"]["model"]).exists()
+    doc = _load_script("make_leaderboard").main(["--rows-file", str(rows_file), "--out-dir", str(tmp_path)])
+    kinds = {(e["benchmark"], e["kind"]) for e in doc["entries"]}
+    assert ("footstep testing board", "planner") in kinds and ("littledog joints flat board", "sb3") in kinds
+    grid_planners = [e for e in doc["entries"] if e["kind"] == "planner" and e["benchmark"].startswith("gridworld")]
+    assert len(grid_planners) == 6  # {flat, hierarchical} x {true, hal, flat}
+    md = (tmp_path / "sb3.md").read_text()
+    assert "## littledog joints flat board" in md and "| - |" in md  # no V*: suboptimality shown as -

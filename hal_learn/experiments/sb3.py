@@ -40,7 +40,7 @@ import numpy as np
 from gymnasium import spaces
 
 import hal_envs  # noqa: F401  (registers the hal/ env ids)
-from hal_envs.gridworld import Expert, flat_plan, hierarchical_plan, true_weights
+from hal_envs.gridworld import Expert, flat_plan, hierarchical_plan, make_gridworld, true_weights
 from hal_envs.tabular import path_return
 from hal_learn.advice import atomic_write_bytes
 from hal_learn.evaluate import EvalReport, HeldOutProblem, PathPolicy, evaluate
@@ -264,7 +264,8 @@ def make_gridworld_env(
     grid: Mapping[str, int],
     obs_mode: str = "state",
     max_episode_steps: int = SMALL_GRID_STEPS,
-    reward_scale: float = 0.01,
+    reward_scale: float = 0.15,
+    normalise: bool = True,
     shaping_coef: float = 0.0,
     gamma: float = 0.99,
     rng_seed: int = 0,
@@ -272,7 +273,11 @@ def make_gridworld_env(
     """The training env: MDP pool -> learned reward (x scale) -> shaping -> observation.
 
     The true reward is also paid through the wrapper (with w*), so every reward source has
-    ``info["true_reward"]`` and the same scale.
+    ``info["true_reward"]``. Max-margin learners fix w only up to scale (HAL's w comes out
+    several times smaller than w*), so with ``normalise`` each reward is first divided by its
+    mean cell cost over the training MDPs (a property of w alone, no w* needed), then
+    multiplied by ``reward_scale``: every source pays about ``reward_scale`` per step, and
+    shaping weighs the same against each.
     """
     if obs_mode not in OBS_MODES:
         raise ValueError(f"obs_mode must be one of {OBS_MODES}, got {obs_mode!r}")
@@ -286,12 +291,21 @@ def make_gridworld_env(
         **grid,
     )
     env = MdpPool(env, mdp_seeds, rng_seed=rng_seed)
+    if normalise:
+        reward_scale = reward_scale / mean_cell_cost(reward, mdp_seeds, grid)
     env = LearnedRewardWrapper(env, reward, scale=reward_scale)
     if shaping_coef > 0:
         env = DistanceShaping(env, shaping_coef, gamma)
     if obs_mode == "neighbours":
         env = NeighbourFeatures(env)
     return env
+
+
+def mean_cell_cost(reward: LinearReward, mdp_seeds: Sequence[int], grid: Mapping[str, int]) -> float:
+    """Mean of |w . phi(s)| over the cells of the given MDPs (1.0 if it is zero)."""
+    costs = [np.abs(reward(make_gridworld(int(k), **grid).features)).mean() for k in mdp_seeds]
+    m = float(np.mean(costs))
+    return m if m > 0 else 1.0
 
 
 class _ObsAdapter:
@@ -420,6 +434,25 @@ def planner_rows(
     return rows
 
 
+def footstep_planner_rows(weights: Mapping[str, LinearReward], problems: Sequence[HeldOutProblem]) -> list[dict]:
+    """The receding-horizon footstep planner under each reward source, one row per board."""
+    from hal_learn.evaluate import PlanPolicy
+
+    rows = []
+    for source, rew in weights.items():
+        for prob in problems:
+            t0 = time.perf_counter()
+            rep = evaluate(PlanPolicy(footstep_planner(rew.w), name="footstep planner"), [prob], success=footstep_success)
+            bench = f"footstep {prob.env_kwargs['board']} board"
+            rows.append(
+                result_row(
+                    id=f"planner/{bench}/reward={source}", kind="planner", algo="footstep planner", reward=source,
+                    benchmark=bench, report=rep, env_steps=0, seconds=time.perf_counter() - t0, kwargs={},
+                )
+            )
+    return rows
+
+
 def result_row(
     *,
     id: str,
@@ -462,34 +495,46 @@ def build_leaderboard(rows_file: str | Path, out_dir: str | Path, *, name: str =
     rows = [r for r in latest_rows(rows_file).values() if r.get("status") == "ok"]
     if not rows:
         raise ValueError(f"no result rows in {rows_file}: run a baseline script first")
-    entries = []
+    groups: dict[tuple, list[dict]] = {}
     for r in rows:
-        res = r["result"]
+        res, kw = r["result"], r.get("kwargs", {})
+        key = (res["benchmark"], r.get("kind", "sb3"), res["algo"], res["reward"], kw.get("obs", ""))
+        groups.setdefault(key, []).append(r)
+    entries = []
+    for (bench, kind, algo, reward, obs), g in groups.items():
+        subs = [r["result"]["suboptimality"] for r in g]
+        sub_mean, sub_se = (None, None) if any(v is None for v in subs) else _mean_se(subs)
+        tr = [r["result"].get("train_success_rate") for r in g]
         entries.append(
             {
-                "id": r["id"],
-                "kind": r.get("kind", "sb3"),
-                "benchmark": res["benchmark"],
-                "algo": res["algo"],
-                "reward": res["reward"],
-                "suboptimality": res["suboptimality"],
-                "mean_return": res.get("mean_return"),
-                "train_success_rate": res.get("train_success_rate"),
-                "success_rate": res["success_rate"],
-                "problems": len(res.get("per_problem", [])),
-                "env_steps": res["env_steps"],
-                "wall_seconds": res["wall_seconds"],
-                "obs": r.get("kwargs", {}).get("obs", ""),
-                "command": r.get("kwargs", {}).get("command", ""),
+                "benchmark": bench,
+                "kind": kind,
+                "algo": algo,
+                "reward": reward,
+                "obs": obs,
+                "seeds": len(g),
+                "ids": sorted(r["id"] for r in g),
+                "suboptimality": None if sub_mean is None else round(sub_mean, 6),
+                "suboptimality_se": None if sub_se is None else round(sub_se, 6),
+                "per_seed_suboptimality": None if sub_mean is None else [round(v, 6) for v in subs],
+                "success_rate": round(float(np.mean([r["result"]["success_rate"] for r in g])), 6),
+                "mean_return": round(float(np.mean([r["result"]["mean_return"] for r in g])), 4),
+                "train_success_rate": None if any(v is None for v in tr) else round(float(np.mean(tr)), 4),
+                "problems": len(g[0]["result"].get("per_problem", [])),
+                "env_steps": int(np.mean([r["result"]["env_steps"] for r in g])),
+                "wall_seconds": round(float(np.mean([r["result"]["wall_seconds"] for r in g])), 1),
+                "command": sorted({r.get("kwargs", {}).get("command", "") for r in g} - {""}),
             }
         )
-    entries.sort(key=lambda e: (e["benchmark"], e["kind"] != "planner", e["algo"], e["reward"], e["id"]))
+    entries.sort(key=lambda e: (e["benchmark"], e["kind"] != "planner", e["algo"], e["reward"], e["obs"]))
     doc = {
         "benchmark": name,
         "metric": (
-            "suboptimality (V* - V^pi) / |V*| under the true reward, mean over held-out MDPs "
-            "(Figure 2's held-out seeds at the table's grid size); an episode that does not reach "
-            "the goal within the step limit counts with its truncated return and as a failure"
+            "suboptimality (V* - V^pi) / |V*| under the true reward, mean over held-out problems "
+            "(gridworld: Figure 2's held-out MDP seeds at the table's grid size; footsteps: the "
+            "board, V* = the true-weight planner's return), then mean +- standard error over "
+            "runs (Figure 2's runs: each its own w*, training and held-out MDPs); an episode that does not reach the goal within the step limit counts "
+            "with its truncated return and as a failure"
         ),
         "entries": entries,
     }
@@ -497,6 +542,11 @@ def build_leaderboard(rows_file: str | Path, out_dir: str | Path, *, name: str =
     atomic_write_bytes(out / f"{name}.json", (json.dumps(doc, indent=1, sort_keys=True) + "\n").encode())
     atomic_write_bytes(out / f"{name}.md", markdown(doc).encode())
     return doc
+
+
+def _mean_se(values: Sequence[float]) -> tuple[float, float]:
+    v = np.asarray(values, dtype=np.float64)
+    return float(v.mean()), (float(v.std(ddof=1) / np.sqrt(v.size)) if v.size > 1 else 0.0)
 
 
 def _fmt(v: float | None, spec: str) -> str:
@@ -519,15 +569,18 @@ def markdown(doc: dict) -> str:
         lines += [
             f"## {bench}",
             "",
-            "| agent | reward | obs | suboptimality | success | mean true return | problems | env steps | wall time (s) | train reached |",
-            "|---|---|---|---:|---:|---:|---:|---:|---:|---:|",
+            "| agent | reward | obs | suboptimality | success | mean true return | problems | runs | env steps | wall time (s) | train reached |",
+            "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|",
         ]
         for e in rows:
             tr = e.get("train_success_rate")
+            sub = _fmt(e["suboptimality"], ".4f")
+            if e["suboptimality"] is not None and e["seeds"] > 1:
+                sub += f" ± {e['suboptimality_se']:.4f}"
             lines.append(
                 f"| {e['algo']} | {_REWARD_LABEL.get(e['reward'], e['reward'])} | {e['obs'] or '-'} | "
-                f"{_fmt(e['suboptimality'], '.4f')} | {100 * e['success_rate']:.0f}% | {_fmt(e.get('mean_return'), '.1f')} | "
-                f"{e['problems']} | {e['env_steps']:,} | {e['wall_seconds']:.1f} | "
+                f"{sub} | {100 * e['success_rate']:.0f}% | {_fmt(e.get('mean_return'), '.1f')} | "
+                f"{e['problems']} | {e['seeds']} | {e['env_steps']:,} | {e['wall_seconds']:.1f} | "
                 f"{'-' if tr is None else f'{100 * tr:.0f}%'} |"
             )
         if any(e["success_rate"] < 1 for e in rows):
@@ -537,7 +590,7 @@ def markdown(doc: dict) -> str:
                 "limit; its suboptimality includes those truncated returns.",
             ]
         lines.append("")
-    cmds = sorted({e["command"] for e in doc["entries"] if e["command"]})
+    cmds = sorted({c for e in doc["entries"] for c in e["command"]})
     if cmds:
         lines += ["Made by:", ""] + [f"- `{c}`" for c in cmds] + [""]
     return "\n".join(lines)
@@ -592,12 +645,15 @@ def _field_docs(cls: type) -> dict[str, str]:
     return docs
 
 
-def progress_callback(total_steps: int, enabled: bool = True) -> Any:
+def progress_callback(
+    total_steps: int, enabled: bool = True, success: Callable[[dict], bool] | None = None
+) -> Any:
     """A tqdm progress bar over env steps as an SB3 callback (SB3's own needs ``rich``).
 
-    It also counts training episodes and how many ended by termination (the goal) rather than
-    by the time limit: ``callback.episodes``, ``callback.successes``.
+    It also counts training episodes and how many succeeded: ``success(info)`` of the last
+    step's info, by default "ended by termination (the goal), not by the time limit".
     """
+    judge = success or (lambda info: not info.get("TimeLimit.truncated", False))
     from stable_baselines3.common.callbacks import BaseCallback
     from tqdm.auto import tqdm
 
@@ -613,14 +669,10 @@ def progress_callback(total_steps: int, enabled: bool = True) -> Any:
             for done, info in zip(self.locals.get("dones", ()), self.locals.get("infos", ())):
                 if done:
                     self.episodes += 1
-                    self.successes += int(not info.get("TimeLimit.truncated", False) and self._success(info))
+                    self.successes += int(bool(judge(info)))
                     if enabled and self.episodes % 20 == 0:
                         self.bar.set_postfix(episodes=self.episodes, reached=f"{self.successes / self.episodes:.0%}")
             return True
-
-        @staticmethod
-        def _success(info: dict) -> bool:
-            return not (info.get("stuck") or info.get("infeasible_action") or info.get("fell"))
 
         def _on_training_end(self) -> None:
             self.bar.close()
