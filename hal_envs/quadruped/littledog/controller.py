@@ -122,6 +122,7 @@ class GaitParams:
     pitch_gain: float = 0.5  #: fraction of the front-to-hind foot slope the trunk pitches by
     max_pitch: float = 0.2  #: rad of commanded trunk pitch on slopes and steps
     max_leg_lift: float = -0.045  #: highest foot z in the body frame (m): keeps the leg out of the trunk
+    adjust_footholds: bool = True  #: pull a foothold towards home when no stable trunk position reaches it (off: execute as planned and fall)
     use_com: bool = False  #: shift the support triangle by the measured COM-to-trunk offset
     resync_stance: bool = True  #: re-read the stance feet before each footstep (else keep touchdown points)
     trunk_feedback: float = 0.0  #: gain on the trunk's horizontal tracking error (0: open loop)
@@ -179,7 +180,10 @@ PLACEMENT_RADIUS = 0.075  # m (a multiple of the spacing: symmetric grid)
 BODY_HEIGHT_OFFSETS = (0.0, -0.01, -0.02, -0.03, 0.01)  # m tried in order around the nominal trunk height
 
 
+MIN_SAFE_MARGIN = 0.01  # m: a trunk closer than this to a support edge triggers foothold adjustment
 TRUNK_CLEARANCE = 0.045  # m from trunk centre to the highest terrain under the trunk box (half height 0.025)
+TRUNK_RAISE_CLEARANCE = 0.06  # m: below this the trunk is raised (if the feet reach) to pass over obstacles
+TRUNK_HALF_LENGTH = 0.11  # m, for the extra drop of the trunk's ends when it pitches
 _TRUNK_SAMPLES = np.array([[x, y] for x in np.linspace(-0.11, 0.11, 6) for y in (-0.045, 0.0, 0.045)])
 
 
@@ -276,6 +280,7 @@ class _Events:
     missed_touchdowns: int = 0
     ik_failures: int = 0
     unreachable_steps: int = 0  # footsteps for which no trunk position kept every foot in reach
+    adjusted_footholds: int = 0  # footholds pulled towards home because the planned one was unstable
     fall_reason: str = ""
 
 
@@ -365,7 +370,31 @@ class CrawlController:
                 best = (score, xy_dz, z0 + dz, ok)
             if ok and score >= p.stability_margin - 1e-4:
                 break
-        _, xy, z, feasible = best
+        score, xy, z, feasible = best
+        if p.adjust_footholds and score < MIN_SAFE_MARGIN:
+            # The planned foothold leaves no statically stable trunk position within reach: keep
+            # the stance stable and pull the foothold towards the leg's home point until it
+            # is reachable from there (counted in ``events.adjusted_footholds``).
+            stance_check = check[:4]
+            xy2, ok2 = choose_body_xy(tri, p0, stance_check, z0, pitch, yaw, p.stability_margin)
+            m2 = float(_edge_margins(tri, xy2[None])[0])
+            if ok2 and m2 > score + 1e-3:
+                new_target = self._pull_towards_home(step.leg, xy2, z0, pitch, yaw)
+                if new_target is not None:
+                    self.target = new_target
+                    after[step.leg] = new_target
+                    self.events.adjusted_footholds += 1
+                    score, xy, z, feasible = m2, xy2, z0, True
+        # Raise the trunk over obstacles under its path (logs, boulders) if the feet still reach.
+        board = self.sim.board
+        mid = 0.5 * (xy + np.asarray(self.body[:2]))
+        ground = max(_trunk_ground(board, q, yaw) for q in (np.asarray(self.body[:2]), mid, xy))
+        ground += TRUNK_HALF_LENGTH * abs(math.sin(pitch))
+        if z - ground < TRUNK_RAISE_CLEARANCE:
+            z_up = ground + TRUNK_RAISE_CLEARANCE
+            xy_up, ok_up = choose_body_xy(tri, xy, check, z_up, pitch, yaw, p.stability_margin)
+            if ok_up:
+                xy, z = xy_up, z_up
         if not feasible:
             self.events.unreachable_steps += 1
         self._shift_from = self.body.copy()
@@ -374,6 +403,29 @@ class CrawlController:
         self._shift_time = max(p.min_shift_time, dist / p.shift_speed)
         self.phase = Phase.SHIFT
         self._t0 = self.sim.time
+
+    def _pull_towards_home(self, leg: int, xy: np.ndarray, z: float, pitch: float, yaw: float):
+        """Foot-centre target on the segment from the planned one to the leg's home foothold
+        (for a trunk at ``xy``, ``z``) nearest the plan that the leg reaches; None if none does."""
+        pose = K.BodyPose(float(xy[0]), float(xy[1]), float(z), yaw=yaw, pitch=pitch)
+        home = K.body_to_world(pose, K.HOME_FOOT_POSITIONS[leg])
+        board = self.sim.board
+        planned = self.target
+
+        def at(t: float) -> np.ndarray:
+            q = home[:2] + t * (planned[:2] - home[:2])
+            return np.array([q[0], q[1], float(K.terrain_height(board, q[0], q[1])) + K.FOOT_RADIUS])
+
+        if not K.is_reachable(leg, K.world_to_body(pose, at(0.0)), reach_margin=0.003, joint_margin=0.02):
+            return None
+        lo, hi = 0.0, 1.0
+        for _ in range(PROJECTION_ITERATIONS):
+            mid = 0.5 * (lo + hi)
+            if K.is_reachable(leg, K.world_to_body(pose, at(mid)), reach_margin=0.003, joint_margin=0.02):
+                lo = mid
+            else:
+                hi = mid
+        return at(lo)
 
     def _begin_swing(self) -> None:
         p = self.params
