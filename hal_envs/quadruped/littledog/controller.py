@@ -188,10 +188,11 @@ _TRUNK_SAMPLES = np.array([[x, y] for x in np.linspace(-0.11, 0.11, 6) for y in 
 
 
 def _trunk_ground(board: BoardLike, xy: np.ndarray, yaw: float) -> float:
-    """Highest terrain under the trunk box centred at ``xy`` with heading ``yaw``."""
+    """Highest terrain under the trunk box centred at ``xy`` (2,) or at any of ``xy`` (k, 2)."""
     c, s_ = math.cos(yaw), math.sin(yaw)
-    pts = _TRUNK_SAMPLES @ np.array([[c, s_], [-s_, c]]) + xy
-    return float(np.max(K.terrain_height(board, pts[:, 0], pts[:, 1])))
+    centres = np.atleast_2d(np.asarray(xy, dtype=float))
+    pts = (_TRUNK_SAMPLES @ np.array([[c, s_], [-s_, c]]))[None] + centres[:, None]
+    return float(np.max(K.terrain_height(board, pts[..., 0].ravel(), pts[..., 1].ravel())))
 
 
 def _edge_margins(tri: np.ndarray, pts: np.ndarray) -> np.ndarray:
@@ -308,6 +309,8 @@ class CrawlController:
         self.body = [float(pos[0]), float(pos[1]), float(pos[2]), 0.0, float(sim.body_rpy()[2])]  # x, y, z, pitch, yaw
         self._yaw0 = self.body[4]
         self._moved = True
+        self._stance_version = 0  # bumped whenever self.feet changes (joint-target cache key)
+        self._last_key = None
         self.phase = Phase.DONE
         self._t0 = 0.0
         self._last_q = sim.data.ctrl.tolist()
@@ -345,6 +348,7 @@ class CrawlController:
             meas = self.sim.data.geom_xpos[self.sim.idx.foot_geoms]
             self.feet[:, :2] = meas[:, :2]
             self.feet[:, 2] = meas[:, 2] - p.preload
+        self._stance_version += 1
         self.swing_leg = step.leg
         self.target = np.array([step.x, step.y, step.z + K.FOOT_RADIUS])
         stance = [l for l in range(4) if l != step.leg]
@@ -388,7 +392,7 @@ class CrawlController:
         # Raise the trunk over obstacles under its path (logs, boulders) if the feet still reach.
         board = self.sim.board
         mid = 0.5 * (xy + np.asarray(self.body[:2]))
-        ground = max(_trunk_ground(board, q, yaw) for q in (np.asarray(self.body[:2]), mid, xy))
+        ground = _trunk_ground(board, np.stack([np.asarray(self.body[:2]), mid, xy]), yaw)
         ground += TRUNK_HALF_LENGTH * abs(math.sin(pitch))
         if z - ground < TRUNK_RAISE_CLEARANCE:
             z_up = ground + TRUNK_RAISE_CLEARANCE
@@ -490,6 +494,7 @@ class CrawlController:
         foot = self.sim.data.geom_xpos[self.sim.idx.foot_geoms[leg]].copy()
         foot[2] -= self.params.preload
         self.feet[leg] = foot
+        self._stance_version += 1
         self._stance_ref[leg] = foot[:2].tolist()
         self._slipped[leg] = False
         self.footsteps_done += 1
@@ -513,21 +518,40 @@ class CrawlController:
             lim = self.params.max_feedback
             x += max(-lim, min(lim, k * (x - ax)))
             y += max(-lim, min(lim, k * (y - ay)))
-        feet = self.feet.tolist()
-        if self.swing_leg >= 0 and self.phase != Phase.SHIFT:
-            feet[self.swing_leg] = list(self.swing_pos)
+        swinging = self.swing_leg >= 0 and self.phase != Phase.SHIFT
+        key = (x, y, z, pitch, yaw, self._stance_version, self.swing_leg)
         # world -> body: R^T (p - c) with R = Rz(yaw) Ry(pitch), scalar for speed
         cy, sy, cp, sp = math.cos(yaw), math.sin(yaw), math.cos(pitch), math.sin(pitch)
-        fb = []
-        for fx, fy, fz in feet:
+
+        def to_body(fx, fy, fz):
             dx, dy, dz = fx - x, fy - y, fz - z
             bx = cy * dx + sy * dy
-            fb.append([cp * bx - sp * dz, -sy * dx + cy * dy, sp * bx + cp * dz])
+            return [cp * bx - sp * dz, -sy * dx + cy * dy, sp * bx + cp * dz]
+
+        last = self._last_q
+        if swinging and key == self._last_key:
+            # trunk and stance unchanged since the last tick: only the swing leg moves
+            leg = self.swing_leg
+            fb_sw = to_body(*self.swing_pos)
+            fb_sw[2] = min(fb_sw[2], self.params.max_leg_lift)
+            sol = K.ik_leg_fast(leg, *fb_sw)
+            if sol is None:
+                self.events.ik_failures += 1
+                sol = _reachable_towards_home(leg, fb_sw)
+            q = list(last)
+            if sol is not None:
+                q[3 * leg : 3 * leg + 3] = sol
+            self._last_q = q
+            return q
+        self._last_key = key
+        feet = self.feet.tolist()
+        if swinging:
+            feet[self.swing_leg] = list(self.swing_pos)
+        fb = [to_body(*f) for f in feet]
         if self.swing_leg >= 0:
             sw = fb[self.swing_leg]
             sw[2] = min(sw[2], self.params.max_leg_lift)
         q = K.ik_legs_fast(fb)
-        last = self._last_q
         for leg in range(4):
             if q[3 * leg] != q[3 * leg]:  # NaN: out of reach
                 self.events.ik_failures += 1
