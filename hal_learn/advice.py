@@ -221,6 +221,10 @@ class GreedyAdvice:
     """s'_l, when known (provenance only)."""
     alternative_states: tuple[int, ...] | None = None
     """The s''_l, when known (provenance only)."""
+    margins: np.ndarray | None = None
+    """Optional (k,) margin per alternative, loss(s', s'') >= 0, replacing the 1 of eq. 3
+    (margin rescaling, as footnote 3 does for paths): an alternative that is nearly the chosen
+    state then needs only a small margin. None means 1 for every alternative (the paper's)."""
 
     def __post_init__(self) -> None:
         chosen = np.asarray(self.chosen, dtype=np.float64)
@@ -239,6 +243,12 @@ class GreedyAdvice:
             raise ValueError("greedy advice features contain NaN or infinite entries")
         if self.alternative_states is not None and len(self.alternative_states) != alts.shape[0]:
             raise ValueError("alternative_states must name one state per row of alternatives")
+        if self.margins is not None:
+            m = np.asarray(self.margins, dtype=np.float64)
+            if m.shape != (alts.shape[0],) or not np.all(np.isfinite(m)) or np.any(m < 0):
+                raise ValueError(f"margins must be {alts.shape[0]} finite values >= 0, one per alternative, got shape {m.shape}")
+            m.setflags(write=False)
+            object.__setattr__(self, "margins", m)
         chosen.setflags(write=False)
         alts.setflags(write=False)
         object.__setattr__(self, "chosen", chosen)
@@ -252,8 +262,13 @@ class GreedyAdvice:
 
     @property
     def differences(self) -> np.ndarray:
-        """Rows phi(s') - phi(s''): the constraint is differences @ w >= 1 - xi."""
+        """Rows phi(s') - phi(s''): the constraint is differences @ w >= margin - xi."""
         return self.chosen[None, :] - self.alternatives
+
+    @property
+    def margin_vector(self) -> np.ndarray:
+        """The right-hand side per alternative: ``margins``, or ones."""
+        return np.ones(self.alternatives.shape[0]) if self.margins is None else np.asarray(self.margins)
 
     @classmethod
     def from_mdp(cls, mdp: TabularMDP, state: int, chosen: int, *, eps: float = 0.0) -> "GreedyAdvice":
@@ -279,6 +294,7 @@ class GreedyAdvice:
             "state": self.state,
             "chosen_state": self.chosen_state,
             "alternative_states": None if self.alternative_states is None else list(self.alternative_states),
+            "margins": None if self.margins is None else self.margins.tolist(),
         }
 
     @classmethod
@@ -292,6 +308,7 @@ class GreedyAdvice:
             state=obj.get("state"),
             chosen_state=obj.get("chosen_state"),
             alternative_states=None if alt_states is None else tuple(alt_states),
+            margins=None if obj.get("margins") is None else np.asarray(obj["margins"], dtype=np.float64),
         )
 
 

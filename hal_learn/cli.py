@@ -3,6 +3,8 @@
     hal gridworld demo                 build a gridworld, plan on it, print a summary, save a picture
     hal gridworld fig2b [--quick]      Figure 2(b): HAL vs. flat AL over training examples
     hal gridworld fig2c [--quick]      Figure 2(c): HAL vs. single-level constraints over MDPs
+    hal quadruped advice               collect the expert's training advice into advice/quadruped/
+    hal quadruped table1 [--quick]     Table 1 + Figure 5: four conditions crossing boards in MuJoCo
     hal leaderboard NAME               rebuild leaderboards/NAME.{json,md,png} from its rows
 
 Sweeps run through :mod:`hal_learn.runner`: ``--workers`` processes (default: all cores),
@@ -132,10 +134,67 @@ def _gridworld_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _quadruped_advice(args: argparse.Namespace) -> int:
+    from hal_learn.experiments import quadruped as q
+
+    data = q.collect_training_data(args.corrections)
+    body, feet = q.save_training_data(data, args.out)
+    print(f"body-path demonstration: {data.body_demo.n_actions} actions over {data.body_demo.low_level_steps} footsteps -> {body}")
+    print(f"footstep corrections: {len(data.corrections)} -> {feet}")
+    return 0
+
+
+def _quadruped_table1(args: argparse.Namespace) -> int:
+    from hal_learn.experiments import quadruped as q
+    from hal_learn.runner import latest_rows, run_sweep
+
+    _positive("workers", args.workers)
+    if args.heldout is not None and args.heldout < 0:
+        raise SystemExit(f"hal: error: --heldout must be >= 0, got {args.heldout}")
+    if args.body_demo is None and args.footstep_advice is None and not (q.DEFAULT_ADVICE_DIR / q.BODY_DEMO_FILE).exists():
+        print(f"collecting the expert's advice into {q.DEFAULT_ADVICE_DIR}/ (first run)")
+        q.save_training_data(q.collect_training_data())
+    data = q.load_training_data(args.body_demo, args.footstep_advice)
+    weights = q.learn_all(data)
+    for c, info in weights.items():
+        if info["iterations"] is not None:
+            print(f"{q.LABELS[c]:12s} learned in {info['iterations']} QP iterations (converged: {info['converged']})")
+    n_held = args.heldout if args.heldout is not None else (2 if args.quick else len(q.HELDOUT_SEEDS))
+    boards = ["training", "testing"] + [f"procedural-{s}" for s in q.HELDOUT_SEEDS[:n_held]]
+    jobs = q.table1_jobs(weights, boards)
+    out = args.out if args.out is not None else (DEFAULT_OUT / "quick" if args.quick else DEFAULT_OUT)
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "littledog-table1.rows.jsonl"
+    t0 = time.perf_counter()
+    result = run_sweep(jobs, path, backend=args.backend, workers=args.workers, resume=args.resume,
+                       address=args.address, progress=not args.no_progress, desc="littledog-table1")
+    wall = time.perf_counter() - t0
+    ids = {j.id for j in jobs}
+    rows = {k: v for k, v in latest_rows(path).items() if k in ids}
+    command = "hal " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+    q.build_table1(rows, out, command=command.strip())
+    print((out / "littledog-table1.md").read_text())
+    print(f"{len(jobs)} crossings ({result.n_run} run, {result.n_skipped} resumed) in {wall:.1f} s; wrote {out}/littledog-table1.{{json,md}}, littledog-plans.png")
+    if result.failures:
+        print(f"{len(result.failures)} jobs failed; see {path}", file=sys.stderr)
+        return 1
+    return 0
+
+
 def _leaderboard(args: argparse.Namespace) -> int:
     from hal_learn.experiments.leaderboard import rebuild
 
     out = args.out
+    if args.name == "littledog-table1":
+        from hal_learn.experiments.quadruped import build_table1
+        from hal_learn.runner import latest_rows
+
+        path = out / "littledog-table1.rows.jsonl"
+        if not path.exists():
+            raise SystemExit(f"hal: error: no rows file {path}: run `hal quadruped table1` first")
+        build_table1(latest_rows(path), out, command=f"hal leaderboard {args.name}")
+        print((out / f"{args.name}.md").read_text())
+        return 0
     doc = rebuild(args.name, out, command=f"hal leaderboard {args.name}")
     print((out / f"{args.name}.md").read_text())
     del doc
@@ -153,6 +212,22 @@ def build_parser() -> argparse.ArgumentParser:
     for fig in ("fig2b", "fig2c"):
         p = gsub.add_parser(fig, help=f"Figure 2({fig[-1]}) of the paper")
         _add_sweep_args(p)
+    quad = sub.add_parser("quadruped", help="LittleDog on terrain boards (paper Section 4.2)")
+    qsub = quad.add_subparsers(dest="command", required=True)
+    adv = qsub.add_parser("advice", help="collect the synthetic expert's training advice (body path + corrections)")
+    adv.add_argument("--out", type=Path, default=Path("advice/quadruped"))
+    adv.add_argument("--corrections", type=int, default=20, help="footstep corrections (paper: 20)")
+    t1 = qsub.add_parser("table1", help="Table 1 and Figure 5 of the paper, in MuJoCo")
+    t1.add_argument("--quick", action="store_true", help="training + testing + 2 held-out boards")
+    t1.add_argument("--heldout", type=int, default=None, help="held-out procedural boards (default 20; 2 with --quick)")
+    t1.add_argument("--body-demo", type=Path, default=None, help="body-path demonstration (.npz)")
+    t1.add_argument("--footstep-advice", type=Path, default=None, help="footstep corrections (.json)")
+    t1.add_argument("--workers", type=int, default=None)
+    t1.add_argument("--backend", choices=("inline", "process", "ray"), default="process")
+    t1.add_argument("--address", default=None)
+    t1.add_argument("--resume", action="store_true")
+    t1.add_argument("--out", type=Path, default=None)
+    t1.add_argument("--no-progress", action="store_true")
     lb = sub.add_parser("leaderboard", help="rebuild a leaderboard from its rows file")
     lb.add_argument("name", help="e.g. gridworld-fig2b")
     lb.add_argument("--out", type=Path, default=DEFAULT_OUT)
@@ -165,6 +240,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "demo":
             return _gridworld_demo(args)
         return _run_fig2(f"gridworld-{args.command}", args)
+    if args.domain == "quadruped":
+        return _quadruped_advice(args) if args.command == "advice" else _quadruped_table1(args)
     if args.domain == "leaderboard":
         return _leaderboard(args)
     return 2

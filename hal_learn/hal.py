@@ -85,13 +85,15 @@ class FitResult:
 
 
 def greedy_block(advice: Sequence[GreedyAdvice]) -> ConstraintBlock:
-    """Stack greedy advice into eq. 3's low-level rows: (phi(s') - phi(s'')) @ w + xi_j >= 1."""
+    """Stack greedy advice into eq. 3's low-level rows: (phi(s') - phi(s'')) @ w + xi_j >= 1
+    (or the advice's own per-alternative margins)."""
     if not advice:
         return ConstraintBlock(a=np.zeros((0, 0)), b=np.zeros(0), owner=np.zeros(0, dtype=np.int64), n_slacks=0)
     rows = [a.differences for a in advice]
     owner = np.concatenate([np.full(r.shape[0], j) for j, r in enumerate(rows)])
     a = np.concatenate(rows, axis=0)
-    return ConstraintBlock(a=a, b=np.ones(a.shape[0]), owner=owner, n_slacks=len(advice))
+    b = np.concatenate([adv.margin_vector for adv in advice])
+    return ConstraintBlock(a=a, b=b, owner=owner, n_slacks=len(advice))
 
 
 def _check_dims(demos: Sequence[PathDemo], advice: Sequence[GreedyAdvice]) -> int:

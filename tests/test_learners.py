@@ -262,3 +262,16 @@ def test_tabular_path_demo_on_hand_built_mdp():
     # Going through state 1 must be preferred: w . phi(1) > w . phi(3).
     assert res.w[0] > res.w[1]
     np.testing.assert_allclose(demo.expert_features, [1.0, 0.0])
+
+
+def test_greedy_margins_rescale_the_low_level_constraints():
+    """With per-alternative margins the QP meets w . (phi' - phi'') >= margin instead of 1."""
+    adv = GreedyAdvice(chosen=np.array([0.0, 0.0]), alternatives=np.array([[1.0, 0.0], [0.0, 1.0]]), margins=np.array([0.5, 2.0]))
+    blk = greedy_block([adv])
+    np.testing.assert_array_equal(blk.b, [0.5, 2.0])
+    res = HAL(mode="low", c_low=1e3).fit([], [adv])
+    np.testing.assert_allclose(res.w, [-0.5, -2.0], atol=1e-5)
+    with pytest.raises(ValueError, match="margins must be"):
+        GreedyAdvice(chosen=np.zeros(2), alternatives=np.ones((2, 2)), margins=np.array([1.0]))
+    with pytest.raises(ValueError, match="margins must be"):
+        GreedyAdvice(chosen=np.zeros(2), alternatives=np.ones((2, 2)), margins=np.array([1.0, -1.0]))

@@ -41,7 +41,7 @@ from gymnasium import spaces
 
 import hal_envs  # noqa: F401  (registers the hal/ env ids)
 from hal_envs.gridworld import Expert, flat_plan, hierarchical_plan, make_gridworld, true_weights
-from hal_envs.tabular import path_return
+from hal_envs.tabular import best_path, path_return
 from hal_learn.advice import atomic_write_bytes
 from hal_learn.evaluate import EvalReport, HeldOutProblem, PathPolicy, evaluate
 from hal_learn.experiments.gridworld import _HOLDOUT_OFFSET, _reward_seed, _run_base, fig2b_job
@@ -410,6 +410,16 @@ def planner_rows(
 ) -> list[dict]:
     """One row per (controller, reward source): the planners scored by the same evaluator."""
     rows = []
+    # Reference for agents that cannot see features: the shortest route, blind to the costs.
+    t0 = time.perf_counter()
+    blind = evaluate(PathPolicy(lambda env: best_path(env.mdp, -np.ones(env.mdp.n_states)), name="shortest path"), problems)
+    rows.append(
+        result_row(
+            id=f"planner/{benchmark}/controller=shortest-path/reward=none", kind="planner",
+            algo="shortest path (blind to features)", reward="none", benchmark=benchmark, report=blind,
+            env_steps=0, seconds=time.perf_counter() - t0, kwargs=dict(extra or {}),
+        )
+    )
     for source, rew in weights.items():
         for controller in ("flat", "hierarchical"):
             if controller == "flat":
@@ -487,7 +497,7 @@ def result_row(
 
 
 # --- leaderboard -----------------------------------------------------------------------------
-_REWARD_LABEL = {"true": "true w*", "hal": "HAL w", "flat": "flat AL w", "feet": "feet-only w", "path": "path-only w"}
+_REWARD_LABEL = {"none": "-", "true": "true w*", "hal": "HAL w", "flat": "flat AL w", "feet": "feet-only w", "path": "path-only w"}
 
 
 def build_leaderboard(rows_file: str | Path, out_dir: str | Path, *, name: str = "sb3") -> dict:
@@ -550,7 +560,7 @@ def _mean_se(values: Sequence[float]) -> tuple[float, float]:
 
 
 def _fmt(v: float | None, spec: str) -> str:
-    return "-" if v is None else format(v, spec)
+    return "-" if v is None else format(v + 0.0, spec).replace("-0.0000", "0.0000")
 
 
 def markdown(doc: dict) -> str:
