@@ -58,7 +58,8 @@ def _fit_rows(repeats: int) -> list[tuple[str, str, str]]:
 
 
 def _sweep_seconds(backend: str, workers: int) -> float:
-    jobs = gw.fig2b_jobs(gw.FIG2B_FULL) + gw.fig2c_jobs(gw.FIG2C_FULL)
+    # Both figures share their reference jobs (same ids): run each once.
+    jobs = list({j.id: j for j in gw.fig2b_jobs(gw.FIG2B_FULL) + gw.fig2c_jobs(gw.FIG2C_FULL)}.values())
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
         res = run_sweep(jobs, Path(tmp) / "rows.jsonl", backend=backend, workers=workers, progress=False)
@@ -68,10 +69,14 @@ def _sweep_seconds(backend: str, workers: int) -> float:
     return seconds
 
 
+def _n_jobs() -> int:
+    return len({j.id for j in gw.fig2b_jobs(gw.FIG2B_FULL) + gw.fig2c_jobs(gw.FIG2C_FULL)})
+
+
 def _protocol_rows() -> list[tuple[str, str, str]]:
     rows = []
     t1 = _sweep_seconds("process", 1)
-    rows.append(("Figure 2(b) + 2(c) full protocol (320 jobs), 1 worker", f"{t1:.1f} s", "speed-up 1.00x"))
+    rows.append((f"Figure 2(b) + 2(c) full protocol ({_n_jobs()} jobs), 1 worker", f"{t1:.1f} s", "speed-up 1.00x"))
     t2 = _sweep_seconds("process", 2)
     rows.append(("Figure 2(b) + 2(c) full protocol, 2 workers", f"{t2:.1f} s", f"speed-up {t1 / t2:.2f}x; target < 300 s"))
     if importlib.util.find_spec("ray") is not None:
@@ -88,6 +93,7 @@ def main() -> int:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--out", type=Path, default=Path("leaderboards/perf-learners.md"))
     args = ap.parse_args()
+    load_before = os.getloadavg()[0]
     rows = _fit_rows(args.repeats)
     if args.protocol:
         rows += _protocol_rows()
@@ -99,7 +105,9 @@ def main() -> int:
         *[f"| {a} | {b} | {c} |" for a, b, c in rows],
         "",
         f"Machine: {platform.processor() or platform.machine()}; {os.cpu_count()} logical cores; Python {platform.python_version()}; "
-        f"numpy {np.__version__}. Run {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; medians of {args.repeats} fits.",
+        f"numpy {np.__version__}. Run {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; medians of {args.repeats} fits. "
+        f"Load average (1 min) {load_before:.2f} before, {os.getloadavg()[0]:.2f} after: a load above ~0.5 means other "
+        "processes shared the 2 cores and the worker speed-ups are understated.",
         "",
     ]
     text = "\n".join(lines)
