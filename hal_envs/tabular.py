@@ -347,12 +347,14 @@ def value_iteration(
     discount: float = 1.0,
     tol: float = 1e-9,
     max_iter: int = 100_000,
+    goals: np.ndarray | None = None,
 ) -> PlanResult:
     """Bellman backups V(s) = R(s) + gamma * max_a E[V(s') | s, a], terminal states V = R.
 
     With ``horizon=H`` this is the finite-horizon problem of the paper's Section 2 for a
     goal-reaching task: the agent must reach a terminal state within H transitions (states
-    that cannot get -inf), which is well posed for rewards of either sign. Without a horizon,
+    that cannot get -inf), which is well posed for rewards of either sign; ``goals`` then
+    replaces the MDP's terminal states. Without a horizon,
     it iterates to convergence (``tol`` on the max change); undiscounted (``discount=1``) this
     needs every policy that avoids the goal to lose reward, i.e. rewards < 0 off the goal.
     """
@@ -360,15 +362,33 @@ def value_iteration(
     if not 0.0 < discount <= 1.0:
         raise ValueError(f"discount must lie in (0, 1], got {discount}")
     term = mdp.terminal
+    if goals is not None:
+        if horizon is None:
+            raise ValueError("goals= needs a finite horizon (or use shortest_path for rewards <= 0)")
+        ids = np.asarray(goals, dtype=np.int64).ravel()
+        if ids.size == 0 or ids.min() < 0 or ids.max() >= mdp.n_states:
+            raise ValueError(f"goals must be a non-empty set of state ids in 0..{mdp.n_states - 1}")
+        term = np.zeros(mdp.n_states, dtype=bool)
+        term[ids] = True
     if horizon is not None:
         if horizon < 0:
             raise ValueError(f"horizon must be >= 0, got {horizon}")
         v = np.where(term, r, -np.inf)
-        policy = np.zeros((horizon, mdp.n_states), dtype=np.int64)
+        policy = np.zeros((horizon, mdp.n_states), dtype=np.int16 if mdp.n_actions < 2**15 else np.int64)
+        idx = np.arange(mdp.n_states)
+        if mdp.next_states is not None:
+            table = mdp._next_table()
+            gathered = np.empty(table.shape)
         for t in range(horizon - 1, -1, -1):
-            q = _q_values(mdp, v)
-            best = np.argmax(q, axis=1)
-            cont = r + discount * q[np.arange(mdp.n_states), best]
+            if mdp.next_states is not None:
+                # Same gather-then-reduce fast path as the infinite-horizon sweep below.
+                np.take(v, table, out=gathered)
+                best = np.argmax(gathered, axis=0)
+                cont = r + discount * gathered[best, idx]
+            else:
+                q = _q_values(mdp, v)
+                best = np.argmax(q, axis=1)
+                cont = r + discount * q[idx, best]
             v = np.where(term, r, cont)
             policy[t] = best
         return PlanResult(values=v, policy=policy, iterations=horizon, converged=True)
@@ -535,8 +555,9 @@ def best_path(
 ) -> np.ndarray:
     """The optimal state path from start to a goal of a deterministic MDP.
 
-    Uses the exact Dijkstra solver when rewards are <= 0, else finite-horizon value iteration
-    (``horizon`` defaults to the number of states, enough for any simple path).
+    Uses the exact Dijkstra solver when rewards are <= 0, else finite-horizon value iteration:
+    the best path that reaches a goal within ``horizon`` steps (default: the number of states),
+    which with positive rewards may wander to collect them.
     """
     r = check_reward(mdp, reward)
     if np.all(r <= 0):
@@ -556,14 +577,52 @@ def best_path(
             s = int(nxt[s, pol[s]])
             path.append(s)
         return np.asarray(path, dtype=np.int64)
+    h = mdp.n_states if horizon is None else int(horizon)
+    if h < 0:
+        raise ValueError(f"horizon must be >= 0, got {h}")
+    goal_mask = mdp.terminal
     if goals is not None:
-        raise ValueError("goals= is only supported with rewards <= 0")
-    h = mdp.n_states if horizon is None else horizon
-    res = value_iteration(mdp, r, horizon=h)
+        goal_mask = np.zeros(mdp.n_states, dtype=bool)
+        goal_mask[np.asarray(goals, dtype=np.int64)] = True
+    if not goal_mask.any():
+        raise ValueError("best_path needs at least one goal (terminal) state")
+    values = _horizon_values(mdp, r, h, goal_mask)
     s0 = mdp.start_state if start is None else int(start)
-    if not np.isfinite(res.values[s0]):
+    if not np.isfinite(values[0][s0]):
         raise ValueError(f"no goal is reachable from state {s0} within horizon {h}")
-    return rollout_path(mdp, res.policy, s0, max_steps=h)
+    # Forward pass: at time t take the successor whose time-(t+1) value is best.
+    path = [s0]
+    s = s0
+    nxt = mdp.next_states
+    for t in range(h):
+        if goal_mask[s]:
+            break
+        succ = nxt[s]
+        s = int(succ[np.argmax(values[t + 1][succ])])
+        path.append(s)
+    return np.asarray(path, dtype=np.int64)
+
+
+def _horizon_values(mdp: TabularMDP, r: np.ndarray, horizon: int, goal_mask: np.ndarray) -> list[np.ndarray]:
+    """V_t for t = 0..H of the goal-reaching finite-horizon problem (deterministic MDPs).
+
+    Keeping the values instead of a time-indexed policy makes each backup a gather and a max
+    (no argmax), and the forward pass recovers the path from them.
+    """
+    table = mdp._next_table()
+    gathered = np.empty(table.shape)
+    live_r = np.where(goal_mask, 0.0, r)
+    goal_ids = np.flatnonzero(goal_mask)
+    v = np.where(goal_mask, r, -np.inf)
+    values = [v]
+    for _ in range(horizon):
+        np.take(v, table, out=gathered)
+        v = gathered.max(axis=0)
+        v += live_r
+        v[goal_ids] = r[goal_ids]
+        values.append(v)
+    values.reverse()
+    return values
 
 
 def validate_path(mdp: TabularMDP, path: Sequence[int], *, name: str = "path") -> np.ndarray:

@@ -40,6 +40,8 @@ __all__ = [
 ]
 
 _FORMAT = "hal-advice"
+#: Competing paths may take up to this many times the expert's steps when rewards can be positive.
+HORIZON_FACTOR = 2
 _VERSION = 1
 
 
@@ -80,10 +82,14 @@ def tabular_margin_planner(
 
     loss(E, pi) = number of distinct expert states pi misses (see
     :func:`hal_envs.tabular.hamming_loss_vector`); planned exactly as a shortest path on
-    R(s) - loss_scale * 1{s in E} between the expert's endpoints.
+    R(s) - loss_scale * 1{s in E} between the expert's endpoints when that is <= 0 everywhere,
+    else by finite-horizon value iteration over paths of at most HORIZON_FACTOR times the
+    expert's number of steps.
     """
     lvec = hamming_loss_vector(mdp, expert_path)
-    path = best_path(mdp, reward - loss_scale * lvec, int(expert_path[0]), goals=[int(expert_path[-1])])
+    aug = reward - loss_scale * lvec
+    horizon = None if np.all(aug <= 0) else HORIZON_FACTOR * (len(expert_path) - 1)
+    path = best_path(mdp, aug, int(expert_path[0]), goals=[int(expert_path[-1])], horizon=horizon)
     missed = np.setdiff1d(np.unique(expert_path), path).size
     return path, float(loss_scale * missed)
 

@@ -43,6 +43,7 @@ def _add_sweep_args(p: argparse.ArgumentParser) -> None:
         default="optimal",
         help="HAL's room path: optimal in the room MDP (default, Section 3.2) or the rooms of the expert's trajectory",
     )
+    p.add_argument("--sign-free", action="store_true", help="learn w of either sign (default: w <= 0, rewards are costs)")
 
 
 def _positive(name: str, value: int | None) -> None:
@@ -68,9 +69,12 @@ def _run_fig2(name: str, args: argparse.Namespace) -> int:
         holdout=args.holdout or proto.holdout,
         seed=args.seed,
         room_advice=args.room_advice,
+        nonpositive=not args.sign_free,
     )
     if args.room_advice != "optimal":
         name = f"{name}-{args.room_advice}-advice"
+    if args.sign_free:
+        name = f"{name}-signfree"
     jobs = gw.fig2b_jobs(proto) if "fig2b" in name else gw.fig2c_jobs(proto)
     out = args.out if args.out is not None else (DEFAULT_OUT / "quick" if args.quick else DEFAULT_OUT)
     out.mkdir(parents=True, exist_ok=True)

@@ -222,9 +222,20 @@ def test_hierarchical_plan_on_a_small_grid_with_custom_start_and_goal():
     assert path_return(world.mdp, plan.path, r) <= path_return(world.mdp, flat_plan(world, w), r) + 1e-9
 
 
-def test_hierarchical_plan_refuses_positive_rewards(world):
-    with pytest.raises(ValueError, match="positive reward"):
-        hierarchical_plan(world, np.ones(N_FEATURES))
+def test_plans_with_positive_rewards_wander_within_the_horizon(world):
+    """w > 0 makes every cell a reward: both controllers still reach the goal, by a longer
+    path (at most HORIZON_FACTOR times the fewest steps per piece)."""
+    from hal_envs.gridworld.hierarchy import HORIZON_FACTOR
+
+    w = np.ones(N_FEATURES)
+    shortest = flat_plan(world, -np.ones(N_FEATURES)).size - 1
+    flat = flat_plan(world, w)
+    validate_path(world.mdp, flat)
+    assert flat[-1] == world.goal_state and shortest < flat.size - 1 <= HORIZON_FACTOR * world.layout.size * 2
+    hier = hierarchical_plan(world, w)
+    validate_path(world.mdp, hier.path)
+    assert hier.path[0] == world.start_state and hier.path[-1] == world.goal_state
+    assert hier.path.size - 1 > shortest
 
 
 def test_expert_greedy_choice_maximises_the_true_reward_over_the_reachable_set(world, w_true):

@@ -13,7 +13,7 @@ import itertools
 import numpy as np
 import pytest
 import scipy.sparse as sp
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hal_envs.tabular import (
@@ -259,3 +259,29 @@ def test_paper_gridworld_mdp_fits_in_a_few_megabytes():
     # Dense S x A x S float64 would be 10360^2 * 4 * 8 bytes, about 3.4 GB.
     assert 1e6 < mdp.nbytes < 8 * 2**20
     assert all(m.nnz == mdp.n_states for m in mdp.transitions)
+
+
+@given(seed=st.integers(0, 10_000), horizon=st.integers(8, 40))
+@settings(max_examples=20, deadline=None)
+def test_best_path_with_positive_rewards_attains_finite_horizon_value(seed, horizon):
+    """With rewards of either sign, best_path returns a goal-reaching path of at most H steps
+    whose return equals finite-horizon value iteration's value at the start."""
+    rng = np.random.default_rng(seed)
+    mdp, _ = random_grid(seed, 5, 6)
+    r = rng.normal(size=mdp.n_states)
+    vi = value_iteration(mdp, r, horizon=horizon)
+    s0 = mdp.start_state
+    if not np.isfinite(vi.values[s0]):
+        with pytest.raises(ValueError, match="within horizon"):
+            best_path(mdp, r, horizon=horizon)
+        return
+    p = best_path(mdp, r, horizon=horizon)
+    validate_path(mdp, p)
+    assert p[0] == s0 and mdp.terminal[p[-1]] and p.size - 1 <= horizon
+    assert path_return(mdp, p, r) == pytest.approx(vi.values[s0], abs=1e-9)
+    # goals= overrides the terminal states (where reachable within the horizon).
+    other = int(rng.integers(mdp.n_states))
+    reach = value_iteration(mdp, r, horizon=mdp.n_states, goals=[other]).values[s0]
+    if other != s0 and np.isfinite(reach):
+        q = best_path(mdp, r, horizon=mdp.n_states, goals=[other])
+        assert q[-1] == other and path_return(mdp, q, r) == pytest.approx(reach, abs=1e-9)

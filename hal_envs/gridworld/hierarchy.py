@@ -124,18 +124,34 @@ class HierarchicalPlan:
     """The low-level state path it produced, start cell to goal cell."""
 
 
+#: With positive rewards a plan may take up to this many times the fewest steps to its goal
+#: (the finite horizon H of the paper's Section 2); with rewards <= 0 plans are exact.
+HORIZON_FACTOR = 2
+
+
+def _horizon(mdp: TabularMDP, start: int, goals: np.ndarray | None = None) -> int:
+    """HORIZON_FACTOR times the fewest steps from start to a goal."""
+    hops = shortest_path(mdp, -np.ones(mdp.n_states), goals=goals).values[start]
+    return int(HORIZON_FACTOR * (-hops - 1)) + 1
+
+
 def hierarchical_plan(world: GridWorld, w: np.ndarray, *, high: TabularMDP | None = None) -> HierarchicalPlan:
     """Section 4.1's controller: rooms first with the averaged reward, then a path in each room.
 
-    Rewards must be <= 0 in every cell (as the true reward is, and as the learners enforce);
-    with positive rewards a shortest path is not defined and a ValueError says so.
+    With rewards <= 0 (costs, as the true reward and the sign-constrained learners give) every
+    piece is an exact shortest path. Where w . phi is positive somewhere, each piece is the best
+    path that reaches its goal within HORIZON_FACTOR times its fewest steps (finite-horizon
+    value iteration), so positive rewards make the plan wander to collect them.
     """
     w = check_weights(w, world.mdp.n_features)
     reward = world.features @ w
-    if np.any(reward > 0):
-        raise ValueError("hierarchical_plan needs w . phi(s) <= 0 in every cell (a cost); got a positive reward")
+    costs = bool(np.all(reward <= 0))
     high = room_mdp(world) if high is None else high
-    rooms_seq = best_path(high, high.features @ w)
+    high_r = high.features @ w
+    rooms_seq = best_path(high, high_r, horizon=None if np.all(high_r <= 0) else _horizon(high, high.start_state))
+    # With positive room rewards the room plan may "stay" (bump a border to collect a room's
+    # reward again); staying has no room-to-room route below it, so repeats are merged.
+    rooms_seq = rooms_seq[np.concatenate([[True], rooms_seq[1:] != rooms_seq[:-1]])]
     rooms = _rooms(world.layout)
     s = world.start_state
     pieces = []
@@ -146,7 +162,9 @@ def hierarchical_plan(world: GridWorld, w: np.ndarray, *, high: TabularMDP | Non
             goals = room.entries[int(rooms_seq[k + 1])]
         else:
             goals = np.array([int(np.searchsorted(room.cells[: room.n_inside], world.goal_state))])
-        local_path = best_path(room.mdp, reward[room.cells], start_local, goals=goals)
+        local_r = reward[room.cells]
+        h = None if costs else _horizon(room.mdp, start_local, goals)
+        local_path = best_path(room.mdp, local_r, start_local, goals=goals, horizon=h)
         cells = room.cells[local_path]
         # The cell entered in the next room starts that room's piece.
         pieces.append(cells if k + 1 == len(rooms_seq) else cells[:-1])
@@ -155,6 +173,9 @@ def hierarchical_plan(world: GridWorld, w: np.ndarray, *, high: TabularMDP | Non
 
 
 def flat_plan(world: GridWorld, w: np.ndarray) -> np.ndarray:
-    """The flat optimal controller: the best path on the whole grid under R = w . phi."""
+    """The flat optimal controller: the best path on the whole grid under R = w . phi
+    (exact for rewards <= 0; within HORIZON_FACTOR times the fewest steps otherwise)."""
     w = check_weights(w, world.mdp.n_features)
-    return best_path(world.mdp, world.features @ w)
+    r = world.features @ w
+    h = None if np.all(r <= 0) else _horizon(world.mdp, world.start_state)
+    return best_path(world.mdp, r, horizon=h)

@@ -77,6 +77,8 @@ class Protocol:
     """Base seed of the whole experiment."""
     room_advice: str = "optimal"
     """HAL's room path: "optimal" in the room MDP, or "trajectory" (psi of the expert's path)."""
+    nonpositive: bool = True
+    """Learners constrain w <= 0 (costs); False learns w of either sign, planned with a horizon."""
 
     def __post_init__(self) -> None:
         if self.room_advice not in ROOM_ADVICE:
@@ -202,16 +204,18 @@ def _flat_budget(seed: int, run: int, budget: int) -> tuple[list[PathDemo], int]
     return demos, i
 
 
-def fig2b_job(*, seed: int, run: int, budget: int, method: str, holdout: int, room_advice: str = "optimal") -> dict:
+def fig2b_job(
+    *, seed: int, run: int, budget: int, method: str, holdout: int, room_advice: str = "optimal", nonpositive: bool = True
+) -> dict:
     """One point of Figure 2(b): a learner trained on ``budget`` expert actions, evaluated."""
     if method == "hal":
         demos, advice, n_mdps = _hal_budget(seed, run, budget, room_advice)
-        res = HAL(mode="both").fit(demos, advice)
+        res = HAL(mode="both", nonpositive=nonpositive).fit(demos, advice)
         examples = sum(d.n_actions for d in demos) + len(advice)
         controller = "hierarchical"
     elif method == "flat":
         demos, n_mdps = _flat_budget(seed, run, budget)
-        res = FlatApprenticeship().fit(demos)
+        res = FlatApprenticeship(nonpositive=nonpositive).fit(demos)
         examples = sum(d.n_actions for d in demos)
         controller = "flat"
     else:
@@ -227,7 +231,9 @@ def fig2b_job(*, seed: int, run: int, budget: int, method: str, holdout: int, ro
     }
 
 
-def fig2c_job(*, seed: int, run: int, n_mdps: int, method: str, holdout: int, room_advice: str = "optimal") -> dict:
+def fig2c_job(
+    *, seed: int, run: int, n_mdps: int, method: str, holdout: int, room_advice: str = "optimal", nonpositive: bool = True
+) -> dict:
     """One point of Figure 2(c): HAL or a single-level variant on n_mdps training MDPs."""
     if method not in METHODS_2C:
         raise ValueError(f"method must be one of {METHODS_2C}, got {method!r}")
@@ -236,7 +242,7 @@ def fig2c_job(*, seed: int, run: int, n_mdps: int, method: str, holdout: int, ro
         d, a = _hal_data(seed, run, i, room_advice)
         demos.append(d)
         advice.extend(a)
-    res = HAL(mode=_MODE[method]).fit(demos, advice)
+    res = HAL(mode=_MODE[method], nonpositive=nonpositive).fit(demos, advice)
     subs = _evaluate(res.w, "hierarchical", seed, run, holdout)
     return {
         "examples": int(sum(d.n_actions for d in demos) + len(advice)),
@@ -249,7 +255,16 @@ def fig2c_job(*, seed: int, run: int, n_mdps: int, method: str, holdout: int, ro
 
 
 def _advice_tag(p: Protocol) -> str:
-    return "" if p.room_advice == "optimal" else f"/advice={p.room_advice}"
+    tag = "" if p.room_advice == "optimal" else f"/advice={p.room_advice}"
+    return tag + ("" if p.nonpositive else "/signfree")
+
+
+def _variant_kwargs(p: Protocol) -> dict:
+    # Only non-default settings enter the kwargs, so default jobs keep their ids and kwargs.
+    kw = {"room_advice": p.room_advice}
+    if not p.nonpositive:
+        kw["nonpositive"] = False
+    return kw
 
 
 REFERENCE_WEIGHTS = ("true", "uniform", "zero")
@@ -287,7 +302,7 @@ def fig2b_jobs(p: Protocol) -> list[Job]:
         Job(
             id=f"fig2b/seed={p.seed}/run={r}/budget={b}/method={m}{_advice_tag(p)}",
             fn="hal_learn.experiments.gridworld:fig2b_job",
-            kwargs={"seed": p.seed, "run": r, "budget": b, "method": m, "holdout": p.holdout, "room_advice": p.room_advice},
+            kwargs={"seed": p.seed, "run": r, "budget": b, "method": m, "holdout": p.holdout, **_variant_kwargs(p)},
         )
         for r in range(p.runs)
         for b in p.xs
@@ -300,7 +315,7 @@ def fig2c_jobs(p: Protocol) -> list[Job]:
         Job(
             id=f"fig2c/seed={p.seed}/run={r}/mdps={k}/method={m}{_advice_tag(p)}",
             fn="hal_learn.experiments.gridworld:fig2c_job",
-            kwargs={"seed": p.seed, "run": r, "n_mdps": k, "method": m, "holdout": p.holdout, "room_advice": p.room_advice},
+            kwargs={"seed": p.seed, "run": r, "n_mdps": k, "method": m, "holdout": p.holdout, **_variant_kwargs(p)},
         )
         for r in range(p.runs)
         for k in p.xs

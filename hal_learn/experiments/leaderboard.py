@@ -103,6 +103,7 @@ def build_fig2(name: str, rows: dict[str, dict], out_dir: Path, *, command: str 
             "seed": int(kw0["seed"]),
             "xs": xs,
             "room_advice": kw0.get("room_advice", "optimal"),
+            "nonpositive": kw0.get("nonpositive", True),
         },
         "command": command,
         "points": points,
@@ -124,7 +125,8 @@ def _markdown(doc: dict, methods: tuple[str, ...]) -> str:
         "",
         f"Metric: {doc['metric']}.",
         f"Protocol: {doc['protocol']['runs']} runs x {doc['protocol']['holdout']} held-out MDPs, seed {doc['protocol']['seed']}, "
-        f"HAL's room advice: {doc['protocol']['room_advice']} room path.",
+        f"HAL's room advice: {doc['protocol']['room_advice']} room path; "
+        + ("learned w constrained to w <= 0." if doc["protocol"]["nonpositive"] else "learned w of either sign (planned with a finite horizon)."),
         "",
         head,
         sep,

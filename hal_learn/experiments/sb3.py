@@ -4,20 +4,24 @@ The scripts in ``baselines/`` train model-free agents on the true reward or on t
 and flat apprenticeship learning learn; this module holds what they share, so each script
 reads top to bottom and the numbers stay comparable with the Figure 2 leaderboards:
 
-- :func:`learned_reward`: w for a reward source. ``"hal"`` and ``"flat"`` are learned from
-  the training MDPs of :mod:`hal_learn.experiments.gridworld` with its own data helpers (the
-  paper's 111 x 111 grid, one demonstration per MDP, a budget of expert actions as in Figure
-  2(b)); ``"true"`` is w*. The weights weigh the same 40 features on any grid size, so a
-  reward learned on the full grid is applied unchanged to the smaller grids the agents train
-  on.
+- :func:`learned_reward`: w for a reward source. ``"hal"`` and ``"flat"`` are the w of
+  Figure 2(b)'s own job (:func:`hal_learn.experiments.gridworld.fig2b_job`: the paper's
+  111 x 111 training MDPs, one demonstration per MDP, a budget of expert actions);
+  ``"true"`` is w*. The weights weigh the same 40 features on any grid size, so a reward
+  learned on the full grid is applied unchanged to the smaller grids the agents train on.
 - :func:`gridworld_problems`: held-out problems for :func:`hal_learn.evaluate.evaluate`, on
   the same held-out MDP seeds as Figure 2 (built at the env's size), with V* from the expert.
 - :func:`make_gridworld_env`: the training env (a pool of training MDPs drawn at each reset,
   the learned reward, optional potential-based shaping, optional neighbour-feature
   observations).
-- :func:`planner_rows` and :func:`build_leaderboard`: the flat and hierarchical planners with
-  true, HAL and flat weights on the same problems, and ``leaderboards/sb3.{json,md}`` from the
-  rows every script appends.
+- :func:`make_footstep_env`, :func:`footstep_problems`: the same for ``hal/Footstep-v0``
+  (learned reward paid from ``info["features"]``; the training and testing boards, V* from
+  the true-weight receding-horizon planner).
+- :func:`planner_rows`, :func:`footstep_planner_rows` and :func:`build_leaderboard`: the
+  planners with true, HAL and flat weights on the same problems, and
+  ``leaderboards/sb3.{json,md}`` from the rows every script appends.
+- :func:`parse_args` (argparse from a dataclass with field docstrings) and
+  :func:`progress_callback` (a tqdm bar; SB3's own needs ``rich``) for the scripts.
 
 Nothing here imports torch or SB3 at module level.
 """
@@ -62,11 +66,24 @@ __all__ = [
     "MdpPool",
     "DistanceShaping",
     "NeighbourFeatures",
+    "mean_cell_cost",
+    "policy_for",
+    "FOOTSTEP_ENV_ID",
+    "footstep_true_reward",
+    "footstep_success",
+    "make_footstep_env",
+    "footstep_planner",
+    "footstep_problems",
     "planner_rows",
+    "footstep_planner_rows",
     "result_row",
     "build_leaderboard",
+    "markdown",
     "parse_args",
     "progress_callback",
+    "command_line",
+    "write_row",
+    "as_json_args",
 ]
 
 GRID_ENV_ID = "hal/MultiRoomGrid-v0"
@@ -79,8 +96,6 @@ OBS_MODES = ("state", "coords", "neighbours")
 SMALL_GRID = {"rooms_per_side": 3, "room_size": 5}
 #: Step limit on the small grid: about six times the optimal path length.
 SMALL_GRID_STEPS = 200
-#: Step limit on the full grid: the registry's.
-FULL_GRID_STEPS = 2000
 
 
 # --- rewards ---------------------------------------------------------------------------------
@@ -196,11 +211,13 @@ class DistanceShaping(gym.Wrapper):
             raise ValueError(f"shaping coef must be > 0, got {coef}")
         self.coef, self.gamma = float(coef), float(gamma)
         self._dist: np.ndarray | None = None
-        self._dist_key: int | None = None
+        self._dist_key: tuple[int, int] | None = None
 
     def _distances(self) -> np.ndarray:
         base = self.env.unwrapped
-        if self._dist is None or self._dist_key != base.mdp_seed:
+        # Distances depend on the layout and the goal only, which resampling an MDP keeps.
+        key = (base.mdp.n_states, int(base.mdp.terminal_states[0]))
+        if self._dist is None or self._dist_key != key:
             nxt = base.mdp.next_states
             n = nxt.shape[0]
             d = np.full(n, np.inf)
@@ -218,7 +235,7 @@ class DistanceShaping(gym.Wrapper):
                     if d[u] == np.inf:
                         d[u] = d[v] + 1
                         q.append(u)
-            self._dist, self._dist_key = d, base.mdp_seed
+            self._dist, self._dist_key = d, key
         return self._dist
 
     def reset(self, **kwargs):
@@ -346,28 +363,25 @@ def footstep_success(terminated: bool, truncated: bool, info: Mapping[str, Any])
     return bool(terminated and not info.get("infeasible_action") and not info.get("stuck"))
 
 
-def _footstep_task_penalty(info: Mapping[str, Any]) -> float:
-    from hal_envs.quadruped.envs import INFEASIBLE_REWARD
-
-    return INFEASIBLE_REWARD if info.get("stuck") else 0.0
-
-
-def make_footstep_env(reward: LinearReward, *, board: str = "training", reward_scale: float = 0.1) -> gym.Env:
+def make_footstep_env(
+    reward: LinearReward, *, board: str = "training", reward_scale: float = 0.1, fail_penalty: float | None = None
+) -> gym.Env:
     """Footstep-v0 under the true (default) weights, paying the learned w . phi(foothold).
 
     phi comes from the step's ``info["features"]``. The weight-free task penalties stay: an
-    infeasible foothold pays INFEASIBLE_REWARD (the step has no features), and so does a step
-    after which no foothold is feasible. The body path is the env's (planned under the true
-    weights), so a learned reward only chooses footholds.
+    infeasible foothold (a step without features) and a step after which no foothold is
+    feasible pay ``fail_penalty``, by default the env's own INFEASIBLE_REWARD. The body path
+    is the env's (planned under the true weights), so a learned reward only chooses footholds.
     """
     from hal_envs.quadruped.envs import INFEASIBLE_REWARD
 
     from hal_learn.rewards import info_features
 
+    penalty = INFEASIBLE_REWARD if fail_penalty is None else float(fail_penalty)
     env = gym.make(FOOTSTEP_ENV_ID, board=board)
     return LearnedRewardWrapper(
-        env, reward, features=info_features("features"), missing_reward=INFEASIBLE_REWARD,
-        task_reward=_footstep_task_penalty, scale=reward_scale,
+        env, reward, features=info_features("features"), missing_reward=penalty,
+        task_reward=lambda info: penalty if info.get("stuck") else 0.0, scale=reward_scale,
     )
 
 
@@ -536,7 +550,7 @@ def build_leaderboard(rows_file: str | Path, out_dir: str | Path, *, name: str =
                 "command": sorted({r.get("kwargs", {}).get("command", "") for r in g} - {""}),
             }
         )
-    entries.sort(key=lambda e: (e["benchmark"], e["kind"] != "planner", e["algo"], e["reward"], e["obs"]))
+    entries.sort(key=lambda e: (e["benchmark"], e["kind"] == "sb3", e["algo"], e["reward"], e["obs"]))
     doc = {
         "benchmark": name,
         "metric": (
@@ -598,6 +612,13 @@ def markdown(doc: dict) -> str:
                 "",
                 "Below 100% success an agent did not reach the goal on some problems within the step "
                 "limit; its suboptimality includes those truncated returns.",
+            ]
+        if any(e["success_rate"] < 1 and (e["suboptimality"] or 0) < 0 for e in rows):
+            lines += [
+                "",
+                "A negative suboptimality with 0% success is not a good score: the episode ended early "
+                "(a fall, an infeasible foothold) with a penalty that costs less than finishing does. "
+                "Read the success column first.",
             ]
         lines.append("")
     cmds = sorted({c for e in doc["entries"] for c in e["command"]})
@@ -707,6 +728,3 @@ def write_row(rows_file: str | Path, row: Mapping[str, Any]) -> None:
 
 def as_json_args(args: Any) -> dict[str, Any]:
     return {k: v for k, v in dataclasses.asdict(args).items()}
-
-
-Planner = Callable[[gym.Env], np.ndarray]
