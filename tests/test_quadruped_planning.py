@@ -22,6 +22,7 @@ from hal_envs.quadruped.footstep import (
     foothold_features,
     make_problem,
     plan_footsteps,
+    stance_feasibility,
 )
 from hal_envs.quadruped.planner import plan_crossing
 from hal_envs.quadruped.terrain import Board, flat_board, training_board
@@ -99,8 +100,10 @@ def test_flat_board_body_path_is_straight_and_exact():
     np.testing.assert_allclose(vi.values, sp.values, atol=1e-6)
 
 
-def _independent_feasibility(problem, k):
-    """Feasibility of every candidate of step k, recomputed one candidate at a time."""
+def _independent_feasibility(problem, k, feet):
+    """Feasibility of every candidate of step k from stance ``feet``, recomputed one candidate
+    at a time: on the board, no leg-terrain collision where the leg reaches the foot at the
+    planned pose, and the stance check (a stable reachable trunk) for that single candidate."""
     board = problem.board
     leg = CRAWL_ORDER[k % 4]
     x, y = problem.poses[k, :2]
@@ -113,10 +116,10 @@ def _independent_feasibility(problem, k):
         ix, iy = int(round(cx / board.resolution)), int(round((cy + board.width / 2) / board.resolution))
         z = board.heights[max(ix - 1, 0) : ix + 2, max(iy - 1, 0) : iy + 2].max()
         centre = np.array([cx, cy, z + kin.FOOT_RADIUS])
-        reach = all(
-            bool(kin.is_reachable(leg, kin.world_to_body(problem.pose(kk), centre))) for kk in (k, min(k + 3, problem.n_steps))
-        )
-        ok[i] = reach and not bool(kin.leg_terrain_collision(board, problem.pose(k), leg, centre))
+        reach = bool(kin.is_reachable(leg, kin.world_to_body(problem.pose(k), centre)))
+        if reach and bool(kin.leg_terrain_collision(board, problem.pose(k), leg, centre)):
+            continue
+        ok[i] = bool(stance_feasibility(problem, k, feet[None], np.array([[cx, cy, z]]))[0, 0])
     return ok
 
 
@@ -130,13 +133,15 @@ def testing_plan():
 def test_masked_candidates_are_exactly_the_infeasible_ones(testing_plan, frac):
     problem = testing_plan.problem
     k = int(frac * problem.n_steps)
-    _, _, mask = candidate_features(problem, testing_plan.footstep_plan.stances[k], k)
-    np.testing.assert_array_equal(mask.astype(bool), _independent_feasibility(problem, k))
+    feet = testing_plan.footstep_plan.stances[k]
+    _, _, mask = candidate_features(problem, feet, k)
+    np.testing.assert_array_equal(mask.astype(bool), _independent_feasibility(problem, k, feet))
 
 
 def test_mask_excludes_something_on_the_testing_board(testing_plan):
     problem = testing_plan.problem
-    masks = np.array([problem.candidates(k).feasible for k in range(problem.n_steps)])
+    stances = testing_plan.footstep_plan.stances
+    masks = np.array([candidate_features(problem, stances[k], k)[2].astype(bool) for k in range(problem.n_steps)])
     assert (~masks).any(axis=1).mean() > 0.5
 
 

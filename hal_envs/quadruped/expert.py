@@ -58,7 +58,8 @@ __all__ = [
 # --- the expert's tuning knobs (all lengths in cm unless stated) ---------------------------
 FLAT_TOLERANCE = 0.5  # height spread under the foot (cm) that still counts as flat
 EDGE_SPREAD = 1.5  # a cell is an edge when the height spread within 1 cm exceeds this (cm)
-EDGE_SAFE_DISTANCE = 3.0  # feet closer than this to an edge (cm) are penalised
+EDGE_SAFE_DISTANCE = 4.0  # feet closer than this to an edge (cm) are penalised (a log crest is 2 cm from its flanks)
+EDGE_WEIGHT = 10.0  # cost of a foot right on an edge
 SLOPE_TOLERANCE = 0.25  # slope (m/m) the foot tolerates without slipping
 CURVATURE_TOLERANCE = 0.2  # plane-fit residual (cm) in 5 cm: a log top or a rock crown rolls the foot
 STABILITY_MARGIN = 3.0  # desired distance of the centre of mass inside the support triangle (cm)
@@ -92,7 +93,7 @@ class ExpertMaps:
 
 def _terrain_cost(spread: np.ndarray, edge: np.ndarray, slope: np.ndarray, curvature: np.ndarray) -> np.ndarray:
     flat = np.maximum(0.0, spread - FLAT_TOLERANCE) ** 2 + 4.0 * np.maximum(0.0, curvature - CURVATURE_TOLERANCE) ** 2
-    edge_t = 3.0 * (np.maximum(0.0, EDGE_SAFE_DISTANCE - edge) / EDGE_SAFE_DISTANCE) ** 2
+    edge_t = EDGE_WEIGHT * (np.maximum(0.0, EDGE_SAFE_DISTANCE - edge) / EDGE_SAFE_DISTANCE) ** 2
     slope_t = 40.0 * np.maximum(0.0, slope - SLOPE_TOLERANCE) ** 2
     # The worst term counts twice: one bad property is enough to lose a foot.
     return flat + edge_t + slope_t + np.maximum(np.maximum(flat, edge_t), slope_t)

@@ -60,6 +60,11 @@ __all__ = [
     "apply_footstep",
     "body_attitude",
     "body_rotation",
+    "stance_feasibility",
+    "stance_checks",
+    "triangle_margins",
+    "STANCE_MARGIN",
+    "MIN_FOOT_SPACING",
 ]
 
 # Body advance along the path per footstep (m); four steps make a 10 cm gait cycle.
@@ -210,6 +215,20 @@ def _lookup(board: Board, grid: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.
     return grid[ix, iy]
 
 
+_TRUNK_CACHE: "weakref.WeakKeyDictionary[Board, np.ndarray]" = weakref.WeakKeyDictionary()
+
+
+def _trunk_map(board: Board) -> np.ndarray:
+    """Highest terrain under the trunk box (22 x 9 cm) centred on each cell (cached per board)."""
+    hit = _TRUNK_CACHE.get(board)
+    if hit is None:
+        kx = 2 * int(round(0.11 / board.resolution)) + 1
+        ky = 2 * int(round(0.045 / board.resolution)) + 1
+        hit = ndimage.maximum_filter(board.heights, size=(kx, ky), mode="nearest")
+        _TRUNK_CACHE[board] = hit
+    return hit
+
+
 def foot_ground(board: Board, x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """Height (m) on which a foot sphere at (x, y) rests: the highest cell within 1 cm."""
     return _lookup(board, _ground_maps(board)[0], x, y)
@@ -320,13 +339,14 @@ def _step_candidates(problem: FootstepProblem, k: int) -> StepCandidates:
     on = board.contains(xy[:, 0], xy[:, 1], margin=CANDIDATE_EDGE_MARGIN)
     centre = pos + np.array([0.0, 0.0, kin.FOOT_RADIUS])
     feasible = on.copy()
-    # Reachable where the foot lands and at the last pose it supports before its next swing.
-    for kk in (k, min(k + 3, problem.n_steps)):
-        pose = problem.pose(kk)
-        feasible &= kin.is_reachable(leg, kin.world_to_body(pose, centre))
+    # The leg must not hit the terrain where the foot lands (checked at the planned pose where
+    # the leg reaches the foot from it; reach itself is part of the stance-dependent check,
+    # stance_feasibility, at the trunk heights the controller commands).
     if feasible.any():
         idx = np.flatnonzero(feasible)
-        hit = kin.leg_terrain_collision(board, problem.pose(k), leg, centre[idx])
+        pose = problem.pose(k)
+        reach = kin.is_reachable(leg, kin.world_to_body(pose, centre[idx]))
+        hit = kin.leg_terrain_collision(board, pose, leg, centre[idx]) & reach
         feasible[idx[hit]] = False
     terrain = problem.features.at(xy[:, 0], xy[:, 1])
     dist = np.linalg.norm(CANDIDATE_OFFSETS, axis=1)
@@ -339,6 +359,207 @@ def stance_partners(problem: FootstepProblem, k: int) -> tuple[int, int]:
     leg, nxt = problem.leg(k), problem.leg(k + 1)
     a, b = (l for l in range(4) if l not in (leg, nxt))
     return a, b
+
+
+# --- static stance feasibility (shared with the controller's trunk placement) -----------------
+# A candidate foothold is feasible only if the static gait can stand on it: for the swing of
+# step k (which puts the foot there) and for the swing of step k + 1 (the first the new foot
+# supports) some trunk position lies at least STANCE_MARGIN inside the support triangle with
+# every foot in reach (STANCE_REACH_MARGIN from full stretch), at the trunk height and pitch the
+# controller commands (``littledog.controller``: mean foot height + GAIT_BODY_HEIGHT, half the
+# front-to-hind foot slope), raised where the swing must clear an obstacle.
+STANCE_MARGIN = 0.02  # m of the trunk centre inside the support triangle (the controller aims at 3 cm)
+STANCE_REACH_MARGIN = 0.008  # m kept from full stretch by every foot at that trunk position
+STANCE_JOINT_MARGIN = 0.03  # rad kept from the joint limits there
+MIN_FOOT_SPACING = 0.08  # m between a front foot and the hind foot on the same side (knees meet closer)
+GAIT_BODY_HEIGHT = kin.NOMINAL_BODY_HEIGHT - kin.FOOT_RADIUS  # m trunk centre above the mean foot centre
+GAIT_MAX_DROP = 0.15  # m: the trunk centre stays at most this far above the lowest foot centre (in reach)
+GAIT_PITCH_GAIN = 0.5  # fraction of the front-to-hind foot slope the trunk pitches by
+GAIT_MAX_PITCH = 0.2  # rad
+SWING_MIN_CLEARANCE = 0.015  # m the swing foot must clear the terrain under its straight path by
+MAX_LEG_LIFT = -0.045  # m: highest foot-centre z in the body frame (the leg stays out of the trunk)
+BODY_DROPS = (0.0, 0.015, 0.03)  # m the trunk may be lowered from its nominal height to reach the feet
+TRUNK_CLEARANCE = 0.045  # m from the trunk centre down to the highest terrain under it when lowered
+# Trunk positions tried per triangle: from the planned trunk point towards the incentre.
+_TRUNK_T = np.array([0.0, 0.25, 0.5, 0.75, 1.0])
+_SWING_T = np.linspace(0.0, 1.0, 10)
+
+
+def _gait_attitude(feet: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Trunk height and pitch (...,) the controller commands over foot ground points (..., 4, 3):
+    GAIT_BODY_HEIGHT above the mean foot centre but at most GAIT_MAX_DROP above the lowest."""
+    z = np.minimum(feet[..., 2].mean(axis=-1) + GAIT_BODY_HEIGHT, feet[..., 2].min(axis=-1) + GAIT_MAX_DROP) + kin.FOOT_RADIUS
+    front = 0.5 * (feet[..., 0, :] + feet[..., 1, :])
+    hind = 0.5 * (feet[..., 2, :] + feet[..., 3, :])
+    dx = np.maximum(np.linalg.norm(front[..., :2] - hind[..., :2], axis=-1), 1e-3)
+    pitch = np.clip(-GAIT_PITCH_GAIN * np.arctan2(front[..., 2] - hind[..., 2], dx), -GAIT_MAX_PITCH, GAIT_MAX_PITCH)
+    return z, pitch
+
+
+def triangle_margins(tri: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """Signed distance of points (..., T, 2) inside triangles (..., 3, 2) (positive inside)."""
+    out = None
+    for i, j, l in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+        p, q, r = tri[..., i, :], tri[..., j, :], tri[..., l, :]
+        e = q - p
+        n = np.stack([-e[..., 1], e[..., 0]], axis=-1) / np.maximum(np.linalg.norm(e, axis=-1, keepdims=True), 1e-12)
+        n = np.where((np.sum((r - p) * n, axis=-1) < 0)[..., None], -n, n)
+        d = np.sum((pts - p[..., None, :]) * n[..., None, :], axis=-1)
+        out = d if out is None else np.minimum(out, d)
+    return out
+
+
+def _trunk_points(tri: np.ndarray, p0: np.ndarray) -> np.ndarray:
+    """(..., T, 2) trunk positions from p0 (..., 2) towards the incentre of tri (..., 3, 2)."""
+    a, b, c = tri[..., 0, :], tri[..., 1, :], tri[..., 2, :]
+    la = np.linalg.norm(b - c, axis=-1, keepdims=True)
+    lb = np.linalg.norm(c - a, axis=-1, keepdims=True)
+    lc = np.linalg.norm(a - b, axis=-1, keepdims=True)
+    inc = (la * a + lb * b + lc * c) / np.maximum(la + lb + lc, 1e-12)
+    p0 = np.broadcast_to(p0, inc.shape)
+    return p0[..., None, :] + _TRUNK_T[:, None] * (inc - p0)[..., None, :]
+
+
+def _reach(leg: int, foot: np.ndarray, trunk_xy: np.ndarray, z: np.ndarray, pitch: np.ndarray) -> np.ndarray:
+    """Whether foot centres (..., 3) are in reach of trunks at (..., T, 2), height z and pitch
+    (...): bool (..., T). Yaw and roll 0, as the controller commands them."""
+    dx = foot[..., None, 0] - trunk_xy[..., 0]
+    dy = np.broadcast_to(foot[..., None, 1] - trunk_xy[..., 1], dx.shape)
+    dz = np.broadcast_to((foot[..., 2] - z)[..., None], dx.shape)
+    cp, sp = np.cos(pitch)[..., None], np.sin(pitch)[..., None]
+    fb = np.stack([cp * dx - sp * dz, dy, sp * dx + cp * dz], axis=-1)
+    return kin.is_reachable(leg, fb, reach_margin=STANCE_REACH_MARGIN, joint_margin=STANCE_JOINT_MARGIN)
+
+
+def swing_ground(board: Board, start: np.ndarray, end: np.ndarray) -> np.ndarray:
+    """Highest foot ground (m) on the straight xy line from start (..., 3) to end (..., 3)."""
+    line = start[..., None, :2] + _SWING_T[:, None] * (end[..., None, :2] - start[..., None, :2])
+    return foot_ground(board, line[..., 0], line[..., 1]).max(axis=-1)
+
+
+def stance_feasibility(problem: FootstepProblem, k: int, feet: np.ndarray, cand: np.ndarray) -> np.ndarray:
+    """(B, C) bool: whether the static gait can put step k's leg on each candidate ground point
+    cand (C, 3) from each stance feet (B, 4, 3): a stable, reachable trunk position exists for the
+    swing of step k (raised to clear the swing path) and for the swing of step k + 1, and the
+    foot keeps MIN_FOOT_SPACING from its same-side partner."""
+    # Cached per (step, stance, candidates): the receding-horizon search revisits the same
+    # stances from one committed step to the next.
+    cache = problem._cache.setdefault("stance", {})
+    ckey = cand.tobytes()
+    keys = [(k, f.tobytes(), ckey) for f in feet]
+    todo = [i for i, key in enumerate(keys) if key not in cache]
+    if todo:
+        spacing, own, nxt = stance_checks(problem, k, feet[todo], cand)
+        for j, i in enumerate(todo):
+            cache[keys[i]] = spacing[j] & own[j] & nxt[j]
+    return np.stack([cache[key] for key in keys])
+
+
+def _limits(joint_margin: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per-leg joint limits (4, 3) shrunk by ``joint_margin``, as kinematics.is_reachable (no
+    margin at the straight-knee stop, which the reach margin guards)."""
+    lo = kin.JOINT_LIMITS[:, :, 0] + joint_margin
+    hi = kin.JOINT_LIMITS[:, :, 1] - joint_margin
+    hind = kin.KNEE_SIGN > 0
+    lo[hind, 2] = kin.JOINT_LIMITS[hind, 2, 0] - 1e-9
+    hi[~hind, 2] = kin.JOINT_LIMITS[~hind, 2, 1] + 1e-9
+    return lo, hi
+
+
+_LO, _HI = _limits(STANCE_JOINT_MARGIN)
+
+
+def _reach_legs(legs: np.ndarray, bx: np.ndarray, by: np.ndarray, bz: np.ndarray) -> np.ndarray:
+    """kinematics.is_reachable with STANCE_REACH_MARGIN and STANCE_JOINT_MARGIN for body-frame
+    foot centres (bx, by, bz) of legs ``legs``, all broadcast together (one vectorised pass
+    over many legs: the stance check asks thousands of small questions per step)."""
+    l1, l2, off = kin.UPPER_LEG_LENGTH, kin.LOWER_LEG_LENGTH, kin.HIP_LATERAL_OFFSET
+    hip = kin.HIP_POSITIONS[legs]
+    vx, vy, vz = bx - hip[..., 0], by - hip[..., 1], bz - hip[..., 2]
+    r = np.hypot(vy, vz)
+    ok = r > off
+    q1 = np.arctan2(vz, vy) + np.arccos(np.clip(kin.LATERAL_SIGN[legs] * off / np.maximum(r, 1e-12), -1.0, 1.0))
+    q1 = (q1 + np.pi) % (2.0 * np.pi) - np.pi
+    zp = -np.sqrt(np.maximum(r * r - off * off, 0.0))
+    dist2 = vx * vx + zp * zp
+    dist = np.sqrt(dist2)
+    ok &= (dist <= l1 + l2 - STANCE_REACH_MARGIN) & (dist >= abs(l1 - l2) + STANCE_REACH_MARGIN)
+    cos_knee = (dist2 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
+    q3 = kin.KNEE_SIGN[legs] * np.arccos(np.clip(cos_knee, -1.0, 1.0))
+    q2 = np.arctan2(-vx, -zp) - np.arctan2(l2 * np.sin(q3), l1 + l2 * np.cos(q3))
+    lo, hi = _LO[legs], _HI[legs]
+    for j, q in enumerate((q1, q2, q3)):
+        ok &= (q >= lo[..., j]) & (q <= hi[..., j])
+    return ok
+
+
+def _reach_from(legs, foot, tx, ty, z, pitch) -> np.ndarray:
+    """Whether foot centres ``foot`` (..., 3) of ``legs`` are in reach of trunks at (tx, ty, z)
+    with ``pitch`` (yaw and roll 0, as the controller commands them); all broadcast."""
+    dx, dy, dz = foot[..., 0] - tx, foot[..., 1] - ty, foot[..., 2] - z
+    cp, sp_ = np.cos(pitch), np.sin(pitch)
+    return _reach_legs(legs, cp * dx - sp_ * dz, dy, sp_ * dx + cp * dz)
+
+
+def stance_checks(problem: FootstepProblem, k: int, feet: np.ndarray, cand: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The three parts of :func:`stance_feasibility`, each (B, C) bool: foot spacing, a stable
+    reachable trunk for the swing of step k (and the foot still in reach at poses k + 2 and
+    k + 3), and a stable reachable trunk for the swing of step k + 1."""
+    leg = problem.leg(k)
+    a, b = stance_partners(problem, k)
+    others = [l for l in range(4) if l != leg]
+    B, C = feet.shape[0], cand.shape[0]
+    after = np.broadcast_to(feet[:, None], (B, C, 4, 3)).copy()
+    after[:, :, leg] = cand[None]
+    z, pitch = _gait_attitude(after)  # (B, C)
+    centre = np.array([0.0, 0.0, kin.FOOT_RADIUS])
+    fc = feet + centre  # (B, 4, 3)
+    cc = cand + centre  # (C, 3)
+    spacing = np.linalg.norm(cand[None, :, :2] - feet[:, None, leg ^ 2, :2], axis=-1) >= MIN_FOOT_SPACING
+    # The controller lowers the trunk (BODY_DROPS) when the feet do not reach, as long as it
+    # stays TRUNK_CLEARANCE above the terrain under it.
+    board = problem.board
+    n = problem.n_steps
+    p_k, p_k1 = problem.poses[min(k, n), :2], problem.poses[min(k + 1, n), :2]
+    tmap = _trunk_map(board)
+    floor = max(float(_lookup(board, tmap, p_k[0], p_k[1])), float(_lookup(board, tmap, p_k1[0], p_k1[1])))
+    drops = np.asarray(BODY_DROPS)[:, None, None]  # (D, 1, 1)
+    # (1) the swing of step k: trunk in the triangle of the other three feet, raised so that the
+    # foot clears the terrain under its path, reaching the three stance feet and the candidate.
+    top = swing_ground(board, feet[:, None, leg], cand[None]) + kin.FOOT_RADIUS + SWING_MIN_CLEARANCE
+    z1 = np.maximum(z[None] - drops, (top - MAX_LEG_LIFT)[None])  # (D, B, C)
+    z1_ok = (z1 >= floor + TRUNK_CLEARANCE) | (drops == 0.0)
+    tri = feet[:, others, :2]  # (B, 3, 2)
+    pts = _trunk_points(tri, p_k)  # (B, T, 2)
+    stable = triangle_margins(tri, pts) >= STANCE_MARGIN  # (B, T)
+    check = np.concatenate([np.broadcast_to(fc[:, None, others], (B, C, 3, 3)), np.broadcast_to(cc[None, :, None], (B, C, 1, 3))], axis=2)
+    legs = np.array(others + [leg])[:, None]  # (4, 1) against (..., 4, T)
+    r = _reach_from(legs, check[None, :, :, :, None, :], pts[None, :, None, None, :, 0], pts[None, :, None, None, :, 1],
+                    z1[..., None, None], pitch[None, ..., None, None])  # (D, B, C, 4, T)
+    own = (r.all(axis=3) & stable[None, :, None, :] & z1_ok[..., None]).any(axis=(0, 3))
+    # (3) the foot stays in reach while the trunk moves on over it (poses k + 2 and k + 3).
+    later = problem.poses[[min(k + 2, n), min(k + 3, n)], :2]  # (2, 2)
+    stay = _reach_from(leg, cc[None, None, None], later[None, :, None, None, 0], later[None, :, None, None, 1],
+                       (z[None] - drops)[:, None], pitch[None, None])  # (D, 2, B, C)
+    own &= stay.any(axis=0).all(axis=0)
+    nxt_ok = np.ones((B, C), dtype=bool)
+    # (2) the swing of step k + 1: trunk in the triangle (candidate, a, b), the three in reach
+    # (the foot of leg k + 1 lifts off: its reach was checked when it was placed).
+    if k + 1 < n:
+        tri2 = np.empty((B, C, 3, 2))
+        tri2[:, :, 0] = cand[None, :, :2]
+        tri2[:, :, 1] = feet[:, None, a, :2]
+        tri2[:, :, 2] = feet[:, None, b, :2]
+        pts2 = _trunk_points(tri2, p_k1)  # (B, C, T, 2)
+        stable2 = triangle_margins(tri2, pts2) >= STANCE_MARGIN  # (B, C, T)
+        z2 = z[None] - drops  # (D, B, C)
+        z2_ok = (z2 >= floor + TRUNK_CLEARANCE) | (drops == 0.0)
+        check2 = np.concatenate([np.broadcast_to(fc[:, None, [a, b]], (B, C, 2, 3)), np.broadcast_to(cc[None, :, None], (B, C, 1, 3))], axis=2)
+        legs2 = np.array([a, b, leg])[:, None]
+        r2 = _reach_from(legs2, check2[None, :, :, :, None, :], pts2[None, :, :, None, :, 0], pts2[None, :, :, None, :, 1],
+                         z2[..., None, None], pitch[None, ..., None, None])  # (D, B, C, 3, T)
+        nxt_ok = (r2.all(axis=3) & stable2[None] & z2_ok[..., None]).any(axis=(0, 3))
+    return spacing, own, nxt_ok
 
 
 def _support(problem: FootstepProblem, k: int, feet: np.ndarray, cand_xy: np.ndarray) -> np.ndarray:
@@ -376,7 +597,11 @@ def candidate_features(problem: FootstepProblem, feet: np.ndarray, k: int) -> tu
     sc = problem.candidates(k)
     sup = _support(problem, k, feet[None], sc.positions[:, :2])[0]
     phi = assemble_features(sc.terrain, sc.home_distance, sup)
-    return phi, sc.positions.copy(), sc.feasible.astype(np.int8)
+    mask = sc.feasible.copy()
+    if mask.any():
+        idx = np.flatnonzero(mask)
+        mask[idx] = stance_feasibility(problem, k, feet[None], sc.positions[idx])[0]
+    return phi, sc.positions.copy(), mask.astype(np.int8)
 
 
 def foothold_features(problem: FootstepProblem, feet: np.ndarray, k: int, foothold_xy: np.ndarray) -> np.ndarray:
@@ -449,9 +674,13 @@ def _lookahead(problem: FootstepProblem, w: np.ndarray, k0: int, feet0: np.ndarr
             break
         sup = _support(problem, k, feet, sc.positions[idx, :2])  # (B, Cf, 2)
         total = cum[:, None] + _terrain_reward(sc, w)[idx][None, :] + sup @ w_sup
+        total[~stance_feasibility(problem, k, feet, sc.positions[idx])] = -np.inf
         flat = total.ravel()
-        n_keep = min(beam, flat.size)
-        top = np.argpartition(-flat, n_keep - 1)[:n_keep] if flat.size > n_keep else np.arange(flat.size)
+        n_ok = int(np.isfinite(flat).sum())
+        if n_ok == 0:
+            break  # every partial plan is stuck here: keep the best one found so far
+        n_keep = min(beam, n_ok)
+        top = np.argpartition(-flat, n_keep - 1)[:n_keep] if flat.size > n_keep else np.flatnonzero(np.isfinite(flat))
         bi, ci = np.divmod(top, idx.size)
         feet = feet[bi].copy()
         feet[:, sc.leg] = sc.positions[idx[ci]]

@@ -112,6 +112,7 @@ class GaitParams:
     min_shift_time: float = 0.12  #: s, so tiny shifts still settle
     settle_time: float = 0.2  #: s held after the shift before the foot lifts (lets the trunk sway die out)
     swing_clearance: float = 0.03  #: m above the highest terrain under the swing path
+    min_swing_clearance: float = 0.015  #: m the trunk is raised for at least (the planners' feasibility check assumes it)
     lift_speed: float = 0.4  #: m/s up and down
     swing_speed: float = 0.6  #: m/s horizontally
     search_depth: float = 0.03  #: m below the planned height searched for ground
@@ -119,6 +120,7 @@ class GaitParams:
     touch_force: float = 1.0  #: N on the touch sensor that counts as touchdown
     preload: float = 0.002  #: m the new stance foot is pushed below its touchdown height
     body_height: float = K.NOMINAL_BODY_HEIGHT - K.FOOT_RADIUS  #: m trunk centre above mean foot centre
+    max_drop: float = 0.15  #: m the trunk centre stays at most above the lowest foot centre (a foot below a step stays in reach)
     pitch_gain: float = 0.5  #: fraction of the front-to-hind foot slope the trunk pitches by
     max_pitch: float = 0.2  #: rad of commanded trunk pitch on slopes and steps
     max_leg_lift: float = -0.045  #: highest foot z in the body frame (m): keeps the leg out of the trunk
@@ -248,6 +250,27 @@ def _max_terrain_along(board: BoardLike, p0: np.ndarray, p1: np.ndarray) -> floa
     return float(np.max(K.terrain_height(board, xs, ys)))
 
 
+# The swing foot's highest body-frame z: under the trunk box it stays -max_leg_lift below the
+# trunk centre; beyond the trunk's ends up to OUTSIDE_LIFT; and never closer to the hip-pitch
+# joint than FOLD_REACH (the knee folds at most KNEE_RANGE), where the IK would fail and the
+# fallback would drag the foot down into the obstacle it is clearing.
+OUTSIDE_LIFT = -0.02  # m
+FOLD_REACH = 0.058  # m: fully folded leg (0.054 m) plus a margin
+_TRUNK_END = 0.11 + K.FOOT_RADIUS + 0.005  # m: |x| beyond which a foot is clear of the trunk box
+_HIP_X = K.HIP_POSITIONS[:, 0].tolist()
+_HIP_Y = K.HIP_POSITIONS[:, 1].tolist()
+
+
+def _lift_limit(leg: int, bx: float, by: float, under_trunk: float) -> float:
+    """Highest body-frame z of the swing foot of ``leg`` at body (bx, by)."""
+    lim = under_trunk if abs(bx) < _TRUNK_END else OUTSIDE_LIFT
+    vx, vy = bx - _HIP_X[leg], by - _HIP_Y[leg]
+    need = FOLD_REACH * FOLD_REACH - vx * vx - (vy * vy - K.HIP_LATERAL_OFFSET**2)
+    if need > 0.0:
+        lim = min(lim, -math.sqrt(need))
+    return lim
+
+
 _HOME_LIST = K.HOME_FOOT_POSITIONS.tolist()
 PROJECTION_ITERATIONS = 8  # bisection steps towards the home point: 0.4% of the distance
 
@@ -338,7 +361,7 @@ class CrawlController:
         dx = max(float(np.linalg.norm(heading)), 1e-3)
         pitch = -self.params.pitch_gain * math.atan2(front[2] - hind[2], dx)
         pitch = float(np.clip(pitch, -self.params.max_pitch, self.params.max_pitch))
-        z = float(feet[:, 2].mean()) + self.params.body_height
+        z = min(float(feet[:, 2].mean()) + self.params.body_height, float(feet[:, 2].min()) + self.params.max_drop)
         return np.array([z, pitch, yaw])
 
     def _begin_step(self) -> None:
@@ -363,23 +386,36 @@ class CrawlController:
         else:
             p0 = after[:, :2].mean(axis=0)
         z0, pitch, yaw = self._pose_for(after)
-        check = np.array([[l, *self.feet[l]] for l in range(4)] + [[step.leg, *self.target]])
+        check = np.array([[l, *self.feet[l]] for l in range(4) if l != step.leg] + [[step.leg, *self.target]])
+        # The swing foot may rise at most -max_leg_lift below the trunk: to carry it over an
+        # obstacle on its path the trunk goes up (as far as the feet reach).
+        sw_ground = _max_terrain_along(self.sim.board, self.feet[step.leg], self.target) + K.FOOT_RADIUS
+        z_need = max(self.feet[step.leg, 2], self.target[2], sw_ground + p.min_swing_clearance) - p.max_leg_lift
+        z_want = max(self.feet[step.leg, 2], self.target[2], sw_ground + p.swing_clearance) - p.max_leg_lift
+        if z_want > z0:
+            lo = max(z0, z_need)
+            levels = [z_want, 0.5 * (z_want + lo), lo] + [z0 + dz for dz in BODY_HEIGHT_OFFSETS if z0 + dz > z_want]
+        else:
+            levels = [z0 + dz for dz in BODY_HEIGHT_OFFSETS if z0 + dz >= z_need] or [z0]
         best = None
-        for dz in BODY_HEIGHT_OFFSETS:  # a lower trunk reaches further (uneven feet, wide stances)
-            xy_dz, ok = choose_body_xy(tri, p0, check, z0 + dz, pitch, yaw, p.stability_margin)
-            if dz < 0.0 and z0 + dz - _trunk_ground(self.sim.board, xy_dz, yaw) < TRUNK_CLEARANCE:
+        for zl in levels:  # a lower trunk reaches further (uneven feet, wide stances)
+            xy_dz, ok = choose_body_xy(tri, p0, check, zl, pitch, yaw, p.stability_margin)
+            if zl < z0 and zl - _trunk_ground(self.sim.board, xy_dz, yaw) < TRUNK_CLEARANCE:
                 continue  # lowering would put the trunk onto the obstacle under it
             score = min(float(_edge_margins(tri, xy_dz[None])[0]), p.stability_margin) if ok else -np.inf
             if best is None or score > best[0] + 1e-4:
-                best = (score, xy_dz, z0 + dz, ok)
+                best = (score, xy_dz, zl, ok)
             if ok and score >= p.stability_margin - 1e-4:
                 break
+        if best is None:
+            xy_dz, ok = choose_body_xy(tri, p0, check, z0, pitch, yaw, p.stability_margin)
+            best = (min(float(_edge_margins(tri, xy_dz[None])[0]), p.stability_margin) if ok else -np.inf, xy_dz, z0, ok)
         score, xy, z, feasible = best
         if p.adjust_footholds and score < MIN_SAFE_MARGIN:
             # The planned foothold leaves no statically stable trunk position within reach: keep
             # the stance stable and pull the foothold towards the leg's home point until it
             # is reachable from there (counted in ``events.adjusted_footholds``).
-            stance_check = check[:4]
+            stance_check = check[:3]
             xy2, ok2 = choose_body_xy(tri, p0, stance_check, z0, pitch, yaw, p.stability_margin)
             m2 = float(_edge_margins(tri, xy2[None])[0])
             if ok2 and m2 > score + 1e-3:
@@ -533,7 +569,7 @@ class CrawlController:
             # trunk and stance unchanged since the last tick: only the swing leg moves
             leg = self.swing_leg
             fb_sw = to_body(*self.swing_pos)
-            fb_sw[2] = min(fb_sw[2], self.params.max_leg_lift)
+            fb_sw[2] = min(fb_sw[2], _lift_limit(leg, fb_sw[0], fb_sw[1], self.params.max_leg_lift))
             sol = K.ik_leg_fast(leg, *fb_sw)
             if sol is None:
                 self.events.ik_failures += 1
@@ -550,13 +586,15 @@ class CrawlController:
         fb = [to_body(*f) for f in feet]
         if self.swing_leg >= 0:
             sw = fb[self.swing_leg]
-            sw[2] = min(sw[2], self.params.max_leg_lift)
+            if swinging:
+                sw[2] = min(sw[2], _lift_limit(self.swing_leg, sw[0], sw[1], self.params.max_leg_lift))
         q = K.ik_legs_fast(fb)
         for leg in range(4):
             if q[3 * leg] != q[3 * leg]:  # NaN: out of reach
                 self.events.ik_failures += 1
-                # a swing foot is pulled towards its home point; a stance foot holds its angles
-                sol = _reachable_towards_home(leg, fb[leg]) if leg == self.swing_leg else None
+                # a swing foot in the air is pulled towards its home point; a foot on the ground
+                # (stance, or the swing foot while the trunk shifts) holds its angles
+                sol = _reachable_towards_home(leg, fb[leg]) if leg == self.swing_leg and swinging else None
                 q[3 * leg : 3 * leg + 3] = sol if sol is not None else last[3 * leg : 3 * leg + 3]
         self._last_q = q
         return q
