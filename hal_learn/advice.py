@@ -17,12 +17,13 @@ an interrupted save never leaves a half-written file in place of a user's advice
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Protocol, Sequence
+from typing import Protocol, Sequence
 
 import numpy as np
 import scipy.sparse as sp
@@ -178,8 +179,6 @@ class PathDemo:
             "action_names": list(self.mdp.action_names) if self.mdp.action_names else None,
         }
         arrays["meta"] = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
-        import io
-
         buf = io.BytesIO()
         np.savez_compressed(buf, **arrays)
         atomic_write_bytes(path, buf.getvalue())
@@ -343,6 +342,3 @@ def load_greedy_advice(path: str | os.PathLike) -> list[GreedyAdvice]:
         raise ValueError(f"{path} is not a greedy advice file")
     return [GreedyAdvice.from_json(o) for o in doc["advice"]]
 
-
-# Callable alias kept for type hints of user planners.
-PlannerFn = Callable[[TabularMDP, np.ndarray, np.ndarray, float], tuple[np.ndarray, float]]

@@ -94,19 +94,16 @@ def _run_fig2(name: str, args: argparse.Namespace) -> int:
     ids = {j.id for j in jobs}
     rows = {k: v for k, v in latest_rows(path).items() if k in ids}
     command = "hal " + " ".join(shlex.quote(a) for a in sys.argv[1:])
-    doc = build_fig2(name, rows, out, command=command.strip())
+    build_fig2(name, rows, out, command=command.strip())
     print((out / f"{name}.md").read_text())
     print(f"{len(jobs)} jobs ({result.n_run} run, {result.n_skipped} resumed) in {wall:.1f} s; wrote {out}/{name}.{{json,md,png}}")
     if result.failures:
         print(f"{len(result.failures)} jobs failed; see {path}", file=sys.stderr)
         return 1
-    del doc
     return 0
 
 
 def _gridworld_demo(args: argparse.Namespace) -> int:
-    import numpy as np
-
     from hal_envs.gridworld import Expert, flat_plan, hierarchical_plan, make_gridworld, true_weights
     from hal_envs.gridworld.render import plot_world
     from hal_envs.tabular import path_return
@@ -134,7 +131,6 @@ def _gridworld_demo(args: argparse.Namespace) -> int:
     out = Path(args.out)
     plot_world(world, w, paths={"flat optimal": flat, "hierarchical": hier.path}, path=out)
     print(f"saved {out}")
-    del np
     return 0
 
 
@@ -199,9 +195,8 @@ def _leaderboard(args: argparse.Namespace) -> int:
         build_table1(latest_rows(path), out, command=f"hal leaderboard {args.name}")
         print((out / f"{args.name}.md").read_text())
         return 0
-    doc = rebuild(args.name, out, command=f"hal leaderboard {args.name}")
+    rebuild(args.name, out, command=f"hal leaderboard {args.name}")
     print((out / f"{args.name}.md").read_text())
-    del doc
     return 0
 
 
