@@ -10,8 +10,9 @@ path), so one policy can generalise from the training board to the testing board
 path is the env's (planned under the true weights): the policy learns where to put the feet.
 The true reward is the env's (the documented default weights, ``features.DEFAULT_WEIGHTS``);
 a learned reward is a LinearReward JSON over ``FOOTSTEP_FEATURE_NAMES`` (``--reward-file``),
-paid as w . phi of the chosen foothold; the weight-free penalties of an infeasible foothold or
-a dead end stay. V* of a board is the true-weight receding-horizon planner's return.
+paid as w . phi of the chosen foothold; an infeasible foothold or a dead end pays the weight-free
+``--fail-penalty`` in training. V* of a board is the true-weight receding-horizon planner's
+return; the score is the env's own true reward, and a crossing that ends early is a failure.
 
     python baselines/footstep_ppo.py --total-timesteps 50000
 """
@@ -46,7 +47,11 @@ class Args:
     total_timesteps: int = 50_000
     """Environment steps (footsteps) of training."""
     reward_scale: float = 0.1
-    """Multiplies the reward for the optimiser (a footstep costs about 1.2 under the true weights)."""
+    """Multiplies the reward for the optimiser (a footstep costs about 2 under the true weights)."""
+    fail_penalty: float = -500.0
+    """Training reward of an infeasible foothold or a dead end. The env's own (-10) costs less than any
+    crossing (about -200 to -250 under the true weights), so with it ending the episode at once maximises
+    reward; this weight-free task term is the same for every reward source. Scores use the env's reward."""
     learning_rate: float = 3e-4
     """Adam step size."""
     n_steps: int = 512
@@ -102,7 +107,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     reward.check_names(true_reward.feature_names, where="hal/Footstep-v0's FOOTSTEP_FEATURE_NAMES")
 
     # --- env -----------------------------------------------------------------------------
-    env = harness.make_footstep_env(reward, board=args.board, reward_scale=args.reward_scale)
+    env = harness.make_footstep_env(reward, board=args.board, reward_scale=args.reward_scale, fail_penalty=args.fail_penalty)
     env.reset(seed=args.seed)
 
     # --- train ---------------------------------------------------------------------------

@@ -118,7 +118,7 @@ def main(argv: list[str] | None = None) -> dict:
     t0 = time.perf_counter()
     grid = harness.grid_kwargs(args.rooms_per_side, args.room_size)
     grid_name = harness.grid_label(args.rooms_per_side, args.room_size)
-    tag = f"gridworld_dqn_{args.rooms_per_side}x{args.room_size}_{args.reward}_{args.obs}_seed{args.seed}"
+    tag = f"gridworld_dqn_{args.rooms_per_side}x{args.room_size}_{args.reward}_{args.obs}_shaping{args.shaping}_run{args.run}_seed{args.seed}"
     out = Path(args.out_dir)
     out.mkdir(parents=True, exist_ok=True)
 
@@ -173,7 +173,7 @@ def main(argv: list[str] | None = None) -> dict:
     report = evaluate(harness.policy_for(model, args.obs), problems)
     seconds = time.perf_counter() - t0
     row = harness.result_row(
-        id=f"sb3/{grid_name}/dqn/reward={args.reward}/obs={args.obs}/shaping={args.shaping}/seed={args.seed}",
+        id=f"sb3/{grid_name}/dqn/reward={args.reward}/obs={args.obs}/shaping={args.shaping}/run={args.run}/seed={args.seed}",
         kind="sb3",
         algo="DQN" + (" (shaped)" if args.shaping > 0 else ""),
         reward=args.reward,

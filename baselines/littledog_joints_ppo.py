@@ -82,6 +82,16 @@ def crossed(terminated: bool, truncated: bool, info: dict) -> bool:
     return bool(info.get("success", False))
 
 
+class HoldStance:
+    """Scripted reference: hold the nominal stance (no progress, no fall, no control cost)."""
+
+    def start_episode(self, env: gym.Env) -> None:
+        self.action = env.unwrapped.stance_action()
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=False):
+        return self.action, None
+
+
 def main(argv: list[str] | None = None) -> list[dict]:
     args = harness.parse_args(Args, argv)
 
@@ -144,6 +154,12 @@ def main(argv: list[str] | None = None) -> list[dict]:
         )
         harness.write_row(args.rows_file, row)
         rows.append(row)
+        # The same evaluator on a scripted policy: what standing still scores on this board.
+        ref = evaluate(HoldStance(), [problem], success=crossed, seed=args.seed)
+        harness.write_row(args.rows_file, harness.result_row(
+            id=f"scripted/{bench}/hold-stance/steps={args.max_episode_steps}", kind="scripted", algo="hold the stance (scripted)",
+            reward="true", benchmark=bench, report=ref, env_steps=0, seconds=0.0, kwargs={"obs": "-"},
+        ))
         ep = report.episodes[0]
         print(
             f"PPO joints on the {board} board: true return {ep.true_return:.2f}, crossed={ep.success}, "

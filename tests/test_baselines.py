@@ -217,7 +217,7 @@ def test_leaderboard_from_rows(tmp_path, tiny_problems):
     for row in harness.planner_rows({"true": rew, "hal": rew}, tiny_problems, benchmark="tiny"):
         harness.write_row(rows_file, row)
     doc = harness.build_leaderboard(rows_file, tmp_path)
-    assert len(doc["entries"]) == 4
+    assert len(doc["entries"]) == 5  # the blind shortest path once + 2 controllers x 2 rewards
     md = (tmp_path / "sb3.md").read_text()
     assert "| flat planner | true w* |" in md and "env steps" in md
     assert json.loads((tmp_path / "sb3.json").read_text())["entries"][0]["env_steps"] == 0
@@ -377,6 +377,6 @@ def test_footstep_and_littledog_smoke_and_leaderboard(tmp_path):
     kinds = {(e["benchmark"], e["kind"]) for e in doc["entries"]}
     assert ("footstep testing board", "planner") in kinds and ("littledog joints flat board", "sb3") in kinds
     grid_planners = [e for e in doc["entries"] if e["kind"] == "planner" and e["benchmark"].startswith("gridworld")]
-    assert len(grid_planners) == 6  # {flat, hierarchical} x {true, hal, flat}
+    assert len(grid_planners) == 7  # {flat, hierarchical} x {true, hal, flat} + the blind shortest path
     md = (tmp_path / "sb3.md").read_text()
     assert "## littledog joints flat board" in md and "| - |" in md  # no V*: suboptimality shown as -

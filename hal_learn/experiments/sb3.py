@@ -588,7 +588,10 @@ def markdown(doc: dict) -> str:
         "'train reached' is the share of training episodes that ended at the goal.",
         "",
     ]
-    for bench in sorted({e["benchmark"] for e in doc["entries"]}):
+    order = ("gridworld", "footstep", "littledog")
+    benches = sorted({e["benchmark"] for e in doc["entries"]},
+                     key=lambda b: (next((i for i, o in enumerate(order) if b.startswith(o)), len(order)), b))
+    for bench in benches:
         rows = [x for x in doc["entries"] if x["benchmark"] == bench]
         lines += [
             f"## {bench}",
