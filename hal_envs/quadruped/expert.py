@@ -71,6 +71,8 @@ BODY_TERRAIN_QUANTILE = 30  # body path: percentile of terrain cost near each ho
 BODY_TERRAIN_WINDOW = 9  # body path: window (cells) around each home foot for that percentile
 BODY_TILT_SCALE = 0.1  # body path: trunk pitch or roll (rad) that costs as much as one grid move
 BODY_CLEARANCE_CM = 5.0  # body path: trunk underside clearance (cm) below which each cm lost costs quadratically
+BODY_BARRIER_TOLERANCE_CM = 3.0  # body path: terrain under the trunk this far above the lowest home foot is fine (cm)
+BODY_BARRIER_WEIGHT = 1.0  # body path: cost per squared cm of barrier above that
 #: Corrections returned by default (the paper's "20 low-level footstep demonstrations").
 DEFAULT_N_CORRECTIONS = 20
 
@@ -225,7 +227,25 @@ def expert_body_costs(board: Board) -> np.ndarray:
     tx, ty = _cells(board, x, y)
     gap_cm = (lowest - trunk_max_map(board)[tx, ty]) * CM
     clearance = (np.maximum(0.0, BODY_CLEARANCE_CM - gap_cm) / 1.0) ** 2
-    return 1.0 + BODY_TERRAIN_WEIGHT * local[ix, iy].sum(axis=1) + tilt + clearance
+    # Straddling a barrier (a log, a boulder between the feet): every leg must swing over it
+    # and the trunk must pass above it, at the end of the legs' reach; the expert goes round.
+    ground = _body_ground(board, fx, fy).min(axis=1)
+    barrier_cm = (trunk_max_map(board)[tx, ty] - ground) * CM
+    barrier = BODY_BARRIER_WEIGHT * np.maximum(0.0, barrier_cm - BODY_BARRIER_TOLERANCE_CM) ** 2
+    return 1.0 + BODY_TERRAIN_WEIGHT * local[ix, iy].sum(axis=1) + tilt + clearance + barrier
+
+
+def _body_ground(board: Board, fx: np.ndarray, fy: np.ndarray) -> np.ndarray:
+    """Ground height (m) under home feet at (fx, fy): the 5 x 5 cm median (a foot's footing)."""
+    med = _MEDIAN.get(board)
+    if med is None:
+        med = ndimage.median_filter(board.heights, size=5, mode="nearest")
+        _MEDIAN[board] = med
+    ix, iy = _cells(board, fx, fy)
+    return med[ix, iy]
+
+
+_MEDIAN: "weakref.WeakKeyDictionary[Board, np.ndarray]" = weakref.WeakKeyDictionary()
 
 
 def expert_body_path(board: Board) -> np.ndarray:

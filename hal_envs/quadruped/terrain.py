@@ -28,6 +28,7 @@ __all__ = [
     "BOARD_WIDTH",
     "BOARD_RESOLUTION",
     "MAX_OBSTACLE_HEIGHT",
+    "TESTING_DIFFICULTY",
 ]
 
 # Metres per height-map cell: the paper's features work at 5-21 cm, so 1 cm resolves them.
@@ -42,6 +43,12 @@ ZONE_LENGTH = 0.3
 BASE_HEIGHT = 0.03
 # Highest terrain the generators build (m), as on the LittleDog boards.
 MAX_OBSTACLE_HEIGHT = 0.12
+# The procedural difficulty whose boards are comparable to the testing board: their tallest
+# steps, logs and slopes reach 0.01 + 0.08 * 0.75 = 7 cm above the base (the testing board's log
+# is 7 cm, its step 6 cm) and their gaps are 5 cm wide (the testing board's 4 cm). The held-out
+# boards of the Table 1 harness are drawn at this difficulty. Difficulty 1 (9 cm barriers over
+# 17.7 cm legs) is harder than the testing board.
+TESTING_DIFFICULTY = 0.75
 
 HeightField = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
@@ -315,8 +322,8 @@ def procedural_board(seed: int, difficulty: float) -> Board:
 
     The course is split into four sections along x; each draws one kind (rock field, steps,
     logs, slopes, gaps) from ``np.random.default_rng(seed)``. Obstacle heights and densities
-    scale with difficulty: 0 is nearly flat, 0.5 is about the training board, 1 about the
-    testing board.
+    scale with difficulty: 0 is nearly flat, 0.5 is about the training board,
+    ``TESTING_DIFFICULTY`` (0.75) about the testing board and 1 harder still.
     """
     if not 0.0 <= difficulty <= 1.0:
         raise ValueError(f"difficulty must lie in [0, 1], got {difficulty}")

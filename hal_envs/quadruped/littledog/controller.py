@@ -107,7 +107,7 @@ class GaitParams:
     """Timing and geometry of the static crawl gait."""
 
     control_decimation: int = 5  #: physics steps per control tick (20 ms at 4 ms: 50 Hz, plenty for a static gait)
-    stability_margin: float = 0.03  #: m the trunk centre keeps inside the support triangle (2 cm tipped on narrow triangles)
+    stability_margin: float = 0.04  #: m the trunk centre keeps inside the support triangle where it can (2 cm tipped on narrow triangles; 3 cm on the testing board's crab over the step)
     shift_speed: float = 0.15  #: m/s of the trunk during the shift (faster shifts overshoot on the compliant legs)
     min_shift_time: float = 0.12  #: s, so tiny shifts still settle
     settle_time: float = 0.2  #: s held after the shift before the foot lifts (lets the trunk sway die out)
