@@ -121,7 +121,7 @@ def _main() -> None:
     ap = argparse.ArgumentParser(description="Render a LittleDog crossing as a Figure-4-style strip")
     ap.add_argument("--board", default="testing", choices=["training", "testing", "flat", "procedural"])
     ap.add_argument("--seed", type=int, default=1, help="procedural board seed")
-    ap.add_argument("--difficulty", type=float, default=1.0, help="procedural board difficulty in [0, 1]")
+    ap.add_argument("--difficulty", type=float, default=terrain.TESTING_DIFFICULTY, help="procedural board difficulty in [0, 1]")
     ap.add_argument("--plan", default="expert", choices=["expert", "default", "nominal"],
                     help="expert: the synthetic expert's crossing; default: planner with default weights; nominal: blind crawl")
     ap.add_argument("--out", default=None, help="PNG path (default leaderboards/littledog-strip-<board>.png)")
