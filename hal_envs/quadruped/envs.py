@@ -64,9 +64,11 @@ class FootstepEnv(gym.Env):
     ## Action Space
 
     ``Discrete(49)``: candidate index i is the offset ``footstep.CANDIDATE_OFFSETS[i]`` (m) from
-    the home position; index 24 is the home position itself. Candidates off the board, out of the
-    leg's reach, or whose leg would collide with the terrain are infeasible and masked in
-    ``info["action_mask"]`` (np.int8, 1 = allowed).
+    the home position; index 24 is the home position itself. Candidates off the board, whose leg
+    would collide with the terrain, or on which the static gait cannot stand (no trunk position
+    2 cm inside the support triangle with every foot in reach, for this swing and the next:
+    ``footstep.stance_feasibility``) are infeasible and masked in ``info["action_mask"]``
+    (np.int8, 1 = allowed).
 
     ## Observation Space
 

@@ -6,10 +6,18 @@ advances ``STEP_ADVANCE`` along the path per footstep (less when crabbing sidewa
 pitched and rolled to follow the ground under its feet. A state is the four foot positions, the
 body pose and the next leg; an action picks one of ``N_CANDIDATES`` candidate footholds on a
 7 x 7 grid at 2 cm spacing around that leg's home position (the foot's nominal position for the
-current pose, ``FOOT_LEAD`` ahead along the path). Candidates that are off the board, out of the
-leg's reach (at the pose where the foot lands and at the last pose it supports) or whose leg
-would hit the terrain are infeasible ("kinematic feasibility is required for all candidate foot
-locations and collision of the legs with obstacles is forbidden"). The reward of a step is
+current pose, ``FOOT_LEAD`` ahead along the path). Candidates that are off the board or whose
+leg would hit the terrain are infeasible ("kinematic feasibility is required for all candidate
+foot locations and collision of the legs with obstacles is forbidden"), and so is every candidate
+the static gait cannot stand on from the current stance (:func:`stance_feasibility`, the same
+model of the trunk the LittleDog controller commands): for the swing that puts the foot down
+(with the trunk raised so that the swing clears the terrain under its path) and for the next
+swing, some trunk position must lie ``STANCE_MARGIN`` inside the support triangle with every
+foot in reach; the foot must stay in reach while the trunk moves on over it and keep
+``MIN_FOOT_SPACING`` from its same-side partner. So any plan is statically executable and a fall
+comes from a poor choice (an edge, a slope, a thin margin), not from an impossible stance. The
+mask depends on the stance (``candidate_features``); ``StepCandidates.feasible`` holds only
+its stance-independent part. The reward of a step is
 w . phi(s'), phi the footstep features of :mod:`.features`. The planner is the paper's
 "five-step lookahead receding horizon search": a beam search over the next ``LOOKAHEAD``
 footholds maximising the summed reward, of which the first is committed, then repeated.
@@ -149,7 +157,8 @@ class StepCandidates:
     home_distance: np.ndarray
     """(N_CANDIDATES,) xy distance from the aimed home position (m)."""
     feasible: np.ndarray
-    """(N_CANDIDATES,) bool: on the board, reachable and collision-free."""
+    """(N_CANDIDATES,) bool: the stance-independent part of the mask (on the board, no
+    leg-terrain collision); candidate_features adds the stance check."""
 
 
 @dataclass(frozen=True, eq=False)

@@ -2,13 +2,17 @@
 
 The joint level of the paper's hierarchy (Section 4.2.1; the gait itself follows Kolter, Rodgers
 and Ng, ICRA 2008): for each planned footstep (leg, x, y, z) the controller (1) shifts the trunk
-to a point inside the support triangle of the three stance feet (margin up to 3 cm) from which
-every foot, including the swing target, is within reach - a small grid search over trunk xy and
-height near the plan's trunk pose, ``choose_body_xy`` - (2) lifts the swing foot and carries it
-at a height that clears the highest terrain under its path, (3) lowers it over the target and
+to a point inside the support triangle of the three stance feet (margin up to 4 cm) from which
+every stance foot and the swing target are within reach - a small grid search over trunk xy and
+height near the plan's trunk pose, ``choose_body_xy``, with the trunk raised so that the swing
+foot (which stays below the trunk box and short of the fully folded knee) clears the terrain
+under its path - (2) lifts the swing foot and carries it at a height that clears the highest
+terrain under its path, (3) lowers it over the target and
 keeps descending slowly until the touch sensor reports contact, and then takes the next footstep.
 Joint targets come from the analytic IK of ``hal_envs.quadruped.kinematics`` for the commanded
-trunk pose (height above the mean foot, half the front-to-hind slope as pitch, fixed heading).
+trunk pose (height above the mean foot but within reach of the lowest, half the front-to-hind
+slope as pitch, fixed heading); the planners' feasibility mask (``footstep.stance_feasibility``)
+models exactly this trunk.
 Plans are plain sequences of ``(leg, x, y, z)`` with ``z`` the terrain height at the foothold, or
 a planner's ``CrossingPlan`` (its trunk poses are then used as references), so any planner can
 drive it. ``run_plan`` runs a whole plan and reports a ``CrossingResult``; falls and slips are
