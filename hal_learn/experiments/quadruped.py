@@ -75,6 +75,13 @@ BODY_DEMO_FILE = "training-body-path.npz"
 CORRECTIONS_FILE = "training-footstep-corrections.json"
 #: Footstep corrections of Section 4.2.2.
 N_CORRECTIONS = 20
+#: Margin rescaling of the corrections: an alternative foothold d metres from the expert's needs
+#: a margin of min(1, d / CORRECTION_MARGIN_DISTANCE) instead of 1 (0.05 m: the smallest terrain
+#: window, the foot's own scale). With the paper's unit margins the 20 corrections are jointly
+#: inconsistent in the learner's features (no w satisfies them, and the slack-penalised optimum
+#: is w = 0), because neighbouring candidates 2 cm apart have nearly equal features yet must be
+#: beaten by a full unit.
+CORRECTION_MARGIN_DISTANCE = 0.05
 
 
 @dataclass(frozen=True, eq=False)
@@ -129,10 +136,17 @@ def collect_training_data(k: int = N_CORRECTIONS) -> TrainingData:
             state=int(c.step),
             chosen_state=int(c.expert_index),
             alternative_states=tuple(int(i) for i in c.alternative_indices),
+            margins=correction_margins(c.expert_position, c.alternative_positions),
         )
         for c in corr
     )
     return TrainingData(body_demo=demo, corrections=advice)
+
+
+def correction_margins(chosen_xy: np.ndarray, alternatives_xy: np.ndarray) -> np.ndarray:
+    """min(1, distance / CORRECTION_MARGIN_DISTANCE) per alternative foothold (horizontal distance)."""
+    d = np.linalg.norm(np.asarray(alternatives_xy)[:, :2] - np.asarray(chosen_xy)[None, :2], axis=1)
+    return np.minimum(1.0, d / CORRECTION_MARGIN_DISTANCE)
 
 
 def plan_crossing_steps(board, body_states: np.ndarray) -> int:
