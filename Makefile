@@ -20,7 +20,7 @@ $(BIN)/python:
 # torch is pinned in the 'baselines' extra to the CPU build (torch==2.13.0); an unpinned
 # torch would pull a multi-GB CUDA wheel.
 $(VENV)/.installed: pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e '.[test,baselines]'
+	$(BIN)/python -m pip install --quiet -e '.[test,baselines,ray]'
 	touch $@
 
 install: $(VENV)/.installed
