@@ -320,8 +320,8 @@ def test_script_reads_reward_file(tmp_path):
 def test_footstep_wrapper_pays_learned_reward_and_penalties():
     from hal_envs.quadruped.envs import INFEASIBLE_REWARD
 
-    w = -np.linspace(0.1, 1.0, 28)
     names = harness.footstep_true_reward().feature_names
+    w = -np.linspace(0.1, 1.0, len(names))
     env = harness.make_footstep_env(LinearReward(w, names), reward_scale=1.0)
     _, info = env.reset(seed=0)
     a = int(np.flatnonzero(info["action_mask"])[0])
