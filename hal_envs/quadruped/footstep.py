@@ -542,10 +542,13 @@ def stance_checks(problem: FootstepProblem, k: int, feet: np.ndarray, cand: np.n
     pts = _trunk_points(tri, p_k)  # (B, T, 2)
     stable = triangle_margins(tri, pts) >= STANCE_MARGIN  # (B, T)
     check = np.concatenate([np.broadcast_to(fc[:, None, others], (B, C, 3, 3)), np.broadcast_to(cc[None, :, None], (B, C, 1, 3))], axis=2)
-    legs = np.array(others + [leg])[:, None]  # (4, 1) against (..., 4, T)
-    r = _reach_from(legs, check[None, :, :, :, None, :], pts[None, :, None, None, :, 0], pts[None, :, None, None, :, 1],
-                    z1[..., None, None], pitch[None, ..., None, None])  # (D, B, C, 4, T)
-    own = (r.all(axis=3) & stable[None, :, None, :] & z1_ok[..., None]).any(axis=(0, 3))
+    # Reach is asked only where the trunk point is stable and the height allowed (the costly part).
+    d_, b_, c_, t_ = np.nonzero(stable[None, :, None, :] & z1_ok[..., None])  # (S,) each
+    r = _reach_from(np.array(others + [leg]), check[b_, c_], pts[b_, t_, None, 0], pts[b_, t_, None, 1],
+                    z1[d_, b_, c_, None], pitch[b_, c_, None]).all(axis=1)  # (S,)
+    own = np.zeros(B * C, dtype=bool)
+    own[(b_ * C + c_)[r]] = True
+    own = own.reshape(B, C)
     # (3) the foot stays in reach while the trunk moves on over it (poses k + 2 and k + 3).
     later = problem.poses[[min(k + 2, n), min(k + 3, n)], :2]  # (2, 2)
     stay = _reach_from(leg, cc[None, None, None], later[None, :, None, None, 0], later[None, :, None, None, 1],
@@ -564,10 +567,12 @@ def stance_checks(problem: FootstepProblem, k: int, feet: np.ndarray, cand: np.n
         z2 = z[None] - drops  # (D, B, C)
         z2_ok = (z2 >= floor + TRUNK_CLEARANCE) | (drops == 0.0)
         check2 = np.concatenate([np.broadcast_to(fc[:, None, [a, b]], (B, C, 2, 3)), np.broadcast_to(cc[None, :, None], (B, C, 1, 3))], axis=2)
-        legs2 = np.array([a, b, leg])[:, None]
-        r2 = _reach_from(legs2, check2[None, :, :, :, None, :], pts2[None, :, :, None, :, 0], pts2[None, :, :, None, :, 1],
-                         z2[..., None, None], pitch[None, ..., None, None])  # (D, B, C, 3, T)
-        nxt_ok = (r2.all(axis=3) & stable2[None] & z2_ok[..., None]).any(axis=(0, 3))
+        d_, b_, c_, t_ = np.nonzero(stable2[None] & z2_ok[..., None])
+        r2 = _reach_from(np.array([a, b, leg]), check2[b_, c_], pts2[b_, c_, t_, None, 0], pts2[b_, c_, t_, None, 1],
+                         z2[d_, b_, c_, None], pitch[b_, c_, None]).all(axis=1)
+        nxt_ok = np.zeros(B * C, dtype=bool)
+        nxt_ok[(b_ * C + c_)[r2]] = True
+        nxt_ok = nxt_ok.reshape(B, C)
     return spacing, own, nxt_ok
 
 
