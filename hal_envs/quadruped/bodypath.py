@@ -25,8 +25,8 @@ from scipy import ndimage
 
 from .. import tabular
 from . import kinematics as kin
-from .features import FOOTSTEP_FEATURE_NAMES, N_FEATURES, assemble_features, check_weights, support_features, terrain_features
-from .footstep import CANDIDATE_EDGE_MARGIN, CANDIDATE_OFFSETS, HOME_XY, SUPPORT_AREA_REF, SUPPORT_INRADIUS_REF, body_attitude, body_rotation, foot_ground
+from .features import BARRIER_TOLERANCE_CM, CM, STABILITY_REF_CM, TRUNK_CLEARANCE_REF_CM, TRUNK_TILT_REF, FOOTSTEP_FEATURE_NAMES, N_FEATURES, assemble_features, check_weights, support_features, terrain_features
+from .footstep import CANDIDATE_EDGE_MARGIN, CANDIDATE_OFFSETS, HOME_XY, STEP_ADVANCE, swing_ground, triangle_margins, SUPPORT_AREA_REF, SUPPORT_INRADIUS_REF, body_attitude, body_rotation, foot_ground
 from .terrain import Board
 
 __all__ = [
@@ -161,7 +161,29 @@ def build_body_path_model(board: Board) -> BodyPathModel:
         [support_features(*[HOME_XY[l] for l in range(4) if l != swing], SUPPORT_AREA_REF, SUPPORT_INRADIUS_REF) for swing in range(4)],
         axis=0,
     )
-    phi = assemble_features(terrain, np.full(len(positions), dist), np.broadcast_to(sup, (len(positions), 2)))
+    # Stance features of that stance: the stability deficit of the centre of mass in each
+    # three-foot triangle (averaged over the swing legs, like the support deficits); the swing
+    # obstacle of each foot's swing of one gait cycle (4 STEP_ADVANCE) into its aggregated
+    # candidates, averaged over feet and candidates; leg stretch 0 (home is in easy reach).
+    tri = np.stack([np.stack([HOME_XY[l] for l in range(4) if l != swing]) for swing in range(4)])
+    margin = triangle_margins(tri, np.zeros((4, 1, 2)))[:, 0] * CM
+    stability = np.mean(np.maximum(0.0, 1.0 - margin / STABILITY_REF_CM))
+    ez = foot_ground(board, fx, fy)
+    sx = fx - 4 * STEP_ADVANCE
+    start = np.stack([sx, fy, foot_ground(board, sx, fy)], axis=-1)
+    end = np.stack([fx, fy, ez], axis=-1)
+    swing = (np.maximum(0.0, swing_ground(board, start, end) - np.maximum(start[..., 2], ez)) * CM).mean(axis=(1, 2))
+    stance = np.column_stack([np.broadcast_to(sup, (len(positions), 2)), np.full(len(positions), stability), swing, np.zeros(len(positions))])
+    # Trunk features of the body pose (features.BODY_FEATURE_NAMES).
+    zb, pb, rb = body_attitude(board, positions[:, 0], positions[:, 1])
+    under = _lookup_map(board, trunk_max_map(board), positions[:, 0], positions[:, 1])
+    low = zb - TRUNK_HALF_HEIGHT - TRUNK_HALF_LENGTH * np.abs(np.sin(pb)) - TRUNK_HALF_WIDTH * np.abs(np.sin(rb))
+    clearance = np.maximum(0.0, TRUNK_CLEARANCE_REF_CM - (low - under) * CM)
+    tilt = (np.abs(pb) + np.abs(rb)) / TRUNK_TILT_REF
+    hx = positions[:, None, 0] + HOME_XY[None, :, 0]
+    hy = positions[:, None, 1] + HOME_XY[None, :, 1]
+    barrier = np.maximum(0.0, (under - foot_ground(board, hx, hy).min(axis=1)) * CM - BARRIER_TOLERANCE_CM)
+    phi = assemble_features(terrain, np.full(len(positions), dist), stance, np.column_stack([clearance, tilt, barrier]))
 
     nxt = np.empty((keep.size, len(_MOVES)), dtype=np.int64)
     for a, (dx, dy) in enumerate(_MOVES):

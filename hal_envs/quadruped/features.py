@@ -29,6 +29,12 @@ __all__ = [
     "TERRAIN_FEATURE_NAMES",
     "FOOTSTEP_FEATURE_NAMES",
     "N_FEATURES",
+    "SMALL_SCALE_FEATURE_NAMES",
+    "STANCE_FEATURE_NAMES",
+    "SUPPORT_FEATURE_NAMES",
+    "SUPPORT_SLICE",
+    "BODY_FEATURE_NAMES",
+    "BODY_SLICE",
     "DEFAULT_WEIGHTS",
     "TerrainFeatures",
     "terrain_features",
@@ -44,20 +50,63 @@ __all__ = [
 WINDOW_SIZES_CM: tuple[int, ...] = (5, 7, 11, 21)
 #: Per-scale terrain features, each >= 0.
 TERRAIN_KINDS: tuple[str, ...] = ("slope_x", "slope_y", "max_above", "max_below", "std", "roughness")
-TERRAIN_FEATURE_NAMES: tuple[str, ...] = tuple(f"{k}_{s}cm" for s in WINDOW_SIZES_CM for k in TERRAIN_KINDS)
+#: Foot-scale terrain features ("and other similar features"), each >= 0: the height spread
+#: (max - min, cm) within 1 and 3 cm of the foot; the fraction of cells within 2 and 4 cm that
+#: are edges (height spread within 1 cm above EDGE_THRESHOLD_CM); edge proximity
+#: max(0, 1 - d_edge / EDGE_RANGE_CM); and the fraction of cells within 5 cm more than
+#: DROP_THRESHOLD_CM below the foot (a gap or trough next to it).
+SMALL_SCALE_FEATURE_NAMES: tuple[str, ...] = (
+    "spread_1cm",
+    "spread_3cm",
+    "edge_fraction_2cm",
+    "edge_fraction_4cm",
+    "edge_proximity",
+    "drop_fraction_5cm",
+)
+TERRAIN_FEATURE_NAMES: tuple[str, ...] = (
+    tuple(f"{k}_{s}cm" for s in WINDOW_SIZES_CM for k in TERRAIN_KINDS) + SMALL_SCALE_FEATURE_NAMES
+)
+#: Stance-dependent features beyond the support triangle's area and inradius (computed by
+#: ``footstep``): the stability deficit max(0, 1 - m / STABILITY_REF_CM) of the centre of mass
+#: of the next pose at signed distance m (cm) inside the triangle the next swing stands on; the
+#: swing obstacle (cm) by which the terrain under the straight swing line rises above the higher
+#: end of the swing; and the leg stretch max(0, stretch / full length - STRETCH_REF) (x 10).
+STANCE_FEATURE_NAMES: tuple[str, ...] = ("stability_deficit", "swing_obstacle", "leg_stretch")
+SUPPORT_FEATURE_NAMES: tuple[str, ...] = ("support_area_deficit", "support_inradius_deficit") + STANCE_FEATURE_NAMES
+#: Trunk features of the body pose (computed by ``bodypath``, each >= 0): the trunk clearance
+#: deficit max(0, TRUNK_CLEARANCE_REF_CM - c) for a trunk underside c cm above the highest
+#: terrain under it; the trunk tilt (|pitch| + |roll|) / TRUNK_TILT_REF; and the barrier height
+#: (cm) of terrain under the trunk above the lowest home foot, beyond BARRIER_TOLERANCE_CM.
+#: They depend on the body pose only, which is the same for every candidate of a footstep, so
+#: they are 0 in footstep features (they could not change a footstep choice).
+BODY_FEATURE_NAMES: tuple[str, ...] = ("trunk_clearance_deficit", "trunk_tilt", "trunk_barrier")
 #: The footstep feature vector phi(s'), shared with the body-path level (eq. 2 of the paper).
-FOOTSTEP_FEATURE_NAMES: tuple[str, ...] = TERRAIN_FEATURE_NAMES + (
-    "home_distance",
-    "support_area_deficit",
-    "support_inradius_deficit",
-    "bias",
+FOOTSTEP_FEATURE_NAMES: tuple[str, ...] = (
+    TERRAIN_FEATURE_NAMES + ("home_distance",) + SUPPORT_FEATURE_NAMES + BODY_FEATURE_NAMES + ("bias",)
 )
 N_FEATURES = len(FOOTSTEP_FEATURE_NAMES)
 N_TERRAIN = len(TERRAIN_FEATURE_NAMES)
+N_SUPPORT = len(SUPPORT_FEATURE_NAMES)
+#: Slice of phi holding the stance-dependent features (support triangle and STANCE_FEATURE_NAMES).
+SUPPORT_SLICE = slice(N_TERRAIN + 1, N_TERRAIN + 1 + N_SUPPORT)
+N_BODY = len(BODY_FEATURE_NAMES)
+#: Slice of phi holding BODY_FEATURE_NAMES.
+BODY_SLICE = slice(SUPPORT_SLICE.stop, SUPPORT_SLICE.stop + N_BODY)
 IDX = {name: i for i, name in enumerate(FOOTSTEP_FEATURE_NAMES)}
 
 # Features measure lengths in centimetres (heights, distances) so that they are of order one.
 CM = 100.0
+# Small-scale feature parameters (cm).
+EDGE_THRESHOLD_CM = 1.0
+EDGE_RANGE_CM = 6.0
+DROP_THRESHOLD_CM = 1.0
+# Stance feature references.
+STABILITY_REF_CM = 4.0
+STRETCH_REF = 0.75
+# Trunk feature references.
+TRUNK_CLEARANCE_REF_CM = 6.0
+TRUNK_TILT_REF = 0.1
+BARRIER_TOLERANCE_CM = 2.0
 
 
 def _default_weights() -> np.ndarray:
@@ -71,6 +120,12 @@ def _default_weights() -> np.ndarray:
     w[IDX["slope_x_5cm"]] = -0.5
     w[IDX["slope_y_5cm"]] = -0.5
     w[IDX["std_11cm"]] = -0.2
+    # Mild defaults for the foot-scale and stance features.
+    w[IDX["edge_proximity"]] = -0.5
+    w[IDX["drop_fraction_5cm"]] = -0.5
+    w[IDX["stability_deficit"]] = -0.5
+    w[IDX["swing_obstacle"]] = -0.1
+    w[IDX["leg_stretch"]] = -0.5
     return w
 
 
@@ -162,7 +217,46 @@ def compute_terrain_features(heights: np.ndarray, resolution: float) -> np.ndarr
             # Round-off of the running sums leaves ~1e-9 noise on exactly flat ground.
             out[..., col] = np.where(np.abs(f) < 1e-9, 0.0, f)
             col += 1
+    for f in _small_scale_features(h, resolution):
+        out[..., col] = np.where(np.abs(f) < 1e-9, 0.0, f)
+        col += 1
+    assert col == N_TERRAIN
     return out
+
+
+def _disk_offsets(radius_cm: float, resolution: float) -> list[tuple[int, int]]:
+    r = int(np.floor(radius_cm / (resolution * CM) + 1e-9))
+    return [(i, j) for i in range(-r, r + 1) for j in range(-r, r + 1) if i * i + j * j <= r * r + 1e-9]
+
+
+def _shifted(a: np.ndarray, i: int, j: int) -> np.ndarray:
+    """a[x + i, y + j] with edge repetition."""
+    nx, ny = a.shape
+    ix = np.clip(np.arange(nx) + i, 0, nx - 1)
+    iy = np.clip(np.arange(ny) + j, 0, ny - 1)
+    return a[np.ix_(ix, iy)]
+
+
+def _small_scale_features(h: np.ndarray, resolution: float) -> tuple[np.ndarray, ...]:
+    """The SMALL_SCALE_FEATURE_NAMES maps of a height map (m), in that order."""
+    hc = h * CM
+    c1 = 2 * int(round(1.0 / (resolution * CM))) + 1
+    c3 = 2 * int(round(3.0 / (resolution * CM))) + 1
+    spread1 = ndimage.maximum_filter(hc, size=c1, mode="nearest") - ndimage.minimum_filter(hc, size=c1, mode="nearest")
+    spread3 = ndimage.maximum_filter(hc, size=c3, mode="nearest") - ndimage.minimum_filter(hc, size=c3, mode="nearest")
+    edges = spread1 > EDGE_THRESHOLD_CM
+    fr = []
+    for radius in (2.0, 4.0):
+        offs = _disk_offsets(radius, resolution)
+        fr.append(sum(_shifted(edges.astype(np.float64), i, j) for i, j in offs) / len(offs))
+    if edges.any():
+        d_edge = ndimage.distance_transform_edt(~edges) * resolution * CM
+    else:
+        d_edge = np.full(h.shape, np.inf)
+    proximity = np.maximum(0.0, 1.0 - d_edge / EDGE_RANGE_CM)
+    offs = _disk_offsets(5.0, resolution)
+    drop = sum((hc - _shifted(hc, i, j) > DROP_THRESHOLD_CM).astype(np.float64) for i, j in offs) / len(offs)
+    return spread1, spread3, fr[0], fr[1], proximity, drop
 
 
 _CACHE: "weakref.WeakKeyDictionary[Board, TerrainFeatures]" = weakref.WeakKeyDictionary()
@@ -210,13 +304,22 @@ def support_features(a: np.ndarray, b: np.ndarray, c: np.ndarray, area_ref: floa
     return np.stack([np.maximum(0.0, 1.0 - area / area_ref), np.maximum(0.0, 1.0 - r / inradius_ref)], axis=-1)
 
 
-def assemble_features(terrain: np.ndarray, home_distance_m: np.ndarray, support: np.ndarray) -> np.ndarray:
+def assemble_features(
+    terrain: np.ndarray, home_distance_m: np.ndarray, support: np.ndarray, body: np.ndarray | None = None
+) -> np.ndarray:
     """phi (..., N_FEATURES) from terrain features (..., N_TERRAIN), distance from home (m) and
-    support features (..., 2); broadcasts over leading axes."""
+    stance-dependent features (..., N_SUPPORT) in the order of SUPPORT_FEATURE_NAMES (the two
+    support-triangle deficits, then STANCE_FEATURE_NAMES; a (..., 2) array leaves the stance
+    features 0) and trunk features (..., N_BODY) (None: 0, as for footsteps); broadcasts over
+    leading axes."""
+    support = np.asarray(support, dtype=np.float64)
+    if support.shape[-1] == 2:
+        support = np.concatenate([support, np.zeros(support.shape[:-1] + (N_SUPPORT - 2,))], axis=-1)
     shape = np.broadcast_shapes(terrain.shape[:-1], np.shape(home_distance_m), support.shape[:-1])
     out = np.empty(shape + (N_FEATURES,))
     out[..., :N_TERRAIN] = terrain
     out[..., N_TERRAIN] = np.asarray(home_distance_m) * CM
-    out[..., N_TERRAIN + 1 : N_TERRAIN + 3] = support
-    out[..., N_TERRAIN + 3] = 1.0
+    out[..., SUPPORT_SLICE] = support
+    out[..., BODY_SLICE] = 0.0 if body is None else body
+    out[..., BODY_SLICE.stop] = 1.0
     return out

@@ -33,7 +33,11 @@ from scipy import ndimage
 
 from . import kinematics as kin
 from .features import (
+    CM,
     IDX,
+    STABILITY_REF_CM,
+    STRETCH_REF,
+    SUPPORT_SLICE,
     N_FEATURES,
     N_TERRAIN,
     TerrainFeatures,
@@ -577,11 +581,39 @@ def stance_checks(problem: FootstepProblem, k: int, feet: np.ndarray, cand: np.n
 
 
 def _support(problem: FootstepProblem, k: int, feet: np.ndarray, cand_xy: np.ndarray) -> np.ndarray:
-    """Support features (B, C, 2) for stances feet (B, 4, 3) and candidate points (C, 2)."""
+    """Stance-dependent features (B, C, N_SUPPORT) for stances feet (B, 4, 3) and candidate
+    points (C, 2): support-triangle deficits, then features.STANCE_FEATURE_NAMES."""
     a, b = stance_partners(problem, k)
-    return support_features(
+    sup = support_features(
         cand_xy[None, :, :], feet[:, None, a, :2], feet[:, None, b, :2], SUPPORT_AREA_REF, SUPPORT_INRADIUS_REF
     )
+    B, C = feet.shape[0], cand_xy.shape[0]
+    n = problem.n_steps
+    # Stability: the next pose's centre of mass inside the triangle the next swing stands on.
+    tri = np.stack(np.broadcast_arrays(cand_xy[None, :, :], feet[:, None, a, :2], feet[:, None, b, :2]), axis=2)
+    com = np.broadcast_to(problem.poses[min(k + 1, n), :2], (B, C, 1, 2))
+    margin = triangle_margins(tri, com)[..., 0] * CM
+    stability = np.maximum(0.0, 1.0 - margin / STABILITY_REF_CM)
+    # Swing obstacle: terrain under the straight swing line above its higher end (cm).
+    leg = problem.leg(k)
+    cz = foot_ground(problem.board, cand_xy[:, 0], cand_xy[:, 1])
+    end = np.broadcast_to(np.column_stack([cand_xy, cz])[None], (B, C, 3))
+    start = np.broadcast_to(feet[:, None, leg, :], (B, C, 3))
+    swing = np.maximum(0.0, swing_ground(problem.board, start, end) - np.maximum(start[..., 2], end[..., 2])) * CM
+    # Leg stretch at landing and at the last pose the foot supports (stance-independent, cached).
+    skey = ("stretch", k, cand_xy.tobytes())
+    stretch = problem._cache.get(skey)
+    if stretch is None:
+        centre = np.column_stack([cand_xy, cz + kin.FOOT_RADIUS])
+        joint = kin.HIP_POSITIONS[leg] + np.array([0.0, kin.LATERAL_SIGN[leg] * kin.HIP_LATERAL_OFFSET, 0.0])
+        stretch = np.zeros(C)
+        for kk in (k, min(k + 3, n)):
+            body = kin.world_to_body(problem.pose(kk), centre)
+            stretch = np.maximum(stretch, np.linalg.norm(body - joint, axis=1) / (kin.UPPER_LEG_LENGTH + kin.LOWER_LEG_LENGTH))
+        stretch = 10.0 * np.maximum(0.0, stretch - STRETCH_REF)
+        problem._cache[skey] = stretch
+    reach = np.broadcast_to(stretch, (B, C))
+    return np.concatenate([sup, stability[..., None], swing[..., None], reach[..., None]], axis=-1)
 
 
 def _check_feet(feet: np.ndarray) -> np.ndarray:
@@ -674,7 +706,7 @@ def _terrain_reward(sc: StepCandidates, w: np.ndarray) -> np.ndarray:
 def _lookahead(problem: FootstepProblem, w: np.ndarray, k0: int, feet0: np.ndarray, depth: int, beam: int) -> int:
     """First action of the best ``depth``-step foothold sequence from (feet0, k0) found by beam
     search, or -1 if step k0 has no feasible candidate."""
-    w_sup = w[[IDX["support_area_deficit"], IDX["support_inradius_deficit"]]]
+    w_sup = w[SUPPORT_SLICE]
     feet = feet0[None]
     cum = np.zeros(1)
     first = np.full(1, -1, dtype=np.int64)
