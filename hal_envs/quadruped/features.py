@@ -106,7 +106,7 @@ STRETCH_REF = 0.75
 # Trunk feature references.
 TRUNK_CLEARANCE_REF_CM = 6.0
 TRUNK_TILT_REF = 0.1
-BARRIER_TOLERANCE_CM = 2.0
+BARRIER_TOLERANCE_CM = 3.0
 
 
 def _default_weights() -> np.ndarray:
