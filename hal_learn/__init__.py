@@ -9,12 +9,15 @@ from hal_learn.advice import GreedyAdvice, PathDemo, load_greedy_advice, save_gr
 from hal_learn.flat import FlatApprenticeship
 from hal_learn.hal import HAL, FitResult
 from hal_learn.qp import solve_margin_qp
+from hal_learn.rewards import LearnedRewardWrapper, LinearReward
 
 __all__ = [
     "HAL",
     "FitResult",
     "FlatApprenticeship",
     "GreedyAdvice",
+    "LearnedRewardWrapper",
+    "LinearReward",
     "PathDemo",
     "load_greedy_advice",
     "save_greedy_advice",
