@@ -104,3 +104,19 @@ def test_protocol_and_job_bad_input():
 def test_hal_command_is_installed():
     out = subprocess.run([sys.executable, "-m", "hal_learn.cli", "--help"], capture_output=True, text=True, check=True)
     assert "gridworld" in out.stdout and "leaderboard" in out.stdout
+
+
+def test_hal_envs_and_hal_learn_import_without_torch_or_sb3():
+    """hal_envs (and the learner core) never import torch, SB3 or Ray, so they work where
+    those are not installed."""
+    code = (
+        "import sys\n"
+        "import gymnasium as gym, hal_envs, hal_learn\n"
+        "for env_id in hal_envs.ENV_IDS:\n"
+        "    gym.make(env_id).reset(seed=0)\n"
+        "bad = sorted(m for m in ('torch', 'stable_baselines3', 'ray') if m in sys.modules)\n"
+        "print(bad)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "[]"
