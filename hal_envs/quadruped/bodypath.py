@@ -8,7 +8,10 @@ the footstep features within a 3 cm radius of the foot's home position, and aggr
 features to form the features for the body path planner": phi_body(s) is the mean, over the four
 feet and over the footstep candidates within ``AGGREGATE_RADIUS`` of each home position, of the
 footstep features, so the body path shares the weights w of the footstep level (the high-level
-reward is an average of low-level rewards, eq. 2). Cells where the trunk would hit the terrain
+reward is an average of low-level rewards, eq. 2). The stance-dependent footstep features are
+those of the all-feet-at-home stance (the swing obstacle from one gait cycle behind each
+aggregated candidate), and the body level alone sets the trunk features of the pose
+(``features.BODY_FEATURE_NAMES``: clearance deficit, tilt, barrier under the trunk). Cells where the trunk would hit the terrain
 or a home foot is out of reach are not states; moves into them leave the body where it is. The
 MDP is a deterministic :class:`hal_envs.tabular.TabularMDP` planned to the goal line by value
 iteration (exactly, by the tabular core's Dijkstra solver when all rewards are <= 0).

@@ -6,8 +6,14 @@ the foot location from the robot's desired center", "the area and inradius of th
 triangle formed by the three stationary feet" and the like. This module computes the terrain
 part once per board as dense maps (least-squares plane slopes, max/min height relative to the
 centre, standard deviation and plane-fit residual in square windows of 5, 7, 11 and 21 cm,
-all by separable correlations), looks them up at arbitrary points, and assembles the full
-footstep feature vector phi. Every feature is >= 0 and grows with how bad a foothold is, so
+all by separable correlations) plus foot-scale maps ("and other similar features": the height
+spread within 1 and 3 cm, the fraction of edge cells within 2 and 4 cm, an edge-proximity ramp
+and the fraction of cells within 5 cm that drop more than 1 cm below the foot), looks them up at
+arbitrary points, and assembles the full footstep feature vector phi: terrain, distance from
+home, the stance-dependent features (support-triangle area and inradius deficits, the
+stability deficit of the next support triangle, the swing obstacle and the leg stretch, which
+``footstep`` computes per stance) and the trunk features (clearance deficit, tilt, barrier
+height, which only the body-path level sets; they are 0 for footsteps) and a bias. Every feature is >= 0 and grows with how bad a foothold is, so
 that weights w <= 0 (with a negative bias weight) give rewards R = w . phi <= 0, which the exact
 shortest-path solver of the body-path level needs. Lengths are in centimetres so that all
 features are of order one.
