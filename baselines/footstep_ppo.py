@@ -4,7 +4,7 @@ One file, top to bottom: arguments, seeding, the reward, the training env, train
 under the TRUE reward on the training and testing boards (the boards of the paper's Table 1),
 a model file and one result row per board.
 
-Observation: the env's own, board-independent one (the 28 footstep features of all 49
+Observation: the env's own, board-independent one (the 40 footstep features of all 49
 candidate footholds, their feasibility mask, the swinging leg and the progress along the body
 path), so one policy can generalise from the training board to the testing board. The body
 path is the env's (planned under the true weights): the policy learns where to put the feet.

@@ -72,7 +72,7 @@ class FootstepEnv(gym.Env):
 
     ## Observation Space
 
-    ``Box(0, 100, (49 * 28 + 49 + 4 + 1,), float32)``: the footstep features phi of all 49
+    ``Box(0, 100, (49 * N_FEATURES + 49 + 4 + 1,), float32)`` (N_FEATURES = 40): the footstep features phi of all 49
     candidates (row-major, ``FOOTSTEP_FEATURE_NAMES``; zero rows where masked; clipped at 100), then the action
     mask, a one-hot of the swinging leg (FL, FR, HL, HR) and the progress k / K along the path.
     The observation is board-independent, so one policy can generalise across boards. The
