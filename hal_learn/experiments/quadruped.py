@@ -228,8 +228,11 @@ def crossing_job(*, condition: str, board: str, w: list[float]) -> dict:
 
     b = board_by_name(board)
     plan = plan_crossing(b, np.asarray(w, dtype=np.float64))
-    res = run_plan(b, plan, sim=_sim())
+    sim = _sim()
+    res = run_plan(b, plan, sim=sim)
     return {
+        "final_trunk_x": round(float(sim.data.qpos[0]), 4),
+        "goal_x": float(b.goal_x),
         "condition": condition,
         "board": board,
         "success": bool(res.success),
@@ -274,6 +277,10 @@ def _summary(rows: list[dict]) -> dict:
         "boards": len(rows),
         "successes": len(ok),
         "success_rate": round(len(ok) / len(rows), 4) if rows else None,
+        # Successes plus plans walked to their end without a fall that stopped short of the line.
+        "completed_without_fall": int(
+            sum(1 for r in rows if r["success"] or (not r["falls"] and r["footsteps_done"] >= r["footsteps_planned"]))
+        ),
         "falls": int(sum(r["falls"] for r in rows)),
         "slips": int(sum(r["slips"] for r in rows)),
         "crossing_time_median": round(float(np.median(times)), 3) if times.size else None,
@@ -328,7 +335,10 @@ def _cell(r: dict | None) -> str:
         return ""
     if r["success"]:
         return f"{r['crossing_time']:.2f}" + (f" ({r['slips']} slips)" if r["slips"] else "")
-    return f"- (fell at step {r['footsteps_done']}/{r['footsteps_planned']})" if r["falls"] else f"- (stopped, {r['footsteps_done']}/{r['footsteps_planned']} steps)"
+    if r["falls"]:
+        return f"- (fell at step {r['footsteps_done']}/{r['footsteps_planned']})"
+    short = 100 * (r["goal_x"] - r["final_trunk_x"]) if "final_trunk_x" in r else float("nan")
+    return f"- (all {r['footsteps_done']} steps, no fall; trunk {short:.1f} cm short of the goal line)"
 
 
 def _table1_markdown(doc: dict) -> str:
@@ -364,9 +374,18 @@ def _table1_markdown(doc: dict) -> str:
 
         lines.append("| success rate | " + " | ".join(f"{h[c]['successes']}/{h[c]['boards']} ({100 * h[c]['success_rate']:.0f}%)" for c in cs) + " |")
         lines.append("| crossing time, median [IQR] over successes (s) | " + " | ".join(t(c) for c in cs) + " |")
+        lines.append("| crossed, or walked the whole plan without a fall | " + " | ".join(f"{h[c]['completed_without_fall']}/{h[c]['boards']}" for c in cs) + " |")
         lines.append("| falls | " + " | ".join(str(h[c]["falls"]) for c in cs) + " |")
         lines.append("| slips | " + " | ".join(str(h[c]["slips"]) for c in cs) + " |")
-    lines += ["", "Plans (Figure 5): [`littledog-plans.png`](littledog-plans.png)."]
+    lines += [
+        "",
+        "Success means the trunk centre passed the goal line. The boards end 15 cm after it and the",
+        "gait ends with the trunk centred over its last four footholds, so a plan can be walked to its",
+        "end without a fall and still stop a few millimetres short; such runs count as failures above",
+        "and are counted with the successes in the row 'crossed, or walked the whole plan without a fall'.",
+        "",
+        "Plans (Figure 5): [`littledog-plans.png`](littledog-plans.png).",
+    ]
     if doc.get("command"):
         lines += ["", f"Made by: `{doc['command']}`"]
     return "\n".join(lines) + "\n"
