@@ -20,7 +20,6 @@ from __future__ import annotations
 import io
 import json
 import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol, Sequence
@@ -28,6 +27,7 @@ from typing import Protocol, Sequence
 import numpy as np
 import scipy.sparse as sp
 
+from hal_learn._io import atomic_write_bytes
 from hal_envs.tabular import TabularMDP, best_path, check_weights, hamming_loss_vector, path_features, reachable_states, validate_path
 
 __all__ = [
@@ -44,23 +44,6 @@ _FORMAT = "hal-advice"
 #: Competing paths may take up to this many times the expert's steps when rewards can be positive.
 HORIZON_FACTOR = 2
 _VERSION = 1
-
-
-def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
-    """Write data to path so that readers see the old file or the new one, never half."""
-    target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, target)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 class MarginPlanner(Protocol):

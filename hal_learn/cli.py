@@ -56,7 +56,7 @@ def _run_fig2(name: str, args: argparse.Namespace) -> int:
 
     from hal_learn.experiments import gridworld as gw
     from hal_learn.experiments.leaderboard import build_fig2, rows_path
-    from hal_learn.runner import latest_rows, run_sweep
+    from hal_learn.runner import run_sweep
 
     _positive("runs", args.runs)
     _positive("holdout", args.holdout)
@@ -91,12 +91,21 @@ def _run_fig2(name: str, args: argparse.Namespace) -> int:
         desc=name,
     )
     wall = time.perf_counter() - t0
+    return _publish(
+        jobs, result, path, wall, lambda rows, command: build_fig2(name, rows, out, command=command),
+        out / f"{name}.md", f"wrote {out}/{name}.{{json,md,png}}",
+    )
+
+
+def _publish(jobs, result, path: Path, wall: float, build, md: Path, wrote: str) -> int:
+    """Build a leaderboard from this sweep's rows, print it, and report failures."""
+    from hal_learn.runner import latest_rows
+
     ids = {j.id for j in jobs}
     rows = {k: v for k, v in latest_rows(path).items() if k in ids}
-    command = "hal " + " ".join(shlex.quote(a) for a in sys.argv[1:])
-    build_fig2(name, rows, out, command=command.strip())
-    print((out / f"{name}.md").read_text())
-    print(f"{len(jobs)} jobs ({result.n_run} run, {result.n_skipped} resumed) in {wall:.1f} s; wrote {out}/{name}.{{json,md,png}}")
+    build(rows, ("hal " + " ".join(shlex.quote(a) for a in sys.argv[1:])).strip())
+    print(md.read_text())
+    print(f"{len(jobs)} jobs ({result.n_run} run, {result.n_skipped} resumed) in {wall:.1f} s; {wrote}")
     if result.failures:
         print(f"{len(result.failures)} jobs failed; see {path}", file=sys.stderr)
         return 1
@@ -146,7 +155,7 @@ def _quadruped_advice(args: argparse.Namespace) -> int:
 
 def _quadruped_table1(args: argparse.Namespace) -> int:
     from hal_learn.experiments import quadruped as q
-    from hal_learn.runner import latest_rows, run_sweep
+    from hal_learn.runner import run_sweep
 
     _positive("workers", args.workers)
     if args.heldout is not None and args.heldout < 0:
@@ -169,16 +178,10 @@ def _quadruped_table1(args: argparse.Namespace) -> int:
     result = run_sweep(jobs, path, backend=args.backend, workers=args.workers, resume=args.resume,
                        address=args.address, progress=not args.no_progress, desc="littledog-table1")
     wall = time.perf_counter() - t0
-    ids = {j.id for j in jobs}
-    rows = {k: v for k, v in latest_rows(path).items() if k in ids}
-    command = "hal " + " ".join(shlex.quote(a) for a in sys.argv[1:])
-    q.build_table1(rows, out, command=command.strip())
-    print((out / "littledog-table1.md").read_text())
-    print(f"{len(jobs)} crossings ({result.n_run} run, {result.n_skipped} resumed) in {wall:.1f} s; wrote {out}/littledog-table1.{{json,md}}, littledog-plans.png")
-    if result.failures:
-        print(f"{len(result.failures)} jobs failed; see {path}", file=sys.stderr)
-        return 1
-    return 0
+    return _publish(
+        jobs, result, path, wall, lambda rows, command: q.build_table1(rows, out, command=command),
+        out / "littledog-table1.md", f"wrote {out}/littledog-table1.{{json,md}}, littledog-plans.png",
+    )
 
 
 def _leaderboard(args: argparse.Namespace) -> int:

@@ -25,7 +25,7 @@ from typing import Any, Callable, Protocol, Sequence
 import gymnasium as gym
 import numpy as np
 
-from hal_learn.advice import atomic_write_bytes
+from hal_learn._io import atomic_write_bytes
 
 __all__ = [
     "LinearReward",

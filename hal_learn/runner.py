@@ -21,7 +21,6 @@ import multiprocessing
 import os
 import re
 import sys
-import tempfile
 import threading
 import time
 import traceback
@@ -31,6 +30,8 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+from hal_learn._io import atomic_write_bytes
 
 __all__ = [
     "BACKENDS",
@@ -272,34 +273,8 @@ def latest_rows(path: str | os.PathLike[str]) -> dict[str, dict[str, Any]]:
 
 
 def _rewrite_atomically(path: Path, rows: Iterable[Mapping[str, Any]]) -> None:
-    # A temp file in the same directory, fsynced, then os.replace: at every instant the path
-    # holds either the old file or the whole new one.
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            for row in rows:
-                handle.write(_encode_row(row))
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    _fsync_dir(path.parent)
-
-
-def _fsync_dir(directory: Path) -> None:
-    try:
-        dfd = os.open(directory, os.O_RDONLY)
-    except OSError:  # some platforms cannot open directories; the rename is still done
-        return
-    try:
-        os.fsync(dfd)
-    except OSError:
-        pass
-    finally:
-        os.close(dfd)
+    # At every instant the path holds either the old file or the whole new one.
+    atomic_write_bytes(path, b"".join(_encode_row(row) for row in rows))
 
 
 def _move_aside(path: Path) -> Path:

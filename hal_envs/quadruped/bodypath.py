@@ -28,7 +28,7 @@ from scipy import ndimage
 
 from .. import tabular
 from . import kinematics as kin
-from .features import BARRIER_TOLERANCE_CM, CM, STABILITY_REF_CM, TRUNK_CLEARANCE_REF_CM, TRUNK_TILT_REF, FOOTSTEP_FEATURE_NAMES, N_FEATURES, assemble_features, check_weights, support_features, terrain_features
+from .features import BARRIER_TOLERANCE_CM, CM, STABILITY_REF_CM, TRUNK_CLEARANCE_REF_CM, TRUNK_TILT_REF, FOOTSTEP_FEATURE_NAMES, assemble_features, check_weights, support_features, terrain_features
 from .footstep import CANDIDATE_EDGE_MARGIN, CANDIDATE_OFFSETS, HOME_XY, STEP_ADVANCE, swing_ground, triangle_margins, SUPPORT_AREA_REF, SUPPORT_INRADIUS_REF, body_attitude, body_rotation, foot_ground
 from .terrain import Board
 

@@ -14,7 +14,7 @@ from typing import Iterable
 
 import numpy as np
 
-from hal_learn.advice import atomic_write_bytes
+from hal_learn._io import atomic_write_bytes
 from hal_learn.runner import latest_rows
 
 __all__ = ["FIGURES", "build_fig2", "figure_spec", "rows_path", "rebuild"]

@@ -292,7 +292,7 @@ def _summary(rows: list[dict]) -> dict:
 
 def build_table1(rows: dict[str, dict], out_dir: str | os.PathLike, *, command: str = "", plans_png: bool = True) -> dict:
     """Write ``littledog-table1.{json,md}`` (and ``littledog-plans.png``) from the sweep's rows."""
-    from hal_learn.advice import atomic_write_bytes
+    from hal_learn._io import atomic_write_bytes
     import json
 
     ok = [r for r in rows.values() if r.get("status") == "ok" and r["id"].startswith("table1/")]

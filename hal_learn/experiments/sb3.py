@@ -46,7 +46,7 @@ from gymnasium import spaces
 import hal_envs  # noqa: F401  (registers the hal/ env ids)
 from hal_envs.gridworld import Expert, flat_plan, hierarchical_plan, make_gridworld, true_weights
 from hal_envs.tabular import best_path, path_return
-from hal_learn.advice import atomic_write_bytes
+from hal_learn._io import atomic_write_bytes
 from hal_learn.evaluate import EvalReport, HeldOutProblem, PathPolicy, evaluate
 from hal_learn.experiments.gridworld import _HOLDOUT_OFFSET, _reward_seed, _run_base, fig2b_job
 from hal_learn.rewards import LearnedRewardWrapper, LinearReward

@@ -22,7 +22,7 @@ from gymnasium import spaces
 
 from hal_envs.quadruped import kinematics as K
 
-from .controller import CrawlController, Footstep, GaitParams, _support_point, fall_reason
+from .controller import CrawlController, Footstep, GaitParams, fall_reason
 from .model import BoardLike, LittleDogSim
 from .render import LittleDogRenderer
 
