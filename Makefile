@@ -2,6 +2,7 @@
 #   make reproduce   install into .venv and run the main job (quick profiles, pictures, tables)
 #   make test        install with the test extras and run the default test suite
 # Everything else: make full (full-protocol leaderboards), make bench (perf.md), make test-slow.
+# (perf-table1.md records the wall time of `make full`'s Table 1 step.)
 
 PYTHON ?= python3
 VENV   ?= .venv
@@ -29,6 +30,7 @@ reproduce: install
 	$(BIN)/hal gridworld demo
 	$(BIN)/hal gridworld fig2b --quick --workers $(WORKERS)
 	$(BIN)/hal gridworld fig2c --quick --workers $(WORKERS)
+	$(BIN)/hal quadruped table1 --quick --workers $(WORKERS)
 
 test: install
 	$(BIN)/python -m pytest -n $(WORKERS) -q
@@ -39,11 +41,17 @@ test-slow: install
 full: install
 	$(BIN)/hal gridworld fig2b --workers $(WORKERS)
 	$(BIN)/hal gridworld fig2c --workers $(WORKERS)
+	$(BIN)/hal gridworld fig2b --sign-free --workers $(WORKERS)
+	$(BIN)/hal gridworld fig2c --sign-free --workers $(WORKERS)
+	$(BIN)/hal gridworld fig2b --room-advice trajectory --workers $(WORKERS)
+	$(BIN)/hal gridworld fig2c --room-advice trajectory --workers $(WORKERS)
+	$(BIN)/hal quadruped table1 --workers $(WORKERS)
 
 bench: install
 	$(BIN)/python benchmarks/bench_gridworld.py
 	$(BIN)/python benchmarks/bench_learners.py --protocol
 	$(BIN)/python benchmarks/bench_quadruped.py
+	$(BIN)/python benchmarks/bench_littledog.py
 	$(BIN)/python benchmarks/make_perf.py
 
 clean:
