@@ -17,8 +17,8 @@ from typing import Sequence
 import numpy as np
 
 from hal_learn.advice import MarginPlanner, PathDemo
-from hal_learn.hal import FitResult, constraint_generation
-from hal_learn.qp import DEFAULT_SOLVER, check_solver
+from hal_learn.hal import HAL, FitResult
+from hal_learn.qp import DEFAULT_SOLVER
 
 __all__ = ["FlatApprenticeship"]
 
@@ -49,15 +49,20 @@ class FlatApprenticeship:
     ) -> None:
         if not np.isfinite(c) or c <= 0:
             raise ValueError(f"c must be a positive number, got {c}")
-        if loss_scale < 0:
-            raise ValueError(f"loss_scale must be >= 0, got {loss_scale}")
         self.c = float(c)
-        self.nonpositive = nonpositive
-        self.solver = check_solver(solver)
-        self.tol = tol
-        self.max_iter = max_iter
-        self.loss_scale = loss_scale
-        self.planner = planner
+        # Max-margin planning is eq. 3's path half on its own with margin scaling: HAL's
+        # high-level mode, given low-level MDPs and full trajectories.
+        self._learner = HAL(
+            mode="high",
+            c_high=self.c,
+            nonpositive=nonpositive,
+            solver=solver,
+            tol=tol,
+            max_iter=max_iter,
+            loss_scale=loss_scale,
+            planner=planner,
+            margin="loss",
+        )
         self.result_: FitResult | None = None
 
     def fit(self, demos: Sequence[PathDemo]) -> FitResult:
@@ -65,21 +70,7 @@ class FlatApprenticeship:
         demos = list(demos)
         if not demos:
             raise ValueError("FlatApprenticeship needs at least one demonstration (got an empty set)")
-        for d in demos:
-            if not isinstance(d, PathDemo):
-                raise ValueError(f"demos must be PathDemo objects, got {type(d).__name__}")
-        self.result_ = constraint_generation(
-            demos,
-            (),
-            c_low=1.0,
-            c_high=self.c,
-            nonpositive=self.nonpositive,
-            solver=self.solver,
-            tol=self.tol,
-            max_iter=self.max_iter,
-            loss_scale=self.loss_scale,
-            planner=self.planner,
-        )
+        self.result_ = self._learner.fit(demos)
         return self.result_
 
     @property
