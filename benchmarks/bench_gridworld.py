@@ -20,7 +20,6 @@ import statistics
 import sys
 import time
 from pathlib import Path
-from typing import Callable
 
 import gymnasium as gym
 import numpy as np
@@ -32,23 +31,13 @@ import hal_envs  # noqa: F401  (registers the hal/ ids)
 from hal_envs.gridworld import flat_plan, hierarchical_plan, make_gridworld, room_mdp, true_weights
 from hal_envs.tabular import shortest_path, value_iteration
 
+from _common import cpu_model, median_time, table  # noqa: E402  (benchmarks/ is the script folder)
+
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_OUT = ROOT / "leaderboards" / "perf-gridworld.md"
 # Targets from issue 2.
 VI_TARGET_MS = 20.0
 DIJKSTRA_RATIO_TARGET = 2.0
-
-
-def median_time(fn: Callable[[], object], repeats: int, warmup: int = 1) -> float:
-    """Median wall time of fn() in seconds over ``repeats`` calls, after ``warmup`` calls."""
-    for _ in range(warmup):
-        fn()
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
 
 
 def step_rates(envs: dict[str, gym.Env], n_steps: int, repeats: int, seed: int = 0) -> dict[str, float]:
@@ -80,14 +69,7 @@ def step_rates(envs: dict[str, gym.Env], n_steps: int, repeats: int, seed: int =
 
 
 def machine() -> str:
-    model = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                model = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
+    model = cpu_model(platform.processor() or platform.machine())
     try:
         usable = len(os.sched_getaffinity(0))
     except AttributeError:
@@ -178,12 +160,6 @@ def run(quick: bool) -> tuple[list[tuple[str, str, str, str]], dict]:
     rows.append(("gym.make('hal/MultiRoomGrid-v0')", f"{t_make * 1e3:.1f} ms", "-", "-"))
     extra = dict(repeats=reps, step_repeats=step_reps, steps=n, nbytes=mdp.nbytes)
     return rows, extra
-
-
-def table(rows: list[tuple[str, str, str, str]]) -> str:
-    lines = ["| benchmark | median | target | status |", "|---|---:|---|---|"]
-    lines += [f"| {a} | {b} | {c} | {d} |" for a, b, c, d in rows]
-    return "\n".join(lines)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -19,7 +19,6 @@ import time
 from pathlib import Path
 
 import mujoco
-import numpy as np
 
 from hal_envs.quadruped.littledog import CrawlController, GaitParams, LittleDogSim, nominal_footsteps
 from hal_envs.quadruped.littledog import model as M

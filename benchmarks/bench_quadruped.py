@@ -22,11 +22,9 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import argparse  # noqa: E402
 import platform  # noqa: E402
-import statistics  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
-from typing import Callable  # noqa: E402
 
 import gymnasium as gym  # noqa: E402
 import numpy as np  # noqa: E402
@@ -42,22 +40,12 @@ from hal_envs.quadruped.render import save_default_and_expert_figures  # noqa: E
 from hal_envs.quadruped.terrain import Board, testing_board  # noqa: E402
 from hal_envs.tabular import shortest_path, value_iteration  # noqa: E402
 
+from _common import cpu_model, median_time, table  # noqa: E402  (benchmarks/ is the script folder)
+
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_OUT = ROOT / "leaderboards" / "perf-quadruped.md"
 # Target from issue 4: a whole board planned in under 1 s on one core.
 WHOLE_BOARD_TARGET_S = 1.0
-
-
-def median_time(fn: Callable[[], object], repeats: int, warmup: int = 1) -> float:
-    """Median wall time of fn() in seconds over ``repeats`` calls, after ``warmup`` calls."""
-    for _ in range(warmup):
-        fn()
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
 
 
 def fresh(board: Board) -> Board:
@@ -80,14 +68,7 @@ def step_rate(env: gym.Env, n_steps: int, seed: int = 0) -> float:
 
 
 def machine() -> str:
-    model = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                model = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
+    model = cpu_model(platform.processor() or platform.machine())
     return (
         f"{model}; {os.cpu_count()} logical cores, BLAS threads = 1; Python {platform.python_version()}; "
         f"numpy {np.__version__}; scipy {scipy.__version__}; gymnasium {gym.__version__}"
@@ -122,8 +103,8 @@ def run(quick: bool) -> tuple[list[tuple[str, str, str, str]], dict]:
 
     t_cold = median_time(cold_footsteps, reps)
     t_warm = median_time(lambda: plan_footsteps(problem), reps)
-    rows.append((f"footstep planning per step (5-step lookahead, beam 8; candidates incl.)", f"{t_cold / n * 1e3:.2f} ms", "-", "-"))
-    rows.append((f"footstep planning per step (candidates cached)", f"{t_warm / n * 1e3:.2f} ms", "-", "-"))
+    rows.append(("footstep planning per step (5-step lookahead, beam 8; candidates incl.)", f"{t_cold / n * 1e3:.2f} ms", "-", "-"))
+    rows.append(("footstep planning per step (candidates cached)", f"{t_warm / n * 1e3:.2f} ms", "-", "-"))
     rows.append((f"footstep planning, whole board ({n} steps)", f"{t_cold * 1e3:.0f} ms", "-", "-"))
 
     t = median_time(lambda: plan_crossing(fresh(board)), reps)
@@ -148,12 +129,6 @@ def run(quick: bool) -> tuple[list[tuple[str, str, str, str]], dict]:
     t = median_time(fr.render, max(3, reps // 2))
     rows.append(("render rgb_array, one frame (matplotlib Agg)", f"{t * 1e3:.0f} ms", "-", "-"))
     return rows, dict(repeats=reps, steps=n)
-
-
-def table(rows: list[tuple[str, str, str, str]]) -> str:
-    lines = ["| benchmark | median | target | status |", "|---|---:|---|---|"]
-    lines += [f"| {a} | {b} | {c} | {d} |" for a, b, c, d in rows]
-    return "\n".join(lines)
 
 
 def main(argv: list[str] | None = None) -> int:
