@@ -77,10 +77,10 @@ CORRECTIONS_FILE = "training-footstep-corrections.json"
 N_CORRECTIONS = 20
 #: Margin rescaling of the corrections: an alternative foothold d metres from the expert's needs
 #: a margin of min(1, d / CORRECTION_MARGIN_DISTANCE) instead of 1 (0.05 m: the smallest terrain
-#: window, the foot's own scale). With the paper's unit margins the 20 corrections are jointly
-#: inconsistent in the learner's features (no w satisfies them, and the slack-penalised optimum
-#: is w = 0), because neighbouring candidates 2 cm apart have nearly equal features yet must be
-#: beaten by a full unit.
+#: window, the foot's own scale). The 20 corrections are jointly inconsistent in the learner's
+#: features (no w satisfies them all), and with the paper's unit margins, where neighbouring
+#: candidates 2 cm apart with nearly equal features must be beaten by a full unit, HAL's
+#: solution collapses to w = 0 (|w| = 1e-4, slack 20.0 of 20; rescaled: |w| = 0.48).
 CORRECTION_MARGIN_DISTANCE = 0.05
 
 
