@@ -497,9 +497,11 @@ def _reach_legs(legs: np.ndarray, bx: np.ndarray, by: np.ndarray, bz: np.ndarray
     dist2 = vx * vx + zp * zp
     dist = np.sqrt(dist2)
     ok &= (dist <= l1 + l2 - STANCE_REACH_MARGIN) & (dist >= abs(l1 - l2) + STANCE_REACH_MARGIN)
-    cos_knee = (dist2 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
-    q3 = kin.KNEE_SIGN[legs] * np.arccos(np.clip(cos_knee, -1.0, 1.0))
-    q2 = np.arctan2(-vx, -zp) - np.arctan2(l2 * np.sin(q3), l1 + l2 * np.cos(q3))
+    cos_knee = np.clip((dist2 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2), -1.0, 1.0)
+    sign = kin.KNEE_SIGN[legs]
+    q3 = sign * np.arccos(cos_knee)
+    # sin(q3) = sign * sqrt(1 - cos^2) and cos(q3) = cos_knee: no trigonometry of q3 needed.
+    q2 = np.arctan2(-vx, -zp) - np.arctan2(l2 * sign * np.sqrt(1.0 - cos_knee * cos_knee), l1 + l2 * cos_knee)
     lo, hi = _LO[legs], _HI[legs]
     for j, q in enumerate((q1, q2, q3)):
         ok &= (q >= lo[..., j]) & (q <= hi[..., j])
@@ -512,6 +514,26 @@ def _reach_from(legs, foot, tx, ty, z, pitch) -> np.ndarray:
     dx, dy, dz = foot[..., 0] - tx, foot[..., 1] - ty, foot[..., 2] - z
     cp, sp_ = np.cos(pitch), np.sin(pitch)
     return _reach_legs(legs, cp * dx - sp_ * dz, dy, sp_ * dx + cp * dz)
+
+
+def _exists_reachable(legs, check, stable, z_ok, z, pitch, point) -> np.ndarray:
+    """(B, C) whether some trunk drop d and stable trunk point t reach every foot of ``check``.
+
+    ``stable`` is (B, C or 1, T), ``z_ok`` and ``z`` are (D, B, C), ``point(b, c, t)`` gives the
+    trunk x, y of flat index arrays. Drops are tried in order and a pair is dropped from later
+    tries once one works, which gives the same answer as trying all of them at once.
+    """
+    D, B, C = z.shape
+    found = np.zeros((B, C), dtype=bool)
+    stable = np.broadcast_to(stable, (B, C, stable.shape[-1]))
+    for d in range(D):
+        b_, c_, t_ = np.nonzero(stable & (z_ok[d] & ~found)[..., None])
+        if b_.size == 0:
+            continue
+        tx, ty = point(b_, c_, t_)
+        r = _reach_from(legs, check[b_, c_], tx[:, None], ty[:, None], z[d, b_, c_, None], pitch[b_, c_, None]).all(axis=1)
+        found[b_[r], c_[r]] = True
+    return found
 
 
 def stance_checks(problem: FootstepProblem, k: int, feet: np.ndarray, cand: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -546,13 +568,13 @@ def stance_checks(problem: FootstepProblem, k: int, feet: np.ndarray, cand: np.n
     pts = _trunk_points(tri, p_k)  # (B, T, 2)
     stable = triangle_margins(tri, pts) >= STANCE_MARGIN  # (B, T)
     check = np.concatenate([np.broadcast_to(fc[:, None, others], (B, C, 3, 3)), np.broadcast_to(cc[None, :, None], (B, C, 1, 3))], axis=2)
-    # Reach is asked only where the trunk point is stable and the height allowed (the costly part).
-    d_, b_, c_, t_ = np.nonzero(stable[None, :, None, :] & z1_ok[..., None])  # (S,) each
-    r = _reach_from(np.array(others + [leg]), check[b_, c_], pts[b_, t_, None, 0], pts[b_, t_, None, 1],
-                    z1[d_, b_, c_, None], pitch[b_, c_, None]).all(axis=1)  # (S,)
-    own = np.zeros(B * C, dtype=bool)
-    own[(b_ * C + c_)[r]] = True
-    own = own.reshape(B, C)
+    # Reach is asked only where the trunk point is stable and the height allowed (the costly
+    # part), one trunk drop at a time and only for (stance, candidate) pairs no earlier drop
+    # has already shown feasible: the check is "some drop and some trunk point work".
+    own = _exists_reachable(
+        np.array(others + [leg]), check, stable[:, None, :], z1_ok, z1, pitch,
+        lambda b_, c_, t_: (pts[b_, t_, 0], pts[b_, t_, 1]),
+    )
     # (3) the foot stays in reach while the trunk moves on over it (poses k + 2 and k + 3).
     later = problem.poses[[min(k + 2, n), min(k + 3, n)], :2]  # (2, 2)
     stay = _reach_from(leg, cc[None, None, None], later[None, :, None, None, 0], later[None, :, None, None, 1],
@@ -571,12 +593,10 @@ def stance_checks(problem: FootstepProblem, k: int, feet: np.ndarray, cand: np.n
         z2 = z[None] - drops  # (D, B, C)
         z2_ok = (z2 >= floor + TRUNK_CLEARANCE) | (drops == 0.0)
         check2 = np.concatenate([np.broadcast_to(fc[:, None, [a, b]], (B, C, 2, 3)), np.broadcast_to(cc[None, :, None], (B, C, 1, 3))], axis=2)
-        d_, b_, c_, t_ = np.nonzero(stable2[None] & z2_ok[..., None])
-        r2 = _reach_from(np.array([a, b, leg]), check2[b_, c_], pts2[b_, c_, t_, None, 0], pts2[b_, c_, t_, None, 1],
-                         z2[d_, b_, c_, None], pitch[b_, c_, None]).all(axis=1)
-        nxt_ok = np.zeros(B * C, dtype=bool)
-        nxt_ok[(b_ * C + c_)[r2]] = True
-        nxt_ok = nxt_ok.reshape(B, C)
+        nxt_ok = _exists_reachable(
+            np.array([a, b, leg]), check2, stable2, z2_ok, z2, pitch,
+            lambda b_, c_, t_: (pts2[b_, c_, t_, 0], pts2[b_, c_, t_, 1]),
+        )
     return spacing, own, nxt_ok
 
 
