@@ -297,30 +297,26 @@ def reference_jobs(p: Protocol) -> list[Job]:
     ]
 
 
-def fig2b_jobs(p: Protocol) -> list[Job]:
+def _figure_jobs(p: Protocol, figure: str, x_kwarg: str, x_tag: str, methods: tuple[str, ...]) -> list[Job]:
+    """The reference jobs plus one job per (run, x, method) of a Figure 2 panel."""
     return reference_jobs(p) + [
         Job(
-            id=f"fig2b/seed={p.seed}/run={r}/budget={b}/method={m}{_advice_tag(p)}",
-            fn="hal_learn.experiments.gridworld:fig2b_job",
-            kwargs={"seed": p.seed, "run": r, "budget": b, "method": m, "holdout": p.holdout, **_variant_kwargs(p)},
+            id=f"{figure}/seed={p.seed}/run={r}/{x_tag}={x}/method={m}{_advice_tag(p)}",
+            fn=f"hal_learn.experiments.gridworld:{figure}_job",
+            kwargs={"seed": p.seed, "run": r, x_kwarg: x, "method": m, "holdout": p.holdout, **_variant_kwargs(p)},
         )
         for r in range(p.runs)
-        for b in p.xs
-        for m in METHODS_2B
+        for x in p.xs
+        for m in methods
     ]
+
+
+def fig2b_jobs(p: Protocol) -> list[Job]:
+    return _figure_jobs(p, "fig2b", "budget", "budget", METHODS_2B)
 
 
 def fig2c_jobs(p: Protocol) -> list[Job]:
-    return reference_jobs(p) + [
-        Job(
-            id=f"fig2c/seed={p.seed}/run={r}/mdps={k}/method={m}{_advice_tag(p)}",
-            fn="hal_learn.experiments.gridworld:fig2c_job",
-            kwargs={"seed": p.seed, "run": r, "n_mdps": k, "method": m, "holdout": p.holdout, **_variant_kwargs(p)},
-        )
-        for r in range(p.runs)
-        for k in p.xs
-        for m in METHODS_2C
-    ]
+    return _figure_jobs(p, "fig2c", "n_mdps", "mdps", METHODS_2C)
 
 
 def stats(values: Sequence[float]) -> tuple[float, float]:
