@@ -4,7 +4,7 @@ Whatever produced a policy, it is scored the same way: rolled out in a fresh cop
 held-out problem's environment, built with the *true* reward, and compared with the optimum
 V* of that problem,
 
-    suboptimality = (V* - V^pi) / |V*|     (:func:`hal_learn.experiments.gridworld.suboptimality`),
+    suboptimality = (V* - V^pi) / |V*|     (:func:`suboptimality`),
 
 the metric of the paper's Figure 2 (Section 4.1). V^pi is the true return of the episode, plus
 the problem's ``start_reward`` (the tabular core counts R(s_0), which an env step never pays).
@@ -27,9 +27,8 @@ from typing import Any, Callable, Mapping, Protocol, Sequence, runtime_checkable
 import gymnasium as gym
 import numpy as np
 
-from hal_learn.experiments.gridworld import suboptimality
-
 __all__ = [
+    "suboptimality",
     "PolicyPredictor",
     "EpisodeAware",
     "HeldOutProblem",
@@ -41,6 +40,11 @@ __all__ = [
     "reached_goal",
     "evaluate",
 ]
+
+
+def suboptimality(v_star: float, v_pi: float) -> float:
+    """(V* - V^pi) / |V*|: 0 for an optimal policy, larger is worse (the metric of Figure 2)."""
+    return float((v_star - v_pi) / abs(v_star))
 
 
 @runtime_checkable

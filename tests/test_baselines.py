@@ -19,9 +19,8 @@ import pytest
 import hal_envs  # noqa: F401
 from hal_envs.gridworld import Expert, flat_plan, hierarchical_plan, true_weights
 from hal_envs.tabular import path_return
-from hal_learn.evaluate import EvalReport, HeldOutProblem, PathPolicy, evaluate
+from hal_learn.evaluate import EvalReport, HeldOutProblem, PathPolicy, evaluate, suboptimality
 from hal_learn.experiments import sb3 as harness
-from hal_learn.experiments.gridworld import suboptimality
 from hal_learn.rewards import LearnedRewardWrapper, LinearReward, info_features
 from hal_learn.runner import read_rows
 

@@ -9,6 +9,7 @@ import sys
 import pytest
 
 from hal_learn.cli import main
+from hal_learn.evaluate import suboptimality
 from hal_learn.experiments import gridworld as gw
 from hal_learn.experiments.leaderboard import build_fig2, rebuild, rows_path
 from hal_learn.runner import latest_rows, run_sweep
@@ -26,8 +27,9 @@ def test_both_learners_get_exactly_the_budget(budget):
 
 
 def test_suboptimality_definition():
-    assert gw.suboptimality(-100.0, -100.0) == 0.0
-    assert gw.suboptimality(-100.0, -150.0) == pytest.approx(0.5)
+    assert suboptimality(-100.0, -100.0) == 0.0
+    assert suboptimality(-100.0, -150.0) == pytest.approx(0.5)
+    assert suboptimality(100.0, 50.0) == pytest.approx(0.5)  # |V*|: positive optima too
 
 
 def test_reference_true_weights_are_optimal_for_the_flat_controller():

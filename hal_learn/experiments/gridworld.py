@@ -37,6 +37,7 @@ import numpy as np
 from hal_envs.gridworld import Expert, flat_plan, hierarchical_plan, make_gridworld, true_weights
 from hal_envs.tabular import path_return
 from hal_learn.advice import GreedyAdvice, PathDemo
+from hal_learn.evaluate import suboptimality
 from hal_learn.flat import FlatApprenticeship
 from hal_learn.hal import HAL
 from hal_learn.runner import Job
@@ -51,7 +52,6 @@ __all__ = [
     "fig2c_jobs",
     "fig2b_job",
     "fig2c_job",
-    "suboptimality",
 ]
 
 ROOM_ADVICE = ("optimal", "trajectory")
@@ -122,11 +122,6 @@ def _holdout_optima(seed: int, run: int, holdout: int) -> tuple[float, ...]:
         ex = _expert(base + k, rs)
         out.append(path_return(ex.world.mdp, ex.trajectory, ex.reward))
     return tuple(out)
-
-
-def suboptimality(v_star: float, v_pi: float) -> float:
-    """(V* - V^pi) / |V*|: 0 for an optimal policy, larger is worse."""
-    return float((v_star - v_pi) / abs(v_star))
 
 
 def _evaluate(w: np.ndarray, controller: str, seed: int, run: int, holdout: int) -> list[float]:
