@@ -52,6 +52,7 @@ bench: install
 	$(BIN)/python benchmarks/bench_learners.py --protocol
 	$(BIN)/python benchmarks/bench_quadruped.py
 	$(BIN)/python benchmarks/bench_littledog.py
+	$(BIN)/python benchmarks/bench_imports.py
 	$(BIN)/python benchmarks/make_perf.py
 
 clean:

@@ -9,7 +9,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-ORDER = ("gridworld", "learners", "quadruped", "littledog", "table1", "sb3")
+ORDER = ("gridworld", "learners", "quadruped", "littledog", "table1", "sb3", "imports")
 
 
 def main(folder: Path = Path("leaderboards")) -> int:

@@ -17,7 +17,6 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
-import cvxpy as cp
 import numpy as np
 import scipy.sparse as sp
 
@@ -28,7 +27,15 @@ DEFAULT_SOLVER = "CLARABEL"
 
 
 def check_solver(solver: str) -> str:
-    """Return the cvxpy solver name, or raise a ValueError listing the installed ones."""
+    """Return the cvxpy solver name, or raise a ValueError listing the installed ones.
+
+    The default (Clarabel, a declared dependency) is accepted without importing cvxpy, which
+    takes about a second: constructing a learner stays cheap, and cvxpy loads at the first solve.
+    """
+    if isinstance(solver, str) and solver.upper() == DEFAULT_SOLVER:
+        return DEFAULT_SOLVER
+    import cvxpy as cp
+
     if not isinstance(solver, str) or solver.upper() not in cp.installed_solvers():
         raise ValueError(f"solver {solver!r} is not an installed cvxpy solver; installed: {cp.installed_solvers()}")
     return solver.upper()
@@ -105,6 +112,8 @@ def solve_margin_qp(
     if c_low <= 0 or c_high <= 0 or not np.isfinite(c_low) or not np.isfinite(c_high):
         raise ValueError(f"C_l and C_h must be positive and finite, got c_low={c_low}, c_high={c_high}")
     solver = check_solver(solver)
+    import cvxpy as cp  # here, not at the top: it is most of a cold `import hal_learn.qp`
+
     for name, blk in (("low", low), ("high", high)):
         if blk is not None and blk.n_rows and blk.a.shape[1] != n_features:
             raise ValueError(f"{name}-level constraints have {blk.a.shape[1]} features, expected {n_features}")

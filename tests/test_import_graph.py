@@ -6,12 +6,15 @@ Rules (DESIGN.md, "The house"): ``hal_envs`` is the ground floor and imports not
 Imports are read from the source with :mod:`ast`, so nothing runs: an import inside a function
 (a lazy one) counts as much as one at the top, and so do ``__import__("...")`` and
 ``importlib.import_module("...")`` with a literal name. A package importing its own children
-(``__init__`` re-exports) is not a circle.
+(``__init__`` re-exports) is not a circle. The last tests check, in a fresh interpreter, that the
+light imports stay light (PEP 562 lazy names in the package ``__init__``s).
 """
 
 from __future__ import annotations
 
 import ast
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -189,3 +192,38 @@ def test_checker_finds_circles_and_upward_imports(tmp_path):
         ["hal_learn.experiments.gridworld", "hal_learn.hal"],
     ]
     assert upward_imports(g) == [("hal_envs.c", "hal_learn.hal"), ("hal_learn.hal", "hal_learn.experiments.gridworld")]
+
+
+# --- lazy imports: what a light import really loads ----------------------------------------------
+
+
+def _loaded_after(code: str) -> set[str]:
+    probe = code + "\nimport sys\nprint(' '.join(sorted(sys.modules)))\n"
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, cwd=ROOT)
+    assert out.returncode == 0, out.stderr
+    return set(out.stdout.split())
+
+
+def test_import_hal_learn_and_the_cli_load_no_heavy_library():
+    heavy = {"scipy", "cvxpy", "gymnasium", "mujoco", "matplotlib", "torch"}
+    assert not heavy & _loaded_after("import hal_learn")
+    assert not heavy & _loaded_after("import hal_learn.cli\nhal_learn.cli.build_parser().format_help()")
+    # A learner is built without cvxpy; cvxpy comes with the first solve.
+    assert "cvxpy" not in _loaded_after("from hal_learn import HAL, FlatApprenticeship\nHAL(); FlatApprenticeship()")
+
+
+def test_quadruped_package_imports_its_parts_on_demand():
+    mods = _loaded_after("import hal_envs.quadruped.terrain")
+    assert not {"hal_envs.quadruped.planner", "hal_envs.quadruped.expert", "hal_envs.quadruped.footstep"} & mods
+
+
+@pytest.mark.parametrize("package", ["hal_learn", "hal_envs.quadruped"])
+def test_every_public_name_resolves(package):
+    import importlib
+
+    pkg = importlib.import_module(package)
+    for name in pkg.__all__:
+        assert getattr(pkg, name) is not None, name
+        assert name in dir(pkg)
+    with pytest.raises(AttributeError, match="no attribute 'nope'"):
+        pkg.nope  # noqa: B018
