@@ -44,7 +44,6 @@ __all__ = [
     "feature_expectations",
     "reachable_states",
     "hamming_loss_vector",
-    "loss_augmented_path",
 ]
 
 # Rows of a transition matrix must sum to one within this tolerance.
@@ -298,8 +297,18 @@ class TabularMDP:
         self.__dict__.update(state)
 
 
-def check_weights(w: np.ndarray, n_features: int, name: str = "w") -> np.ndarray:
-    """Return w as a float vector of length n_features, or raise a ValueError naming it."""
+def check_weights(
+    w: np.ndarray | None, n_features: int, name: str = "w", *, default: np.ndarray | None = None
+) -> np.ndarray:
+    """Return w as a float vector of length n_features, or raise a ValueError naming it.
+
+    ``w = None`` gives a copy of ``default`` where the domain documents one (the footstep
+    features' ``DEFAULT_WEIGHTS``), and is an error otherwise.
+    """
+    if w is None:
+        if default is None:
+            raise ValueError(f"{name} is required: a vector of {n_features} weights, one per feature")
+        w = np.array(default, dtype=np.float64)
     arr = np.asarray(w, dtype=np.float64)
     if arr.shape != (n_features,):
         raise ValueError(f"{name} must have shape ({n_features},) to match the features, got {arr.shape}")
@@ -776,28 +785,3 @@ def hamming_loss_vector(mdp: TabularMDP, expert_path: Sequence[int]) -> np.ndarr
     loss = np.zeros(mdp.n_states)
     loss[np.unique(np.asarray(expert_path, dtype=np.int64))] = 1.0
     return loss
-
-
-def loss_augmented_path(
-    mdp: TabularMDP,
-    reward: np.ndarray,
-    expert_path: Sequence[int],
-    *,
-    start: int | None = None,
-    loss_scale: float = 1.0,
-) -> tuple[np.ndarray, float]:
-    """The path maximising V(pi) + loss(E, pi) (margin scaling), and its loss.
-
-    Returns (path, loss) where loss = loss_scale * (number of distinct expert states the path
-    misses). Planned on the reward R(s) - loss_scale * 1{s in E}, plus the constant
-    loss_scale * |E|.
-    """
-    if loss_scale < 0:
-        raise ValueError(f"loss_scale must be >= 0, got {loss_scale}")
-    r = check_reward(mdp, reward)
-    lvec = hamming_loss_vector(mdp, expert_path)
-    s0 = int(expert_path[0]) if start is None else int(start)
-    path = best_path(mdp, r - loss_scale * lvec, s0)
-    expert = np.unique(np.asarray(expert_path, dtype=np.int64))
-    missed = np.setdiff1d(expert, path, assume_unique=False).size
-    return path, float(loss_scale * missed)

@@ -19,7 +19,6 @@ iteration (exactly, by the tabular core's Dijkstra solver when all rewards are <
 
 from __future__ import annotations
 
-import weakref
 from dataclasses import dataclass
 from enum import IntEnum
 
@@ -27,8 +26,9 @@ import numpy as np
 from scipy import ndimage
 
 from .. import tabular
+from ..cache import per_object
 from . import kinematics as kin
-from .features import BARRIER_TOLERANCE_CM, CM, STABILITY_REF_CM, TRUNK_CLEARANCE_REF_CM, TRUNK_TILT_REF, FOOTSTEP_FEATURE_NAMES, assemble_features, check_weights, support_features, terrain_features
+from .features import BARRIER_TOLERANCE_CM, CM, STABILITY_REF_CM, TRUNK_CLEARANCE_REF_CM, TRUNK_TILT_REF, DEFAULT_WEIGHTS, FOOTSTEP_FEATURE_NAMES, N_FEATURES, assemble_features, support_features, terrain_features
 from .footstep import CANDIDATE_EDGE_MARGIN, CANDIDATE_OFFSETS, HOME_XY, STEP_ADVANCE, swing_ground, triangle_margins, SUPPORT_AREA_REF, SUPPORT_INRADIUS_REF, body_attitude, body_rotation, foot_ground
 from .terrain import Board
 
@@ -212,16 +212,10 @@ def _lookup_map(board: Board, grid: np.ndarray, x: np.ndarray, y: np.ndarray) ->
     return grid[ix, iy]
 
 
-_CACHE: "weakref.WeakKeyDictionary[Board, BodyPathModel]" = weakref.WeakKeyDictionary()
-
-
+@per_object
 def body_path_model(board: Board) -> BodyPathModel:
     """The board's body-path model, built once per board object and cached."""
-    model = _CACHE.get(board)
-    if model is None:
-        model = build_body_path_model(board)
-        _CACHE[board] = model
-    return model
+    return build_body_path_model(board)
 
 
 def plan_body_path(board: Board, weights: np.ndarray | None = None, *, reward: np.ndarray | None = None) -> np.ndarray:
@@ -232,7 +226,7 @@ def plan_body_path(board: Board, weights: np.ndarray | None = None, *, reward: n
     states), so learners that want goal-directed paths keep w . phi <= 0."""
     model = body_path_model(board)
     if reward is None:
-        w = check_weights(weights)
+        w = tabular.check_weights(weights, N_FEATURES, "weights", default=DEFAULT_WEIGHTS)
         r = model.mdp.features @ w
     else:
         r = tabular.check_reward(model.mdp, reward)

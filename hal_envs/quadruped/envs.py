@@ -17,8 +17,9 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from ..tabular import check_weights
 from .bodypath import BodyAction, body_path_model, plan_body_path
-from .features import FOOTSTEP_FEATURE_NAMES, N_FEATURES, check_weights
+from .features import DEFAULT_WEIGHTS, FOOTSTEP_FEATURE_NAMES, N_FEATURES
 from .footstep import N_CANDIDATES, FootstepProblem, apply_footstep, candidate_features, make_problem
 from .render import render_rgb
 from .terrain import Board, procedural_board, testing_board, training_board
@@ -124,7 +125,7 @@ class FootstepEnv(gym.Env):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
         self.render_mode = render_mode
-        self.weights = check_weights(weights)
+        self.weights = check_weights(weights, N_FEATURES, "weights", default=DEFAULT_WEIGHTS)
         self.procedural = isinstance(board, str) and board == "procedural"
         if self.procedural and body_path is not None:
             raise ValueError("body_path cannot be given with board='procedural' (each reset draws a new board)")
@@ -277,7 +278,7 @@ class BodyPathEnv(gym.Env):
         self.board = _resolve_board(board)
         self.model = body_path_model(self.board)
         self.mdp = self.model.mdp
-        self.weights = check_weights(weights)
+        self.weights = check_weights(weights, N_FEATURES, "weights", default=DEFAULT_WEIGHTS)
         self._reward = self.mdp.features @ self.weights
         self.observation_space = spaces.Discrete(self.mdp.n_states)
         self.action_space = spaces.Discrete(len(BodyAction))

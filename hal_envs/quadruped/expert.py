@@ -17,15 +17,16 @@ footstep corrections (:func:`footstep_corrections`).
 
 from __future__ import annotations
 
-import weakref
 from dataclasses import dataclass
 
 import numpy as np
 from scipy import ndimage
 
+from ..cache import per_object
+from ..tabular import check_weights
 from . import kinematics as kin
 from .bodypath import TRUNK_HALF_HEIGHT, TRUNK_HALF_LENGTH, TRUNK_HALF_WIDTH, trunk_max_map, body_path_model, plan_body_path
-from .features import CM, N_FEATURES, check_weights
+from .features import CM, DEFAULT_WEIGHTS, N_FEATURES
 from .footstep import (
     CANDIDATE_OFFSETS,
     HOME_CANDIDATE,
@@ -123,16 +124,10 @@ def _compute_maps(board: Board) -> ExpertMaps:
                       terrain_cost=_terrain_cost(spread, edge_distance, slope, curvature))
 
 
-_MAPS: "weakref.WeakKeyDictionary[Board, ExpertMaps]" = weakref.WeakKeyDictionary()
-
-
+@per_object
 def expert_maps(board: Board) -> ExpertMaps:
     """The expert's terrain maps of a board (cached per board object)."""
-    m = _MAPS.get(board)
-    if m is None:
-        m = _compute_maps(board)
-        _MAPS[board] = m
-    return m
+    return _compute_maps(board)
 
 
 def _cells(board: Board, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -237,15 +232,14 @@ def expert_body_costs(board: Board) -> np.ndarray:
 
 def _body_ground(board: Board, fx: np.ndarray, fy: np.ndarray) -> np.ndarray:
     """Ground height (m) under home feet at (fx, fy): the 5 x 5 cm median (a foot's footing)."""
-    med = _MEDIAN.get(board)
-    if med is None:
-        med = ndimage.median_filter(board.heights, size=5, mode="nearest")
-        _MEDIAN[board] = med
     ix, iy = _cells(board, fx, fy)
-    return med[ix, iy]
+    return _median_heights(board)[ix, iy]
 
 
-_MEDIAN: "weakref.WeakKeyDictionary[Board, np.ndarray]" = weakref.WeakKeyDictionary()
+@per_object
+def _median_heights(board: Board) -> np.ndarray:
+    """The board's heights through a 5 x 5 cm median filter (cached per board object)."""
+    return ndimage.median_filter(board.heights, size=5, mode="nearest")
 
 
 def expert_body_path(board: Board) -> np.ndarray:
@@ -260,7 +254,7 @@ def expert_crossing(board: Board) -> CrossingPlan:
     states = expert_body_path(board)
     xy = body_path_model(board).path_xy(states)
     problem = make_problem(board, xy)
-    w = check_weights(None)
+    w = check_weights(None, N_FEATURES, "weights", default=DEFAULT_WEIGHTS)
     K = problem.n_steps
     legs = np.empty(K, dtype=np.int64)
     actions = np.empty(K, dtype=np.int64)
@@ -339,7 +333,7 @@ def footstep_corrections(
     if k < 0:
         raise ValueError(f"k must be >= 0, got {k}")
     if plan is None:
-        plan = plan_crossing(board, check_weights(weights))
+        plan = plan_crossing(board, check_weights(weights, N_FEATURES, "weights", default=DEFAULT_WEIGHTS))
     problem = plan.problem
     fp = plan.footstep_plan
     found = []

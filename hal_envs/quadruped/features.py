@@ -21,12 +21,12 @@ features are of order one.
 
 from __future__ import annotations
 
-import weakref
 from dataclasses import dataclass
 
 import numpy as np
 from scipy import ndimage
 
+from ..cache import per_object
 from .terrain import Board, bilinear
 
 __all__ = [
@@ -49,7 +49,6 @@ __all__ = [
     "triangle_inradius",
     "support_features",
     "assemble_features",
-    "check_weights",
 ]
 
 #: Window edge lengths (cm) at which terrain features are computed (paper: "several scales").
@@ -138,21 +137,6 @@ def _default_weights() -> np.ndarray:
 #: Documented default weights (all <= 0, so rewards are <= 0); see ``_default_weights``.
 DEFAULT_WEIGHTS: np.ndarray = _default_weights()
 DEFAULT_WEIGHTS.setflags(write=False)
-
-
-def check_weights(w: np.ndarray | None, name: str = "weights") -> np.ndarray:
-    """Return w as a float vector of length N_FEATURES (None -> DEFAULT_WEIGHTS), or raise."""
-    if w is None:
-        return DEFAULT_WEIGHTS.copy()
-    arr = np.asarray(w, dtype=np.float64)
-    if arr.shape != (N_FEATURES,):
-        raise ValueError(
-            f"{name} must have length {N_FEATURES} (one per footstep feature, see FOOTSTEP_FEATURE_NAMES), "
-            f"got shape {arr.shape}"
-        )
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} contains NaN or infinite entries")
-    return arr
 
 
 @dataclass(frozen=True, eq=False)
@@ -265,18 +249,12 @@ def _small_scale_features(h: np.ndarray, resolution: float) -> tuple[np.ndarray,
     return spread1, spread3, fr[0], fr[1], proximity, drop
 
 
-_CACHE: "weakref.WeakKeyDictionary[Board, TerrainFeatures]" = weakref.WeakKeyDictionary()
-
-
+@per_object
 def terrain_features(board: Board) -> TerrainFeatures:
     """The board's terrain feature maps, computed once per board object and cached."""
-    tf = _CACHE.get(board)
-    if tf is None:
-        maps = compute_terrain_features(board.heights, board.resolution)
-        maps.setflags(write=False)
-        tf = TerrainFeatures(maps=maps, resolution=board.resolution, width=board.width)
-        _CACHE[board] = tf
-    return tf
+    maps = compute_terrain_features(board.heights, board.resolution)
+    maps.setflags(write=False)
+    return TerrainFeatures(maps=maps, resolution=board.resolution, width=board.width)
 
 
 # --- support triangle (the three stance feet) ---------------------------------------------

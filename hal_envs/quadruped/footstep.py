@@ -25,15 +25,17 @@ footholds maximising the summed reward, of which the first is committed, then re
 
 from __future__ import annotations
 
-import weakref
 from dataclasses import dataclass, field
 
 import numpy as np
 from scipy import ndimage
 
+from ..cache import per_object
+from ..tabular import check_weights
 from . import kinematics as kin
 from .features import (
     CM,
+    DEFAULT_WEIGHTS,
     IDX,
     STABILITY_REF_CM,
     STRETCH_REF,
@@ -42,7 +44,6 @@ from .features import (
     N_TERRAIN,
     TerrainFeatures,
     assemble_features,
-    check_weights,
     support_features,
     terrain_features,
     triangle_area,
@@ -207,19 +208,13 @@ class FootstepProblem:
         return sc
 
 
-_GROUND_CACHE: "weakref.WeakKeyDictionary[Board, tuple[np.ndarray, np.ndarray]]" = weakref.WeakKeyDictionary()
-
-
+@per_object
 def _ground_maps(board: Board) -> tuple[np.ndarray, np.ndarray]:
     """(foot ground, smoothed ground) maps, cached per board: the highest cell under a foot
     sphere (3 x 3 max) and the 11 cm mean height used for the body height."""
-    hit = _GROUND_CACHE.get(board)
-    if hit is None:
-        foot = ndimage.maximum_filter(board.heights, size=3, mode="nearest")
-        smooth = ndimage.uniform_filter(board.heights, size=BODY_HEIGHT_WINDOW, mode="nearest")
-        hit = (foot, smooth)
-        _GROUND_CACHE[board] = hit
-    return hit
+    foot = ndimage.maximum_filter(board.heights, size=3, mode="nearest")
+    smooth = ndimage.uniform_filter(board.heights, size=BODY_HEIGHT_WINDOW, mode="nearest")
+    return foot, smooth
 
 
 def _lookup(board: Board, grid: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -228,18 +223,12 @@ def _lookup(board: Board, grid: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.
     return grid[ix, iy]
 
 
-_TRUNK_CACHE: "weakref.WeakKeyDictionary[Board, np.ndarray]" = weakref.WeakKeyDictionary()
-
-
+@per_object
 def _trunk_map(board: Board) -> np.ndarray:
     """Highest terrain under the trunk box (22 x 9 cm) centred on each cell (cached per board)."""
-    hit = _TRUNK_CACHE.get(board)
-    if hit is None:
-        kx = 2 * int(round(0.11 / board.resolution)) + 1
-        ky = 2 * int(round(0.045 / board.resolution)) + 1
-        hit = ndimage.maximum_filter(board.heights, size=(kx, ky), mode="nearest")
-        _TRUNK_CACHE[board] = hit
-    return hit
+    kx = 2 * int(round(0.11 / board.resolution)) + 1
+    ky = 2 * int(round(0.045 / board.resolution)) + 1
+    return ndimage.maximum_filter(board.heights, size=(kx, ky), mode="nearest")
 
 
 def foot_ground(board: Board, x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -431,17 +420,6 @@ def _trunk_points(tri: np.ndarray, p0: np.ndarray) -> np.ndarray:
     inc = (la * a + lb * b + lc * c) / np.maximum(la + lb + lc, 1e-12)
     p0 = np.broadcast_to(p0, inc.shape)
     return p0[..., None, :] + _TRUNK_T[:, None] * (inc - p0)[..., None, :]
-
-
-def _reach(leg: int, foot: np.ndarray, trunk_xy: np.ndarray, z: np.ndarray, pitch: np.ndarray) -> np.ndarray:
-    """Whether foot centres (..., 3) are in reach of trunks at (..., T, 2), height z and pitch
-    (...): bool (..., T). Yaw and roll 0, as the controller commands them."""
-    dx = foot[..., None, 0] - trunk_xy[..., 0]
-    dy = np.broadcast_to(foot[..., None, 1] - trunk_xy[..., 1], dx.shape)
-    dz = np.broadcast_to((foot[..., 2] - z)[..., None], dx.shape)
-    cp, sp = np.cos(pitch)[..., None], np.sin(pitch)[..., None]
-    fb = np.stack([cp * dx - sp * dz, dy, sp * dx + cp * dz], axis=-1)
-    return kin.is_reachable(leg, fb, reach_margin=STANCE_REACH_MARGIN, joint_margin=STANCE_JOINT_MARGIN)
 
 
 def swing_ground(board: Board, start: np.ndarray, end: np.ndarray) -> np.ndarray:
@@ -765,7 +743,7 @@ def plan_footsteps(
     beam: int = BEAM_WIDTH,
 ) -> FootstepPlan:
     """Receding-horizon footstep planning along the problem's body path under R = w . phi."""
-    w = check_weights(weights)
+    w = check_weights(weights, N_FEATURES, "weights", default=DEFAULT_WEIGHTS)
     if lookahead < 1 or beam < 1:
         raise ValueError(f"lookahead and beam must be >= 1, got {lookahead}, {beam}")
     K = problem.n_steps

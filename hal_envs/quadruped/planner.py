@@ -13,8 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..tabular import check_weights
 from .bodypath import body_path_model, plan_body_path
-from .features import check_weights
+from .features import DEFAULT_WEIGHTS, N_FEATURES
 from .footstep import BEAM_WIDTH, LOOKAHEAD, FootstepPlan, FootstepProblem, make_problem, plan_footsteps
 from .terrain import Board
 
@@ -72,7 +73,7 @@ def plan_from_body_path(
     beam: int = BEAM_WIDTH,
 ) -> CrossingPlan:
     """Footsteps along a given body path ((T, 2) points) under w."""
-    w = check_weights(weights)
+    w = check_weights(weights, N_FEATURES, "weights", default=DEFAULT_WEIGHTS)
     problem = make_problem(board, body_path)
     fp = plan_footsteps(problem, w, lookahead=lookahead, beam=beam)
     steps = [(int(l), float(x), float(y), float(z)) for l, (x, y, z) in zip(fp.legs, fp.footholds)]
@@ -100,7 +101,7 @@ def plan_crossing(
     """Plan a crossing of ``board``: body path by value iteration on the body-path MDP under
     R = w . phi (or a given per-state ``body_reward``), then footsteps by the receding-horizon
     search under the same w. ``weights=None`` uses DEFAULT_WEIGHTS."""
-    w = check_weights(weights)
+    w = check_weights(weights, N_FEATURES, "weights", default=DEFAULT_WEIGHTS)
     states = plan_body_path(board, w, reward=body_reward)
     xy = body_path_model(board).path_xy(states)
     return plan_from_body_path(board, xy, w, body_states=states, lookahead=lookahead, beam=beam)

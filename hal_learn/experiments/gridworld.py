@@ -30,7 +30,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import lru_cache
-from typing import Sequence
 
 import numpy as np
 
@@ -312,10 +311,3 @@ def fig2b_jobs(p: Protocol) -> list[Job]:
 
 def fig2c_jobs(p: Protocol) -> list[Job]:
     return _figure_jobs(p, "fig2c", "n_mdps", "mdps", METHODS_2C)
-
-
-def stats(values: Sequence[float]) -> tuple[float, float]:
-    """Mean and standard error (0 for a single value)."""
-    v = np.asarray(values, dtype=np.float64)
-    se = float(v.std(ddof=1) / np.sqrt(v.size)) if v.size > 1 else 0.0
-    return float(v.mean()), se
