@@ -2,7 +2,8 @@
 LittleDog leg kinematics, the body-path and footstep planning MDPs with their planners, a
 synthetic expert, and (in ``littledog/``) the MuJoCo robot.
 
-Public entry points: :class:`Board` and the named boards, :func:`plan_crossing`, the body-path
+Public entry points: :class:`Board`, the named boards and :func:`get_board` (the one registry
+of board names, :mod:`.boards`), :func:`plan_crossing`, the body-path
 model (:func:`body_path_model`), the footstep MDP (:func:`make_problem`,
 :func:`candidate_features`) and the expert (:mod:`.expert`).
 
@@ -22,6 +23,8 @@ _EXPORTS: dict[str, str] = {
     "testing_board": "terrain",
     "procedural_board": "terrain",
     "flat_board": "terrain",
+    "get_board": "boards",
+    "BOARD_NAMES": "boards",
     "terrain_features": "features",
     "FOOTSTEP_FEATURE_NAMES": "features",
     "N_FEATURES": "features",
@@ -61,6 +64,7 @@ def __dir__() -> list[str]:
 
 
 if TYPE_CHECKING:  # what type checkers and IDEs see
+    from .boards import BOARD_NAMES, get_board
     from .bodypath import BodyAction, BodyPathModel, body_path_model, plan_body_path
     from .expert import FootstepCorrection, expert_body_path, expert_crossing, footstep_corrections
     from .features import DEFAULT_WEIGHTS, FOOTSTEP_FEATURE_NAMES, N_FEATURES, terrain_features

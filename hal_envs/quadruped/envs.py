@@ -18,11 +18,12 @@ import numpy as np
 from gymnasium import spaces
 
 from ..tabular import check_weights
+from .boards import get_board
 from .bodypath import BodyAction, body_path_model, plan_body_path
 from .features import DEFAULT_WEIGHTS, FOOTSTEP_FEATURE_NAMES, N_FEATURES
 from .footstep import N_CANDIDATES, FootstepProblem, apply_footstep, candidate_features, make_problem
 from .render import render_rgb
-from .terrain import Board, procedural_board, testing_board, training_board
+from .terrain import Board, procedural_board
 
 __all__ = ["FootstepEnv", "BodyPathEnv", "INFEASIBLE_REWARD"]
 
@@ -34,16 +35,6 @@ INFEASIBLE_REWARD = -10.0
 OBS_HIGH = 100.0
 # Upper end of the seeds drawn for procedural boards.
 _MAX_BOARD_SEED = 2**31 - 1
-
-
-def _resolve_board(board: str | Board) -> Board:
-    if isinstance(board, Board):
-        return board
-    if board == "training":
-        return training_board()
-    if board == "testing":
-        return testing_board()
-    raise ValueError(f"board must be a Board, 'training' or 'testing' (or 'procedural' for Footstep-v0), got {board!r}")
 
 
 def _terms(w: np.ndarray, phi: np.ndarray) -> dict[str, float]:
@@ -102,9 +93,10 @@ class FootstepEnv(gym.Env):
     ## Arguments
 
     ``gym.make("hal/Footstep-v0", board="training", weights=None, body_path=None,
-    difficulty=0.8, render_mode=None)``: ``board`` is ``"training"``, ``"testing"``, a
-    ``Board``, or ``"procedural"`` (a new ``procedural_board`` of ``difficulty`` drawn from the
-    env's ``np_random`` at every reset); ``body_path`` is an optional (P, 2) array of body
+    difficulty=0.8, render_mode=None)``: ``board`` is a ``Board`` or a name of the board
+    registry (:mod:`hal_envs.quadruped.boards`: ``"flat"``, ``"training"``, ``"testing"``,
+    ``"procedural-<seed>"``, ``"procedural-<seed>-<difficulty>"``), or ``"procedural"`` (a new
+    ``procedural_board`` of ``difficulty`` drawn from the env's ``np_random`` at every reset); ``body_path`` is an optional (P, 2) array of body
     positions (m) to follow instead of the planned one (fixed boards only).
 
     ## Version History
@@ -135,7 +127,7 @@ class FootstepEnv(gym.Env):
         self._body_path_arg = None if body_path is None else np.asarray(body_path, dtype=np.float64)
         self.problem: FootstepProblem | None = None
         if not self.procedural:
-            self.problem = self._make_problem(_resolve_board(board))
+            self.problem = self._make_problem(get_board(board, also=("procedural",)))
         self.action_space = spaces.Discrete(N_CANDIDATES)
         self._obs_dim = N_CANDIDATES * N_FEATURES + N_CANDIDATES + 4 + 1
         self.observation_space = spaces.Box(0.0, OBS_HIGH, shape=(self._obs_dim,), dtype=np.float32)
@@ -262,7 +254,9 @@ class BodyPathEnv(gym.Env):
     ## Arguments
 
     ``gym.make("hal/BodyPath-v0", board="training", weights=None, render_mode=None)``: ``board``
-    is ``"training"``, ``"testing"`` or a ``Board``.
+    is a ``Board`` or a name of the board registry (:mod:`hal_envs.quadruped.boards`:
+    ``"flat"``, ``"training"``, ``"testing"``, ``"procedural-<seed>"``,
+    ``"procedural-<seed>-<difficulty>"``).
 
     ## Version History
 
@@ -275,7 +269,7 @@ class BodyPathEnv(gym.Env):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
         self.render_mode = render_mode
-        self.board = _resolve_board(board)
+        self.board = get_board(board)
         self.model = body_path_model(self.board)
         self.mdp = self.model.mdp
         self.weights = check_weights(weights, N_FEATURES, "weights", default=DEFAULT_WEIGHTS)

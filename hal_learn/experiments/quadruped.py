@@ -32,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hal_envs.quadruped.terrain import TESTING_DIFFICULTY
 from hal_learn.advice import GreedyAdvice, PathDemo, load_greedy_advice, save_greedy_advice
 from hal_learn.hal import HAL
 from hal_learn.runner import Job
@@ -95,23 +96,12 @@ class TrainingData:
 
 
 def board_by_name(name: str):
-    """``training``, ``testing`` or ``procedural-<seed>`` (at the testing difficulty)."""
-    from hal_envs.quadruped import terrain
+    """The board a name stands for, from the one registry (:func:`hal_envs.quadruped.boards.get_board`):
+    ``flat``, ``training``, ``testing``, ``procedural-<seed>`` (at the testing difficulty) or
+    ``procedural-<seed>-<difficulty>``."""
+    from hal_envs.quadruped.boards import get_board
 
-    if name == "training":
-        return terrain.training_board()
-    if name == "testing":
-        return terrain.testing_board()
-    if name.startswith("procedural-"):
-        seed = int(name.split("-", 1)[1])
-        return terrain.procedural_board(seed, _testing_difficulty())
-    raise ValueError(f"board must be 'training', 'testing' or 'procedural-<seed>', got {name!r}")
-
-
-def _testing_difficulty() -> float:
-    from hal_envs.quadruped import terrain
-
-    return float(getattr(terrain, "TESTING_DIFFICULTY", 1.0))
+    return get_board(name)
 
 
 def collect_training_data(k: int = N_CORRECTIONS) -> TrainingData:
@@ -310,7 +300,7 @@ def build_table1(rows: dict[str, dict], out_dir: str | os.PathLike, *, command: 
         "title": "Table 1: crossing times (simulated s) of LittleDog in MuJoCo; '-' = fell",
         "command": command,
         "heldout_boards": heldout,
-        "testing_difficulty": _testing_difficulty(),
+        "testing_difficulty": float(TESTING_DIFFICULTY),
         "per_board": per_board,
         "heldout": {c: _summary([per_board[b][c] for b in heldout if per_board[b][c]]) for c in CONDITIONS} if heldout else {},
         "weights": weights,

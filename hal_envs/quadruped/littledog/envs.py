@@ -21,6 +21,7 @@ import numpy as np
 from gymnasium import spaces
 
 from hal_envs.quadruped import kinematics as K
+from hal_envs.quadruped.boards import get_board
 
 from .controller import CrawlController, Footstep, GaitParams, fall_reason
 from .model import BoardLike, LittleDogSim
@@ -56,18 +57,9 @@ _BAD_STATE_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWAR
 
 
 def resolve_board(board: Union[str, BoardLike]) -> BoardLike:
-    """A ``Board`` from a name ("flat", "training", "testing") or a board passed through."""
-    if not isinstance(board, str):
-        for attr in ("heights", "resolution", "start_x", "goal_x"):
-            if not hasattr(board, attr):
-                raise ValueError(f"board must be a Board or one of 'flat', 'training', 'testing'; missing {attr}")
-        return board
-    from hal_envs.quadruped import terrain
-
-    makers = {"flat": terrain.flat_board, "training": terrain.training_board, "testing": terrain.testing_board}
-    if board not in makers:
-        raise ValueError(f"unknown board {board!r}: use one of {sorted(makers)} or pass a Board")
-    return makers[board]()
+    """A ``Board`` from a name of the board registry (:mod:`hal_envs.quadruped.boards`), or a
+    board passed through."""
+    return get_board(board)
 
 
 class _LittleDogBase(gym.Env):
@@ -150,7 +142,8 @@ class LittleDogCrossingEnv(_LittleDogBase):
     the registry's ``max_episode_steps`` (400 footsteps).
 
     ## Arguments
-    ``board``: a ``Board`` or "flat" / "training" / "testing" (default "training");
+    ``board``: a ``Board`` or a name of the board registry (``hal_envs.quadruped.boards``: "flat",
+    "training", "testing", "procedural-<seed>", "procedural-<seed>-<difficulty>"; default "training");
     ``time_limit``: simulated seconds (default 240); ``gait``: ``GaitParams``;
     ``render_mode``: None or "rgb_array"; ``width``, ``height`` of rendered frames.
     ``reset(options={"board": ...})`` swaps the board. ``info`` carries ``sim_time``, ``falls``,
@@ -331,7 +324,8 @@ class LittleDogJointsEnv(_LittleDogBase):
     (registry default 1000 steps = 20 s).
 
     ## Arguments
-    ``board``: a ``Board`` or "flat" / "training" / "testing" (default "flat"); ``frame_skip``;
+    ``board``: a ``Board`` or a name of the board registry (``hal_envs.quadruped.boards``: "flat",
+    "training", "testing", "procedural-<seed>", "procedural-<seed>-<difficulty>"; default "flat"); ``frame_skip``;
     ``render_mode``: None or "rgb_array"; ``width``, ``height``. ``reset(options={"board": ...})``
     swaps the board.
 
