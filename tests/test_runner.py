@@ -131,13 +131,16 @@ DRIVER = textwrap.dedent(
     """
     import sys
     from hal_learn.runner import Job, run_sweep
-    jobs = [Job(f"slow/x={i}", "_runner_jobs:slow", {"x": i, "delay": 0.15}) for i in range(16)]
+    jobs = [Job(f"slow/x={i}", "_runner_jobs:slow", {"x": i, "delay": 0.4}) for i in range(16)]
     run_sweep(jobs, sys.argv[1], backend="process", workers=2, progress=False)
     """
 )
 
 
 def start_driver(path: Path) -> subprocess.Popen:
+    # The jobs last 0.4 s, so the 14 left after the second row keep the sweep busy for about 3 s:
+    # a signal sent then still finds it running on a loaded machine (at 0.15 s the whole sweep
+    # could end before the signal landed, and the Ctrl-C test then failed at load 16).
     # Its own session, so that cleanup can reach the pool workers it spawned by process group.
     return subprocess.Popen(
         [sys.executable, "-c", DRIVER, str(path)],
@@ -171,7 +174,7 @@ def test_sigkilled_sweep_resumes_with_every_job_once(tmp_path):
     with pytest.warns(RuntimeWarning, match="truncated or corrupt"):
         n_before = len(read_rows(path))
 
-    jobs = [Job(f"slow/x={i}", f"{JOBS}:slow", {"x": i, "delay": 0.15}) for i in range(16)]
+    jobs = [Job(f"slow/x={i}", f"{JOBS}:slow", {"x": i, "delay": 0.4}) for i in range(16)]
     with pytest.warns(RuntimeWarning, match="dropped it and rewrote"):
         result = run_sweep(jobs, path, backend="inline", resume=True, progress=False)
 
