@@ -39,6 +39,7 @@ import numpy as np  # noqa: E402
 from hal_envs.quadruped import kinematics as K  # noqa: E402
 from hal_envs.quadruped.footstep import STANCE_MARGIN, candidate_features, swing_ground  # noqa: E402
 from hal_envs.quadruped.littledog.controller import BODY_HEIGHT_OFFSETS, GaitParams, choose_body_xy  # noqa: E402
+from hal_envs.quadruped.robot import GAIT  # noqa: E402
 from hal_envs.quadruped.planner import plan_crossing  # noqa: E402
 
 # The controller searches trunk positions on a 1.5 cm grid: it may find up to about a grid
@@ -55,12 +56,13 @@ def plans():
     return out
 
 
-def _controller_pose(feet: np.ndarray, params: GaitParams) -> tuple[float, float]:
-    """Trunk height and pitch the controller commands over foot centres (4, 3)."""
+def _controller_pose(feet: np.ndarray) -> tuple[float, float]:
+    """Trunk height and pitch the controller commands over foot centres (4, 3), written out
+    from the gait model's documented rule (not through its methods)."""
     front, hind = feet[:2].mean(axis=0), feet[2:].mean(axis=0)
     dx = max(float(np.linalg.norm(front[:2] - hind[:2])), 1e-3)
-    pitch = float(np.clip(-params.pitch_gain * np.arctan2(front[2] - hind[2], dx), -params.max_pitch, params.max_pitch))
-    z = min(float(feet[:, 2].mean()) + params.body_height, float(feet[:, 2].min()) + params.max_drop)
+    pitch = float(np.clip(-GAIT.pitch_gain * np.arctan2(front[2] - hind[2], dx), -GAIT.max_pitch, GAIT.max_pitch))
+    z = min(float(feet[:, 2].mean()) + GAIT.body_height, float(feet[:, 2].min()) + GAIT.max_drop)
     return z, pitch
 
 
@@ -80,13 +82,13 @@ def test_every_planned_stance_admits_a_stable_reachable_trunk(plans, board_name,
         target = fp.footholds[k] + np.array([0.0, 0.0, K.FOOT_RADIUS])
         after = feet.copy()
         after[leg] = target
-        z0, pitch = _controller_pose(after, params)
+        z0, pitch = _controller_pose(after)
         stance = [l for l in range(4) if l != leg]
         tri = feet[stance, :2]
         check = np.array([[l, *feet[l]] for l in stance] + [[leg, *target]])
         # raised where the swing must clear an obstacle, as the controller does
-        top = float(swing_ground(board, fp.stances[k][leg], fp.footholds[k])) + K.FOOT_RADIUS + params.min_swing_clearance
-        z_need = max(feet[leg, 2], target[2], top) - params.max_leg_lift
+        top = float(swing_ground(board, fp.stances[k][leg], fp.footholds[k])) + K.FOOT_RADIUS + GAIT.min_swing_clearance
+        z_need = max(feet[leg, 2], target[2], top) - GAIT.max_leg_lift
         best = -np.inf
         for dz in BODY_HEIGHT_OFFSETS:
             xy, ok = choose_body_xy(tri, plan.poses[k, :2], check, max(z0 + dz, z_need), pitch, 0.0, params.stability_margin)

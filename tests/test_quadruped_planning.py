@@ -8,7 +8,8 @@ from hypothesis import strategies as st
 
 from hal_envs import tabular
 from hal_envs.quadruped import kinematics as kin
-from hal_envs.quadruped.bodypath import AGGREGATE_OFFSETS, TRUNK_HALF_LENGTH, TRUNK_HALF_WIDTH, body_path_model, plan_body_path
+from hal_envs.quadruped.bodypath import AGGREGATE_OFFSETS, body_path_model, plan_body_path
+from hal_envs.quadruped.robot import BODY_PATH_TRUNK
 from hal_envs.quadruped.expert import expert_body_path, expert_crossing, expert_footstep_costs, footstep_corrections
 from hal_envs.quadruped.features import DEFAULT_WEIGHTS, FOOTSTEP_FEATURE_NAMES, N_FEATURES, N_TERRAIN, terrain_features
 from hal_envs.quadruped.footstep import (
@@ -49,9 +50,9 @@ def test_tall_wall_is_never_crossed(x0, y_open, open_left):
     res = board.resolution
     for x, y in path:
         # The trunk never overlaps the wall...
-        ix0, ix1 = int(round((x - TRUNK_HALF_LENGTH) / res)), int(round((x + TRUNK_HALF_LENGTH) / res))
-        iy0 = int(round((y - TRUNK_HALF_WIDTH + board.width / 2) / res))
-        iy1 = int(round((y + TRUNK_HALF_WIDTH + board.width / 2) / res))
+        ix0, ix1 = int(round((x - BODY_PATH_TRUNK.half_length) / res)), int(round((x + BODY_PATH_TRUNK.half_length) / res))
+        iy0 = int(round((y - BODY_PATH_TRUNK.half_width + board.width / 2) / res))
+        iy1 = int(round((y + BODY_PATH_TRUNK.half_width + board.width / 2) / res))
         assert not wall[max(ix0, 0) : ix1 + 1, max(iy0, 0) : iy1 + 1].any()
     # ...and where the path passes the wall's x range it does so through the opening.
     at_wall = path[(path[:, 0] >= x0 - 0.02) & (path[:, 0] <= x0 + 0.06)]

@@ -28,6 +28,7 @@ from scipy import ndimage
 from .. import tabular
 from ..cache import per_object
 from . import kinematics as kin
+from . import robot
 from .features import BARRIER_TOLERANCE_CM, CM, STABILITY_REF_CM, TRUNK_CLEARANCE_REF_CM, TRUNK_TILT_REF, DEFAULT_WEIGHTS, FOOTSTEP_FEATURE_NAMES, N_FEATURES, assemble_features, support_features, terrain_features
 from .footstep import CANDIDATE_EDGE_MARGIN, CANDIDATE_OFFSETS, HOME_XY, STEP_ADVANCE, swing_ground, triangle_margins, SUPPORT_AREA_REF, SUPPORT_INRADIUS_REF, body_attitude, body_rotation, foot_ground
 from .terrain import Board
@@ -40,18 +41,18 @@ __all__ = [
     "body_path_model",
     "build_body_path_model",
     "plan_body_path",
+    "trunk_lowest",
+    "trunk_max_map",
 ]
 
 # Spacing of the centre-of-mass grid (m).
 BODY_GRID = 0.02
 # Footstep candidates within this distance of a home foot are aggregated (the paper's 3 cm).
 AGGREGATE_RADIUS = 0.03
-# Half extents of LittleDog's trunk box (m): length between the hips plus motor housings.
-TRUNK_HALF_LENGTH = 0.13
-TRUNK_HALF_WIDTH = 0.06
-TRUNK_HALF_HEIGHT = 0.03
-# The trunk's underside must stay this far above every terrain cell beneath it (m).
-TRUNK_CLEARANCE = 0.01
+# The trunk box this level keeps clear of the terrain: the robot's box grown by the body-path
+# safety margin (robot.BODY_PATH_TRUNK, 13 x 6 x 3 cm half extents), its underside
+# robot.BODY_PATH_TRUNK_CLEARANCE above every terrain cell beneath it.
+_BOX = robot.BODY_PATH_TRUNK
 # Per-state cost added when planning so that ties between equally good paths go to the shorter.
 TIE_BREAK_COST = 1e-6
 
@@ -101,10 +102,15 @@ class BodyPathModel:
         return self.positions[np.asarray(states, dtype=np.int64)]
 
 
+def trunk_lowest(z: np.ndarray, pitch: np.ndarray, roll: np.ndarray) -> np.ndarray:
+    """Lowest corner height of the (grown) trunk box centred at height z, tilted by pitch and roll."""
+    return z - _BOX.half_height - _BOX.half_length * np.abs(np.sin(pitch)) - _BOX.half_width * np.abs(np.sin(roll))
+
+
 def trunk_max_map(board: Board) -> np.ndarray:
-    """Highest terrain under the trunk footprint centred on each board cell."""
-    kx = 2 * int(round(TRUNK_HALF_LENGTH / board.resolution)) + 1
-    ky = 2 * int(round(TRUNK_HALF_WIDTH / board.resolution)) + 1
+    """Highest terrain under the (grown) trunk footprint centred on each board cell."""
+    kx = 2 * int(round(_BOX.half_length / board.resolution)) + 1
+    ky = 2 * int(round(_BOX.half_width / board.resolution)) + 1
     return ndimage.maximum_filter(board.heights, size=(kx, ky), mode="nearest")
 
 
@@ -131,8 +137,8 @@ def build_body_path_model(board: Board) -> BodyPathModel:
     rot = body_rotation(pitch, roll)  # (N, 3, 3) body to world
     trunk_top = _lookup_map(board, trunk_max_map(board), Xc, Yc)
     # The lowest corner of the tilted trunk box must clear the highest terrain under it.
-    lowest = z - TRUNK_HALF_HEIGHT - TRUNK_HALF_LENGTH * np.abs(np.sin(pitch)) - TRUNK_HALF_WIDTH * np.abs(np.sin(roll))
-    feasible = trunk_top <= lowest - TRUNK_CLEARANCE
+    lowest = trunk_lowest(z, pitch, roll)
+    feasible = trunk_top <= lowest - robot.BODY_PATH_TRUNK_CLEARANCE
     pose_pos = np.column_stack([Xc, Yc, z])
     # Each foot needs some reachable foothold among its candidates (a foot can step over a
     # narrow trough next to its home position).
@@ -180,7 +186,7 @@ def build_body_path_model(board: Board) -> BodyPathModel:
     # Trunk features of the body pose (features.BODY_FEATURE_NAMES).
     zb, pb, rb = body_attitude(board, positions[:, 0], positions[:, 1])
     under = _lookup_map(board, trunk_max_map(board), positions[:, 0], positions[:, 1])
-    low = zb - TRUNK_HALF_HEIGHT - TRUNK_HALF_LENGTH * np.abs(np.sin(pb)) - TRUNK_HALF_WIDTH * np.abs(np.sin(rb))
+    low = trunk_lowest(zb, pb, rb)
     clearance = np.maximum(0.0, TRUNK_CLEARANCE_REF_CM - (low - under) * CM)
     tilt = (np.abs(pb) + np.abs(rb)) / TRUNK_TILT_REF
     hx = positions[:, None, 0] + HOME_XY[None, :, 0]

@@ -25,7 +25,7 @@ from scipy import ndimage
 from ..cache import per_object
 from ..tabular import check_weights
 from . import kinematics as kin
-from .bodypath import TRUNK_HALF_HEIGHT, TRUNK_HALF_LENGTH, TRUNK_HALF_WIDTH, trunk_max_map, body_path_model, plan_body_path
+from .bodypath import body_path_model, plan_body_path, trunk_lowest, trunk_max_map
 from .features import CM, DEFAULT_WEIGHTS, N_FEATURES
 from .footstep import (
     CANDIDATE_OFFSETS,
@@ -218,7 +218,7 @@ def expert_body_costs(board: Board) -> np.ndarray:
     z, pitch, roll = body_attitude(board, x, y)
     tilt = (pitch / BODY_TILT_SCALE) ** 2 + (roll / BODY_TILT_SCALE) ** 2
     # Trunk clearance: the underside should stay well above logs and rocks it passes over.
-    lowest = z - TRUNK_HALF_HEIGHT - TRUNK_HALF_LENGTH * np.abs(np.sin(pitch)) - TRUNK_HALF_WIDTH * np.abs(np.sin(roll))
+    lowest = trunk_lowest(z, pitch, roll)
     tx, ty = _cells(board, x, y)
     gap_cm = (lowest - trunk_max_map(board)[tx, ty]) * CM
     clearance = (np.maximum(0.0, BODY_CLEARANCE_CM - gap_cm) / 1.0) ** 2

@@ -33,6 +33,8 @@ from scipy import ndimage
 from ..cache import per_object
 from ..tabular import check_weights
 from . import kinematics as kin
+from . import robot
+from .robot import GAIT, STANCE_MARGIN
 from .features import (
     CM,
     DEFAULT_WEIGHTS,
@@ -225,9 +227,9 @@ def _lookup(board: Board, grid: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.
 
 @per_object
 def _trunk_map(board: Board) -> np.ndarray:
-    """Highest terrain under the trunk box (22 x 9 cm) centred on each cell (cached per board)."""
-    kx = 2 * int(round(0.11 / board.resolution)) + 1
-    ky = 2 * int(round(0.045 / board.resolution)) + 1
+    """Highest terrain under the trunk box (robot.TRUNK, 22 x 9 cm) centred on each cell (cached per board)."""
+    kx = 2 * int(round(robot.TRUNK.half_length / board.resolution)) + 1
+    ky = 2 * int(round(robot.TRUNK.half_width / board.resolution)) + 1
     return ndimage.maximum_filter(board.heights, size=(kx, ky), mode="nearest")
 
 
@@ -366,36 +368,23 @@ def stance_partners(problem: FootstepProblem, k: int) -> tuple[int, int]:
 # --- static stance feasibility (shared with the controller's trunk placement) -----------------
 # A candidate foothold is feasible only if the static gait can stand on it: for the swing of
 # step k (which puts the foot there) and for the swing of step k + 1 (the first the new foot
-# supports) some trunk position lies at least STANCE_MARGIN inside the support triangle with
-# every foot in reach (STANCE_REACH_MARGIN from full stretch), at the trunk height and pitch the
-# controller commands (``littledog.controller``: mean foot height + GAIT_BODY_HEIGHT, half the
-# front-to-hind foot slope), raised where the swing must clear an obstacle.
-STANCE_MARGIN = 0.02  # m of the trunk centre inside the support triangle (the controller aims at 3 cm)
+# supports) some trunk position lies at least robot.STANCE_MARGIN inside the support triangle
+# with every foot in reach (STANCE_REACH_MARGIN from full stretch), at the trunk height and
+# pitch the controller commands (robot.GAIT, the one gait model: ``littledog.controller``
+# commands the same), raised where the swing must clear an obstacle, lowered by one of
+# GAIT.body_drops where the feet do not reach.
 STANCE_REACH_MARGIN = 0.008  # m kept from full stretch by every foot at that trunk position
 STANCE_JOINT_MARGIN = 0.03  # rad kept from the joint limits there
 MIN_FOOT_SPACING = 0.08  # m between a front foot and the hind foot on the same side (knees meet closer)
-GAIT_BODY_HEIGHT = kin.NOMINAL_BODY_HEIGHT - kin.FOOT_RADIUS  # m trunk centre above the mean foot centre
-GAIT_MAX_DROP = 0.15  # m: the trunk centre stays at most this far above the lowest foot centre (in reach)
-GAIT_PITCH_GAIN = 0.5  # fraction of the front-to-hind foot slope the trunk pitches by
-GAIT_MAX_PITCH = 0.2  # rad
-SWING_MIN_CLEARANCE = 0.015  # m the swing foot must clear the terrain under its straight path by
-MAX_LEG_LIFT = -0.045  # m: highest foot-centre z in the body frame (the leg stays out of the trunk)
-BODY_DROPS = (0.0, 0.015, 0.03)  # m the trunk may be lowered from its nominal height to reach the feet
-TRUNK_CLEARANCE = 0.045  # m from the trunk centre down to the highest terrain under it when lowered
 # Trunk positions tried per triangle: from the planned trunk point towards the incentre.
 _TRUNK_T = np.array([0.0, 0.25, 0.5, 0.75, 1.0])
 _SWING_T = np.linspace(0.0, 1.0, 10)
 
 
 def _gait_attitude(feet: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Trunk height and pitch (...,) the controller commands over foot ground points (..., 4, 3):
-    GAIT_BODY_HEIGHT above the mean foot centre but at most GAIT_MAX_DROP above the lowest."""
-    z = np.minimum(feet[..., 2].mean(axis=-1) + GAIT_BODY_HEIGHT, feet[..., 2].min(axis=-1) + GAIT_MAX_DROP) + kin.FOOT_RADIUS
-    front = 0.5 * (feet[..., 0, :] + feet[..., 1, :])
-    hind = 0.5 * (feet[..., 2, :] + feet[..., 3, :])
-    dx = np.maximum(np.linalg.norm(front[..., :2] - hind[..., :2], axis=-1), 1e-3)
-    pitch = np.clip(-GAIT_PITCH_GAIN * np.arctan2(front[..., 2] - hind[..., 2], dx), -GAIT_MAX_PITCH, GAIT_MAX_PITCH)
-    return z, pitch
+    """Trunk height and pitch (...,) the controller commands over foot ground points (..., 4, 3)
+    (robot.GAIT)."""
+    return GAIT.trunk_height(feet[..., 2]) + kin.FOOT_RADIUS, GAIT.trunk_pitch(feet)
 
 
 def triangle_margins(tri: np.ndarray, pts: np.ndarray) -> np.ndarray:
@@ -529,19 +518,19 @@ def stance_checks(problem: FootstepProblem, k: int, feet: np.ndarray, cand: np.n
     fc = feet + centre  # (B, 4, 3)
     cc = cand + centre  # (C, 3)
     spacing = np.linalg.norm(cand[None, :, :2] - feet[:, None, leg ^ 2, :2], axis=-1) >= MIN_FOOT_SPACING
-    # The controller lowers the trunk (BODY_DROPS) when the feet do not reach, as long as it
-    # stays TRUNK_CLEARANCE above the terrain under it.
+    # The controller lowers the trunk (GAIT.body_drops) when the feet do not reach, as long as
+    # its centre stays GAIT.lowered_clearance above the terrain under it.
     board = problem.board
     n = problem.n_steps
     p_k, p_k1 = problem.poses[min(k, n), :2], problem.poses[min(k + 1, n), :2]
     tmap = _trunk_map(board)
     floor = max(float(_lookup(board, tmap, p_k[0], p_k[1])), float(_lookup(board, tmap, p_k1[0], p_k1[1])))
-    drops = np.asarray(BODY_DROPS)[:, None, None]  # (D, 1, 1)
+    drops = np.asarray(GAIT.body_drops)[:, None, None]  # (D, 1, 1)
     # (1) the swing of step k: trunk in the triangle of the other three feet, raised so that the
     # foot clears the terrain under its path, reaching the three stance feet and the candidate.
-    top = swing_ground(board, feet[:, None, leg], cand[None]) + kin.FOOT_RADIUS + SWING_MIN_CLEARANCE
-    z1 = np.maximum(z[None] - drops, (top - MAX_LEG_LIFT)[None])  # (D, B, C)
-    z1_ok = (z1 >= floor + TRUNK_CLEARANCE) | (drops == 0.0)
+    top = swing_ground(board, feet[:, None, leg], cand[None]) + kin.FOOT_RADIUS + GAIT.min_swing_clearance
+    z1 = np.maximum(z[None] - drops, (top - GAIT.max_leg_lift)[None])  # (D, B, C)
+    z1_ok = (z1 >= floor + GAIT.lowered_clearance) | (drops == 0.0)
     tri = feet[:, others, :2]  # (B, 3, 2)
     pts = _trunk_points(tri, p_k)  # (B, T, 2)
     stable = triangle_margins(tri, pts) >= STANCE_MARGIN  # (B, T)
@@ -569,7 +558,7 @@ def stance_checks(problem: FootstepProblem, k: int, feet: np.ndarray, cand: np.n
         pts2 = _trunk_points(tri2, p_k1)  # (B, C, T, 2)
         stable2 = triangle_margins(tri2, pts2) >= STANCE_MARGIN  # (B, C, T)
         z2 = z[None] - drops  # (D, B, C)
-        z2_ok = (z2 >= floor + TRUNK_CLEARANCE) | (drops == 0.0)
+        z2_ok = (z2 >= floor + GAIT.lowered_clearance) | (drops == 0.0)
         check2 = np.concatenate([np.broadcast_to(fc[:, None, [a, b]], (B, C, 2, 3)), np.broadcast_to(cc[None, :, None], (B, C, 1, 3))], axis=2)
         nxt_ok = _exists_reachable(
             np.array([a, b, leg]), check2, stable2, z2_ok, z2, pitch,

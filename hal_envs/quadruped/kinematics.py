@@ -3,7 +3,8 @@
 Shared by the footstep planner (kinematic feasibility and "collision of the legs with obstacles is
 forbidden", paper Section 4.2.1) and by the MuJoCo model and static-gait controller, so that the
 planner and the simulated robot agree on one leg geometry. Dimensions follow the public LittleDog
-URDF as summarised in DESIGN.md. Frames: the body frame has x forward, y left, z up, origin at the
+URDF (``little_dog.sd``; see ``hal_envs.quadruped.robot``, which re-exports them with the rest of
+the robot). Frames: the body frame has x forward, y left, z up, origin at the
 trunk centre (the hips lie in its z = 0 plane). Each leg is a chain hip roll (about body x) ->
 lateral offset -> hip pitch (about y) -> upper leg -> knee (about y) -> lower leg -> foot-sphere
 centre. All functions are pure and vectorised over leading axes of their point/angle arguments.

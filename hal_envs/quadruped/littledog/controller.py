@@ -15,14 +15,14 @@ slope as pitch, fixed heading); the planners' feasibility mask (``footstep.stanc
 models exactly this trunk.
 Plans are plain sequences of ``(leg, x, y, z)`` with ``z`` the terrain height at the foothold, or
 a planner's ``CrossingPlan`` (its trunk poses are then used as references), so any planner can
-drive it. ``run_plan`` runs a whole plan and reports a ``CrossingResult``; falls and slips are
-detected here because they are the ground truth of a plan's quality.
+drive it. Falls and slips are detected here because they are the ground truth of a plan's
+quality; ``rollout.run_plan`` runs a whole plan and reports a ``CrossingResult``.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from enum import IntEnum
 from typing import Iterable, Optional, Sequence
 
@@ -30,6 +30,8 @@ import mujoco
 import numpy as np
 
 from hal_envs.quadruped import kinematics as K
+from hal_envs.quadruped import robot as R
+from hal_envs.quadruped.robot import GAIT, GaitParams
 
 from .model import BoardLike, LittleDogSim
 
@@ -40,9 +42,8 @@ __all__ = [
     "GaitParams",
     "Phase",
     "CrawlController",
-    "CrossingResult",
     "nominal_footsteps",
-    "run_plan",
+    "fall_reason",
     "FALL_TILT",
     "MIN_BODY_CLEARANCE",
     "SLIP_DISTANCE",
@@ -106,43 +107,6 @@ def as_footsteps(steps: Iterable, board: Optional[BoardLike] = None) -> list[Foo
     return out
 
 
-@dataclass(frozen=True)
-class GaitParams:
-    """Timing and geometry of the static crawl gait."""
-
-    control_decimation: int = 5  #: physics steps per control tick (20 ms at 4 ms: 50 Hz, plenty for a static gait)
-    stability_margin: float = 0.04  #: m the trunk centre keeps inside the support triangle where it can (2 cm tipped on narrow triangles; 3 cm on the testing board's crab over the step)
-    shift_speed: float = 0.15  #: m/s of the trunk during the shift (faster shifts overshoot on the compliant legs)
-    min_shift_time: float = 0.12  #: s, so tiny shifts still settle
-    settle_time: float = 0.2  #: s held after the shift before the foot lifts (lets the trunk sway die out)
-    swing_clearance: float = 0.03  #: m above the highest terrain under the swing path
-    min_swing_clearance: float = 0.015  #: m the trunk is raised for at least (the planners' feasibility check assumes it)
-    lift_speed: float = 0.4  #: m/s up and down
-    swing_speed: float = 0.6  #: m/s horizontally
-    search_depth: float = 0.03  #: m below the planned height searched for ground
-    search_speed: float = 0.12  #: m/s while searching for touchdown
-    touch_force: float = 1.0  #: N on the touch sensor that counts as touchdown
-    preload: float = 0.002  #: m the new stance foot is pushed below its touchdown height
-    body_height: float = K.NOMINAL_BODY_HEIGHT - K.FOOT_RADIUS  #: m trunk centre above mean foot centre
-    max_drop: float = 0.15  #: m the trunk centre stays at most above the lowest foot centre (a foot below a step stays in reach)
-    pitch_gain: float = 0.5  #: fraction of the front-to-hind foot slope the trunk pitches by
-    max_pitch: float = 0.2  #: rad of commanded trunk pitch on slopes and steps
-    max_leg_lift: float = -0.045  #: highest foot z in the body frame (m): keeps the leg out of the trunk
-    adjust_footholds: bool = True  #: pull a foothold towards home when no stable trunk position reaches it (off: execute as planned and fall)
-    use_com: bool = False  #: shift the support triangle by the measured COM-to-trunk offset
-    resync_stance: bool = True  #: re-read the stance feet before each footstep (else keep touchdown points)
-    trunk_feedback: float = 0.0  #: gain on the trunk's horizontal tracking error (0: open loop)
-    max_feedback: float = 0.02  #: m, bound on that correction
-    heading_from_feet: bool = False  #: turn the trunk towards front-minus-hind feet; off: keep the start heading (the planners' body paths carry no heading, and staggered sideways stances would swing the yaw)
-
-    def __post_init__(self) -> None:
-        if self.control_decimation < 1:
-            raise ValueError("control_decimation must be >= 1")
-        for name in ("shift_speed", "lift_speed", "swing_speed", "search_speed"):
-            if getattr(self, name) <= 0:
-                raise ValueError(f"{name} must be > 0")
-
-
 class Phase(IntEnum):
     """What the controller is doing for the current footstep."""
 
@@ -183,14 +147,20 @@ def _support_point(tri: np.ndarray, p0: np.ndarray, margin: float) -> np.ndarray
 # Body placement search: a grid around the reference point, at this spacing and radius.
 PLACEMENT_SPACING = 0.015  # m: finer grids cost controller time for no measurable stability
 PLACEMENT_RADIUS = 0.075  # m (a multiple of the spacing: symmetric grid)
-BODY_HEIGHT_OFFSETS = (0.0, -0.01, -0.02, -0.03, 0.01)  # m tried in order around the nominal trunk height
+# Trunk heights tried around the nominal one, in order: every drop of the gait model (those the
+# planner's stance check relies on) and the controller's own finer ones between them, from the
+# smallest, then one raise.
+CONTROLLER_DROPS = (0.01, 0.02)  # m, tried besides GAIT.body_drops
+BODY_RAISE = 0.01  # m
+BODY_HEIGHT_OFFSETS = tuple(0.0 - d for d in sorted(set(GAIT.body_drops) | set(CONTROLLER_DROPS))) + (BODY_RAISE,)
 
 
-MIN_SAFE_MARGIN = 0.01  # m: a trunk closer than this to a support edge triggers foothold adjustment
-TRUNK_CLEARANCE = 0.045  # m from trunk centre to the highest terrain under the trunk box (half height 0.025)
-TRUNK_RAISE_CLEARANCE = 0.06  # m: below this the trunk is raised (if the feet reach) to pass over obstacles
-TRUNK_HALF_LENGTH = 0.11  # m, for the extra drop of the trunk's ends when it pitches
-_TRUNK_SAMPLES = np.array([[x, y] for x in np.linspace(-0.11, 0.11, 6) for y in (-0.045, 0.0, 0.045)])
+MIN_SAFE_MARGIN = R.ADJUST_MARGIN  # m: a trunk closer than this to a support edge triggers foothold adjustment
+TRUNK_CLEARANCE = GAIT.lowered_clearance  # m from trunk centre to the highest terrain under the trunk box when lowered
+TRUNK_RAISE_CLEARANCE = R.TRUNK.half_height + 0.035  # m: below this the trunk is raised (if the feet reach) to pass over obstacles
+TRUNK_HALF_LENGTH = R.TRUNK.half_length  # m, for the extra drop of the trunk's ends when it pitches
+_TRUNK_SAMPLES = np.array([[x, y] for x in np.linspace(-R.TRUNK.half_length, R.TRUNK.half_length, 6)
+                           for y in (-R.TRUNK.half_width, 0.0, R.TRUNK.half_width)])
 
 
 def _trunk_ground(board: BoardLike, xy: np.ndarray, yaw: float) -> float:
@@ -260,7 +230,7 @@ def _max_terrain_along(board: BoardLike, p0: np.ndarray, p1: np.ndarray) -> floa
 # fallback would drag the foot down into the obstacle it is clearing.
 OUTSIDE_LIFT = -0.02  # m
 FOLD_REACH = 0.058  # m: fully folded leg (0.054 m) plus a margin
-_TRUNK_END = 0.11 + K.FOOT_RADIUS + 0.005  # m: |x| beyond which a foot is clear of the trunk box
+_TRUNK_END = R.TRUNK.half_length + K.FOOT_RADIUS + 0.005  # m: |x| beyond which a foot is clear of the trunk box
 _HIP_X = K.HIP_POSITIONS[:, 0].tolist()
 _HIP_Y = K.HIP_POSITIONS[:, 1].tolist()
 
@@ -358,15 +328,13 @@ class CrawlController:
         return self.phase == Phase.DONE and not self.queue
 
     def _pose_for(self, feet: np.ndarray) -> np.ndarray:
-        """Commanded trunk height, pitch and yaw for a set of foot positions (4, 3)."""
-        front, hind = feet[:2].mean(axis=0), feet[2:].mean(axis=0)
-        heading = front[:2] - hind[:2]
-        yaw = math.atan2(heading[1], heading[0]) if self.params.heading_from_feet else self._yaw0
-        dx = max(float(np.linalg.norm(heading)), 1e-3)
-        pitch = -self.params.pitch_gain * math.atan2(front[2] - hind[2], dx)
-        pitch = float(np.clip(pitch, -self.params.max_pitch, self.params.max_pitch))
-        z = min(float(feet[:, 2].mean()) + self.params.body_height, float(feet[:, 2].min()) + self.params.max_drop)
-        return np.array([z, pitch, yaw])
+        """Commanded trunk height, pitch and yaw for foot centres (4, 3): the gait model robot.GAIT."""
+        if self.params.heading_from_feet:
+            heading = feet[:2, :2].mean(axis=0) - feet[2:, :2].mean(axis=0)
+            yaw = math.atan2(heading[1], heading[0])
+        else:
+            yaw = self._yaw0
+        return np.array([float(GAIT.trunk_height(feet[:, 2])), float(GAIT.trunk_pitch(feet)), yaw])
 
     def _begin_step(self) -> None:
         p = self.params
@@ -394,8 +362,8 @@ class CrawlController:
         # The swing foot may rise at most -max_leg_lift below the trunk: to carry it over an
         # obstacle on its path the trunk goes up (as far as the feet reach).
         sw_ground = _max_terrain_along(self.sim.board, self.feet[step.leg], self.target) + K.FOOT_RADIUS
-        z_need = max(self.feet[step.leg, 2], self.target[2], sw_ground + p.min_swing_clearance) - p.max_leg_lift
-        z_want = max(self.feet[step.leg, 2], self.target[2], sw_ground + p.swing_clearance) - p.max_leg_lift
+        z_need = max(self.feet[step.leg, 2], self.target[2], sw_ground + GAIT.min_swing_clearance) - GAIT.max_leg_lift
+        z_want = max(self.feet[step.leg, 2], self.target[2], sw_ground + p.swing_clearance) - GAIT.max_leg_lift
         if z_want > z0:
             lo = max(z0, z_need)
             levels = [z_want, 0.5 * (z_want + lo), lo] + [z0 + dz for dz in BODY_HEIGHT_OFFSETS if z0 + dz > z_want]
@@ -573,7 +541,7 @@ class CrawlController:
             # trunk and stance unchanged since the last tick: only the swing leg moves
             leg = self.swing_leg
             fb_sw = to_body(*self.swing_pos)
-            fb_sw[2] = min(fb_sw[2], _lift_limit(leg, fb_sw[0], fb_sw[1], self.params.max_leg_lift))
+            fb_sw[2] = min(fb_sw[2], _lift_limit(leg, fb_sw[0], fb_sw[1], GAIT.max_leg_lift))
             sol = K.ik_leg_fast(leg, *fb_sw)
             if sol is None:
                 self.events.ik_failures += 1
@@ -591,7 +559,7 @@ class CrawlController:
         if self.swing_leg >= 0:
             sw = fb[self.swing_leg]
             if swinging:
-                sw[2] = min(sw[2], _lift_limit(self.swing_leg, sw[0], sw[1], self.params.max_leg_lift))
+                sw[2] = min(sw[2], _lift_limit(self.swing_leg, sw[0], sw[1], GAIT.max_leg_lift))
         q = K.ik_legs_fast(fb)
         for leg in range(4):
             if q[3 * leg] != q[3 * leg]:  # NaN: out of reach
@@ -664,23 +632,6 @@ def fall_reason(sim: LittleDogSim) -> str:
 _COS_FALL_TILT = math.cos(FALL_TILT)
 
 
-@dataclass(frozen=True)
-class CrossingResult:
-    """Outcome of running a footstep plan in physics."""
-
-    success: bool  #: the trunk centre passed ``board.goal_x`` without a fall
-    crossing_time: float  #: simulated s from start until the goal line (NaN if not reached)
-    falls: int  #: 0 or 1: the run stops at the first fall
-    slips: int  #: stance feet that slid more than ``SLIP_DISTANCE`` from their touchdown point
-    missed_touchdowns: int  #: swings that found no ground within the search depth
-    footsteps_done: int  #: touchdowns completed
-    sim_time: float  #: simulated s in total
-    wall_time: float  #: wall-clock s spent
-    physics_steps: int  #: ``mj_step`` calls
-    fall_reason: str = ""  #: why it fell ("" if it did not)
-    frames: tuple = field(default=(), repr=False)  #: rgb frames (H, W, 3) if rendering was asked for
-
-
 def nominal_footsteps(
     board: BoardLike,
     *,
@@ -708,76 +659,3 @@ def nominal_footsteps(
             fx, fy = float(feet[leg, 0]), float(feet[leg, 1])
             steps.append(Footstep(int(leg), fx, fy, float(K.terrain_height(board, fx, fy))))
     return steps
-
-
-def run_plan(
-    board: BoardLike,
-    footsteps: Sequence,
-    *,
-    sim: Optional[LittleDogSim] = None,
-    params: GaitParams = GaitParams(),
-    time_limit: Optional[float] = None,
-    render: bool = False,
-    frame_every: float = 1.0,
-    renderer: "Optional[object]" = None,
-    start_y: float = 0.0,
-) -> CrossingResult:
-    """Execute a whole plan on ``board`` in physics and report the crossing.
-
-    Stops at the first fall, when the trunk passes ``board.goal_x`` (success), when the plan is
-    exhausted and the trunk has settled, or at ``time_limit`` simulated seconds (default:
-    2 s per footstep plus 10 s). With ``render=True`` a frame is taken every ``frame_every``
-    simulated seconds (and at the end) through a ``LittleDogRenderer``.
-    """
-    import time as _time
-
-    steps = as_footsteps(footsteps, board)
-    if sim is None:
-        sim = LittleDogSim(board)
-    else:
-        sim.set_board(board)
-    sim.reset(y=start_y)
-    ctrl = CrawlController(sim, steps, params)
-    limit = float(time_limit if time_limit is not None else 2.0 * len(steps) + 10.0)
-    frames = []
-    if render and renderer is None:
-        from .render import LittleDogRenderer
-
-        renderer = LittleDogRenderer(sim)
-    next_frame = 0.0
-    crossing = math.nan
-    t_wall = _time.perf_counter()
-    n_steps = 0
-    done_since = None
-    while sim.time < limit:
-        if render and sim.time >= next_frame:
-            frames.append(renderer.render())
-            next_frame += frame_every
-        ctrl.tick()
-        n_steps += params.control_decimation
-        if ctrl.fallen:
-            break
-        if sim.data.qpos[0] > board.goal_x:
-            crossing = sim.time
-            break
-        if ctrl.idle:
-            done_since = sim.time if done_since is None else done_since
-            if sim.time - done_since > 0.5:
-                break
-    wall = _time.perf_counter() - t_wall
-    if render:
-        frames.append(renderer.render())
-    ev = ctrl.events
-    return CrossingResult(
-        success=bool(math.isfinite(crossing) and not ctrl.fallen),
-        crossing_time=float(crossing),
-        falls=ev.falls,
-        slips=ev.slips,
-        missed_touchdowns=ev.missed_touchdowns,
-        footsteps_done=ctrl.footsteps_done,
-        sim_time=sim.time,
-        wall_time=wall,
-        physics_steps=n_steps,
-        fall_reason=ev.fall_reason,
-        frames=tuple(frames),
-    )

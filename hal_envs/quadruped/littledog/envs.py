@@ -22,6 +22,7 @@ from gymnasium import spaces
 
 from hal_envs.quadruped import kinematics as K
 from hal_envs.quadruped.boards import get_board
+from hal_envs.quadruped.robot import GAIT
 
 from .controller import CrawlController, Footstep, GaitParams, fall_reason
 from .model import BoardLike, LittleDogSim
@@ -199,7 +200,7 @@ class LittleDogCrossingEnv(_LittleDogBase):
         on = (cand[:, 0] >= BOARD_EDGE_MARGIN) & (cand[:, 0] <= length - BOARD_EDGE_MARGIN) & (np.abs(cand[:, 1]) <= half)
         # trunk height the controller would command with the nominal foothold down
         feet = self.controller.feet
-        z_body = float((feet[:, 2].sum() - feet[leg, 2] + foot[NOMINAL_CANDIDATE, 2]) / 4.0 + self.gait.body_height)
+        z_body = float((feet[:, 2].sum() - feet[leg, 2] + foot[NOMINAL_CANDIDATE, 2]) / 4.0 + GAIT.body_height)
         pose = K.BodyPose(ref.x, ref.y, z_body)
         reach = K.is_reachable(leg, K.world_to_body(pose, foot), reach_margin=REACH_MARGIN)
         hit = K.leg_terrain_collision(self.board, pose, leg, foot)

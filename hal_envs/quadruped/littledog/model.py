@@ -4,8 +4,8 @@ Physics and terrain are kept apart (as in dm_control's quadruped): ``build_model
 over an empty heightfield sized for a board, and the pure function ``heightfield_data`` turns a
 ``Board`` into the normalised elevation array that ``LittleDogSim.set_board`` copies into
 ``model.hfield_data`` (and re-uploads to a GPU render context through ``mjr_uploadHField``).
-Geometry comes from ``hal_envs.quadruped.kinematics`` so that planner and simulator share one leg;
-masses follow DESIGN.md (trunk 1.8 kg, total about 2.75 kg). Contacts are only robot-vs-terrain
+Geometry and masses come from ``hal_envs.quadruped.robot`` (legs from its ``kinematics``) so that
+planner, controller and simulator share one robot (trunk 1.8 kg, total 2.72 kg, the URDF's). Contacts are only robot-vs-terrain
 (no leg-leg or trunk-leg pairs), and the contact softness is tuned so that the 1 cm foot spheres
 sink less than a millimetre into the heightfield (checked in ``tests/test_littledog.py``).
 """
@@ -20,6 +20,7 @@ import mujoco
 import numpy as np
 
 from hal_envs.quadruped import kinematics as K
+from hal_envs.quadruped import robot as R
 
 __all__ = [
     "BoardLike",
@@ -58,12 +59,9 @@ MAX_TERRAIN_HEIGHT = 0.12  # elevation scale of the heightfield (boards are in [
 HFIELD_BASE = 0.05  # heightfield slab thickness below z = 0 (m)
 
 # --- robot knobs --------------------------------------------------------------------------
-TRUNK_MASS = 1.8  # kg, DESIGN.md
-TRUNK_HALF_SIZE = (0.11, 0.045, 0.025)  # box half extents (m): covers the hips at x = +-0.101
-HIP_MASS = 0.06  # roll link (kg)
-THIGH_MASS = 0.10  # kg
-SHANK_MASS = 0.070  # kg, foot included -> legs 0.23 kg each, total 2.72 kg
-LEG_RADIUS = 0.008  # thigh/shank capsule radius (m)
+TRUNK_MASS = R.TRUNK_MASS
+TRUNK_HALF_SIZE = R.TRUNK.half_size  # box half extents (m), robot.TRUNK
+HIP_MASS, THIGH_MASS, SHANK_MASS, LEG_RADIUS = R.HIP_MASS, R.THIGH_MASS, R.SHANK_MASS, R.LEG_RADIUS
 JOINT_ARMATURE = 0.003  # reflected rotor inertia of the geared servos (kg m^2)
 JOINT_DAMPING = 0.05  # passive joint damping (N m s / rad)
 SERVO_KP = 50.0  # position gain (N m / rad): ~1 mm foot sag; softer servos let the trunk drift out of the support triangle
@@ -182,12 +180,12 @@ def build_spec(board: BoardLike) -> mujoco.MjSpec:
         shank_end = K.LOWER_LEG_LENGTH - K.FOOT_RADIUS - LEG_RADIUS
         shank.add_geom(
             name=f"{n}_shank", type=mujoco.mjtGeom.mjGEOM_CAPSULE, size=[0.6 * LEG_RADIUS, 0.0],
-            mass=SHANK_MASS * 0.8, fromto=[0.0, 0.0, 0.0, 0.0, 0.0, -shank_end], friction=list(LEG_FRICTION),
+            mass=SHANK_MASS * (1.0 - R.FOOT_MASS_FRACTION), fromto=[0.0, 0.0, 0.0, 0.0, 0.0, -shank_end], friction=list(LEG_FRICTION),
             contype=_ROBOT_CONTYPE, conaffinity=_ROBOT_CONAFF, rgba=[0.8, 0.8, 0.82, 1.0],
         )
         shank.add_geom(
             name=f"{n}_foot", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[K.FOOT_RADIUS, 0, 0],
-            pos=[0.0, 0.0, -K.LOWER_LEG_LENGTH], mass=SHANK_MASS * 0.2, friction=list(FOOT_FRICTION),
+            pos=[0.0, 0.0, -K.LOWER_LEG_LENGTH], mass=SHANK_MASS * R.FOOT_MASS_FRACTION, friction=list(FOOT_FRICTION),
             solref=list(FOOT_SOLREF), solimp=list(FOOT_SOLIMP), condim=3, priority=1,
             contype=_ROBOT_CONTYPE, conaffinity=_ROBOT_CONAFF, rgba=[0.1, 0.1, 0.1, 1.0],
         )

@@ -4,7 +4,8 @@ A thin layer over ``mujoco.Renderer`` (use ``MUJOCO_GL=egl`` on a headless machi
 model's tracking camera; it rebuilds itself when the simulator's model was recompiled for a board
 of another grid shape and re-uploads the heightfield to the GPU when the board changed in place.
 ``save_strip`` tiles frames into one PNG (matplotlib only); ``save_video`` writes a video only
-when ``imageio`` happens to be installed (it is not a dependency).
+when ``imageio`` happens to be installed (it is not a dependency). Running a plan to get the
+frames is ``rollout``'s job (``rollout.render_crossing``), so this module needs no controller.
 """
 
 from __future__ import annotations
@@ -98,59 +99,3 @@ def save_video(frames: Sequence[np.ndarray], path: str | Path, fps: int = 10) ->
     path = Path(path)
     imageio.mimsave(path, [np.asarray(f) for f in frames], fps=fps)
     return path
-
-
-def render_crossing(board, plan, path: str | Path, *, frame_every: float = 4.0, n: int = STRIP_FRAMES,
-                    width: int = DEFAULT_WIDTH, height: int = DEFAULT_HEIGHT):
-    """Run ``plan`` on ``board`` with ``run_plan`` and save a strip of it; returns the result."""
-    from .controller import run_plan
-
-    sim = LittleDogSim(board)
-    renderer = LittleDogRenderer(sim, width, height)
-    result = run_plan(board, plan, sim=sim, render=True, frame_every=frame_every, renderer=renderer)
-    save_strip(result.frames, path, n=n)
-    renderer.close()
-    return result
-
-
-def _main() -> None:
-    import argparse
-
-    from hal_envs.quadruped import terrain
-
-    ap = argparse.ArgumentParser(description="Render a LittleDog crossing as a Figure-4-style strip")
-    ap.add_argument("--board", default="testing", choices=["training", "testing", "flat", "procedural"])
-    ap.add_argument("--seed", type=int, default=1, help="procedural board seed")
-    ap.add_argument("--difficulty", type=float, default=terrain.TESTING_DIFFICULTY, help="procedural board difficulty in [0, 1]")
-    ap.add_argument("--plan", default="expert", choices=["expert", "default", "nominal"],
-                    help="expert: the synthetic expert's crossing; default: planner with default weights; nominal: blind crawl")
-    ap.add_argument("--out", default=None, help="PNG path (default leaderboards/littledog-strip-<board>.png)")
-    ap.add_argument("--frames", type=int, default=STRIP_FRAMES)
-    args = ap.parse_args()
-    if args.board == "procedural":
-        board = terrain.procedural_board(args.seed, args.difficulty)
-    else:
-        board = {"training": terrain.training_board, "testing": terrain.testing_board, "flat": terrain.flat_board}[args.board]()
-    if args.plan == "nominal":
-        from .controller import nominal_footsteps
-
-        plan = nominal_footsteps(board)
-    elif args.plan == "expert":
-        from hal_envs.quadruped.expert import expert_crossing
-
-        plan = expert_crossing(board)
-    else:
-        from hal_envs.quadruped.planner import plan_crossing
-
-        plan = plan_crossing(board)
-    out = args.out or f"leaderboards/littledog-strip-{args.board}.png"
-    probe = __import__("hal_envs.quadruped.littledog.controller", fromlist=["run_plan"]).run_plan(board, plan)
-    every = max(probe.sim_time / max(args.frames - 1, 1), 0.5)
-    result = render_crossing(board, plan, out, frame_every=every, n=args.frames)
-    print(f"{args.board} / {args.plan}: success={result.success} crossing_time={result.crossing_time:.1f} s "
-          f"sim_time={result.sim_time:.1f} s falls={result.falls} ({result.fall_reason or '-'}) slips={result.slips} "
-          f"footsteps={result.footsteps_done} -> {out}")
-
-
-if __name__ == "__main__":
-    _main()

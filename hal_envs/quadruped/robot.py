@@ -1,0 +1,271 @@
+"""LittleDog, described once: trunk box, legs, stability margins, the gait model and gait timings.
+
+Every part of the quadruped stack reads the robot from here: the body-path level
+(``bodypath``), the footstep planner's stance check (``footstep``), the synthetic expert
+(``expert``), the MuJoCo model (``littledog.model``) and the crawl-gait controller
+(``littledog.controller``). A number that two of them must agree on lives in this module and
+nowhere else (``tests/test_robot.py`` ties them together).
+
+Dimensions follow the public LittleDog URDF (Boston Dynamics' ``little_dog.sd``, as converted
+for the DARPA Learning Locomotion programme): trunk about 1.8 kg, total about 2.75 kg; hips at
+(+-0.101, +-0.03625, 0) m; hip roll to hip pitch 0.024 m sideways; upper leg 0.075 m; lower leg
+to foot centre 0.102 m; hip roll +-0.6 rad; foot sphere 1 cm.
+
+What lives where:
+
+* **Legs** are owned by :mod:`.kinematics` (link lengths, hips, joint limits, home feet, crawl
+  order), because its forward and inverse kinematics are written against them; they are
+  re-exported here so that ``robot`` is the one place to read the whole robot. There is no
+  second copy.
+* **Trunk**: :data:`TRUNK`, the box of the simulated robot (the MuJoCo geom, the controller's
+  trunk-over-terrain checks, the footstep planner's trunk map). Planners that need a safety
+  margin around it grow this one box by a named margin (:data:`BODY_PATH_TRUNK_MARGIN`) rather
+  than keep a second box.
+* **Stability margins** (how far the centre of mass stays inside the support triangle while a
+  foot is in the air), in one ordered family::
+
+      ADJUST_MARGIN (1 cm)  <  STANCE_MARGIN (2 cm)  <=  GaitParams.stability_margin (target)
+
+  ``STANCE_MARGIN`` is the planner's promise: every planned foothold admits a trunk position at
+  least this far inside the support triangle of each swing it takes part in, with every foot in
+  reach (``footstep.stance_feasibility``); it is also the margin the controller's static
+  stability test holds at every control tick of a flat crossing. The controller aims further
+  in, up to ``GaitParams.stability_margin`` where reach allows (room for servo sag, the swing
+  leg's mass moving the centre of mass, and terrain the planner's 2 cm grid does not see), and
+  treats anything under ``ADJUST_MARGIN`` as a plan it cannot execute (it pulls the foothold
+  towards home). The synthetic expert's cost prefers 3 cm (``expert.STABILITY_MARGIN``), a
+  teacher's taste between the two, not a constraint.
+* **Gait model** (:class:`GaitModel`, :data:`GAIT`): what the planner assumes about the trunk
+  pose the controller commands (height above the feet, pitch on slopes, how far it may lower
+  to reach, how high the swing foot may rise under the trunk). The controller commands exactly
+  this model.
+* **Gait timings** (:class:`GaitParams`): how fast the controller executes a footstep. Timings
+  do not change which stances are feasible, so the planner never reads them; named profiles
+  (:meth:`GaitParams.profile`) keep older gaits reproducible.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields, replace
+from types import MappingProxyType
+from typing import Mapping
+
+import numpy as np
+
+from .kinematics import (
+    CRAWL_ORDER,
+    FOOT_RADIUS,
+    HIP_LATERAL_OFFSET,
+    HIP_POSITIONS,
+    HOME_FOOT_POSITIONS,
+    JOINT_LIMITS,
+    LEGS,
+    LOWER_LEG_LENGTH,
+    NOMINAL_BODY_HEIGHT,
+    UPPER_LEG_LENGTH,
+    Leg,
+)
+
+__all__ = [
+    # legs (owned by kinematics, re-exported)
+    "Leg",
+    "LEGS",
+    "HIP_POSITIONS",
+    "HIP_LATERAL_OFFSET",
+    "UPPER_LEG_LENGTH",
+    "LOWER_LEG_LENGTH",
+    "FOOT_RADIUS",
+    "JOINT_LIMITS",
+    "NOMINAL_BODY_HEIGHT",
+    "HOME_FOOT_POSITIONS",
+    "CRAWL_ORDER",
+    # trunk and masses
+    "Box",
+    "TRUNK",
+    "TRUNK_MASS",
+    "HIP_MASS",
+    "THIGH_MASS",
+    "SHANK_MASS",
+    "FOOT_MASS_FRACTION",
+    "LEG_RADIUS",
+    "LEG_MASS",
+    "TOTAL_MASS",
+    "BODY_PATH_TRUNK_MARGIN",
+    "BODY_PATH_TRUNK",
+    "BODY_PATH_TRUNK_CLEARANCE",
+    # stability
+    "STANCE_MARGIN",
+    "ADJUST_MARGIN",
+    # gait model and timings
+    "GaitModel",
+    "GAIT",
+    "GaitParams",
+    "GAIT_PROFILES",
+]
+
+
+# --- trunk -------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Box:
+    """Half extents (m) of an axis-aligned box in the body frame (x forward, y left, z up)."""
+
+    half_length: float
+    half_width: float
+    half_height: float
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0.0):
+                raise ValueError(f"Box.{f.name} must be a finite length >= 0 m, got {v!r}")
+
+    @property
+    def half_size(self) -> tuple[float, float, float]:
+        """(half_length, half_width, half_height), MuJoCo's box ``size``."""
+        return (self.half_length, self.half_width, self.half_height)
+
+    def grown(self, margin: "Box") -> "Box":
+        """This box with ``margin`` added to each half extent."""
+        return Box(self.half_length + margin.half_length, self.half_width + margin.half_width,
+                   self.half_height + margin.half_height)
+
+
+#: The trunk box of the simulated robot: 22 x 9 x 5 cm, covering the hips at x = +-0.101 m.
+TRUNK = Box(0.11, 0.045, 0.025)
+TRUNK_MASS = 1.8  # kg (URDF body)
+HIP_MASS = 0.06  # kg, hip-roll link
+THIGH_MASS = 0.10  # kg
+SHANK_MASS = 0.070  # kg, foot included
+FOOT_MASS_FRACTION = 0.2  # of SHANK_MASS, carried by the foot sphere (the rest by the shank capsule)
+LEG_RADIUS = 0.008  # m, thigh/shank capsule radius
+LEG_MASS = HIP_MASS + THIGH_MASS + SHANK_MASS  # 0.23 kg per leg
+TOTAL_MASS = TRUNK_MASS + 4 * LEG_MASS  # 2.72 kg
+
+#: Safety margin the body-path level keeps around the trunk box: 2 cm fore and aft (the hip
+#: servo housings stick out past the box, and the 2 cm body grid can put the real trunk up to
+#: a cell further on), 1.5 cm sideways (the gait sways the trunk sideways into each support
+#: triangle) and 0.5 cm below (servo sag under load).
+BODY_PATH_TRUNK_MARGIN = Box(0.02, 0.015, 0.005)
+#: The box the body-path level keeps clear of the terrain: TRUNK grown by that margin.
+BODY_PATH_TRUNK = TRUNK.grown(BODY_PATH_TRUNK_MARGIN)
+#: The body-path level's grown box must keep its underside this far above the terrain (m).
+BODY_PATH_TRUNK_CLEARANCE = 0.01
+
+# --- stability margins (see the module docstring for how they relate) ---------------------------
+STANCE_MARGIN = 0.02  # m: the planner's guaranteed margin, and the one the stability test holds
+ADJUST_MARGIN = 0.01  # m: below it the controller pulls a foothold towards home
+
+
+# --- the gait model: what the planner assumes the controller commands -------------------------
+@dataclass(frozen=True)
+class GaitModel:
+    """The trunk pose the static crawl gait commands over a stance, shared by planner and controller.
+
+    For foot positions ``feet`` (4, 3) (rows ``Leg``), the trunk centre rides ``body_height``
+    above the mean foot centre but at most ``max_drop`` above the lowest (a foot down a step
+    stays in reach), pitched by ``pitch_gain`` times the front-to-hind foot slope (clipped to
+    ``max_pitch``; nose-down positive as ``kinematics.BodyPose``), with yaw kept and no roll.
+    Where the feet do not reach, the trunk may go down by one of ``body_drops`` as long as its
+    centre stays ``lowered_clearance`` above the highest terrain under the trunk box; where the
+    swing foot must clear an obstacle the trunk goes up so that the foot, which rises at most to
+    ``max_leg_lift`` in the body frame (the leg stays out of the trunk), clears the terrain under
+    its straight path by ``min_swing_clearance``.
+    """
+
+    body_height: float = NOMINAL_BODY_HEIGHT - FOOT_RADIUS  #: m, trunk centre above the mean foot centre (0.13)
+    max_drop: float = 0.15  #: m, trunk centre above the lowest foot centre at most
+    pitch_gain: float = 0.5  #: fraction of the front-to-hind foot slope the trunk pitches by
+    max_pitch: float = 0.2  #: rad of commanded trunk pitch at most
+    max_leg_lift: float = -0.045  #: m, highest swing-foot centre z in the body frame under the trunk
+    min_swing_clearance: float = 0.015  #: m the swing foot clears the terrain under its path by at least
+    body_drops: tuple[float, ...] = (0.0, 0.015, 0.03)  #: m the trunk may be lowered to reach, tried in order
+    lowered_gap: float = 0.02  #: m between the trunk box's underside and the terrain when lowered
+
+    def __post_init__(self) -> None:
+        if not (self.body_height > 0 and self.max_drop > 0 and self.max_pitch >= 0 and self.min_swing_clearance >= 0):
+            raise ValueError(f"GaitModel lengths must be positive, got {self}")
+        if not self.body_drops or self.body_drops[0] != 0.0 or any(d < 0 for d in self.body_drops):
+            raise ValueError(f"GaitModel.body_drops must start with 0.0 and be >= 0, got {self.body_drops!r}")
+
+    @property
+    def lowered_clearance(self) -> float:
+        """m from the trunk centre down to the highest terrain under the box when lowered."""
+        return TRUNK.half_height + self.lowered_gap
+
+    def trunk_height(self, feet_z: np.ndarray) -> np.ndarray:
+        """Trunk-centre height (...,) over foot heights ``feet_z`` (..., 4) (same reference point)."""
+        feet_z = np.asarray(feet_z, dtype=float)
+        return np.minimum(feet_z.mean(axis=-1) + self.body_height, feet_z.min(axis=-1) + self.max_drop)
+
+    def trunk_pitch(self, feet: np.ndarray) -> np.ndarray:
+        """Trunk pitch (...,) over foot positions ``feet`` (..., 4, 3): a share of the slope."""
+        feet = np.asarray(feet, dtype=float)
+        front = 0.5 * (feet[..., 0, :] + feet[..., 1, :])
+        hind = 0.5 * (feet[..., 2, :] + feet[..., 3, :])
+        dx = np.maximum(np.linalg.norm(front[..., :2] - hind[..., :2], axis=-1), 1e-3)
+        return np.clip(-self.pitch_gain * np.arctan2(front[..., 2] - hind[..., 2], dx), -self.max_pitch, self.max_pitch)
+
+
+#: The gait model every planner and the controller use.
+GAIT = GaitModel()
+
+
+# --- gait timings: how fast the controller executes a footstep --------------------------------
+@dataclass(frozen=True)
+class GaitParams:
+    """Timing and execution knobs of the static crawl-gait controller (``littledog.controller``).
+
+    None of these changes which stances the planner deems feasible (that is :class:`GaitModel`),
+    so plans stay valid under every profile. ``GaitParams()`` is the default gait;
+    ``GaitParams.profile(name)`` returns a named one (:data:`GAIT_PROFILES`), ``"slow"`` being
+    the gait of the first release (about 1.3 s per footstep), kept so old numbers reproduce.
+    """
+
+    control_decimation: int = 5  #: physics steps per control tick (20 ms at 4 ms: 50 Hz, plenty for a static gait)
+    stability_margin: float = 0.04  #: m the trunk centre aims to keep inside the support triangle where reach allows (>= STANCE_MARGIN)
+    shift_speed: float = 0.15  #: m/s of the trunk during the shift (faster shifts overshoot on the compliant legs)
+    min_shift_time: float = 0.12  #: s, so tiny shifts still settle
+    settle_time: float = 0.2  #: s held after the shift before the foot lifts (lets the trunk sway die out)
+    swing_clearance: float = 0.03  #: m above the highest terrain under the swing path (>= GaitModel.min_swing_clearance)
+    lift_speed: float = 0.4  #: m/s up and down
+    swing_speed: float = 0.6  #: m/s horizontally
+    search_depth: float = 0.03  #: m below the planned height searched for ground
+    search_speed: float = 0.12  #: m/s while searching for touchdown
+    touch_force: float = 1.0  #: N on the touch sensor that counts as touchdown
+    preload: float = 0.002  #: m the new stance foot is pushed below its touchdown height
+    adjust_footholds: bool = True  #: pull a foothold towards home when no stable trunk position reaches it (off: execute as planned and fall)
+    use_com: bool = False  #: shift the support triangle by the measured COM-to-trunk offset
+    resync_stance: bool = True  #: re-read the stance feet before each footstep (else keep touchdown points)
+    trunk_feedback: float = 0.0  #: gain on the trunk's horizontal tracking error (0: open loop)
+    max_feedback: float = 0.02  #: m, bound on that correction
+    heading_from_feet: bool = False  #: turn the trunk towards front-minus-hind feet; off: keep the start heading (the planners' body paths carry no heading, and staggered sideways stances would swing the yaw)
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.control_decimation, int) and self.control_decimation >= 1):
+            raise ValueError(f"control_decimation must be an int >= 1, got {self.control_decimation!r}")
+        for name in ("shift_speed", "lift_speed", "swing_speed", "search_speed"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}")
+        if not self.stability_margin >= STANCE_MARGIN:
+            raise ValueError(f"stability_margin must be >= STANCE_MARGIN = {STANCE_MARGIN} m, got {self.stability_margin!r}")
+        if not self.swing_clearance >= GAIT.min_swing_clearance:
+            raise ValueError(f"swing_clearance must be >= GaitModel.min_swing_clearance = {GAIT.min_swing_clearance} m, "
+                             f"got {self.swing_clearance!r}")
+        for name in ("min_shift_time", "settle_time", "search_depth", "touch_force", "preload", "max_feedback"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
+
+    @classmethod
+    def profile(cls, name: str, **overrides) -> "GaitParams":
+        """The named profile (``GAIT_PROFILES``), with any field overridden by keyword."""
+        if name not in GAIT_PROFILES:
+            raise ValueError(f"unknown gait profile {name!r}; expected one of {sorted(GAIT_PROFILES)}")
+        return replace(GAIT_PROFILES[name], **overrides)
+
+
+#: Named gait profiles. "slow": the first release's gait (sequential shift, settle, lift, swing,
+#: lower; about 1.3 s per footstep, 2.5 cm/s on flat ground).
+GAIT_PROFILES: Mapping[str, GaitParams] = MappingProxyType({
+    "slow": GaitParams(),
+})
