@@ -1,7 +1,8 @@
 # Two commands do all the set-up on a fresh machine (see README):
 #   make reproduce   install into .venv and run the main job (quick profiles, pictures, tables)
 #   make test        install with the test extras and run the default test suite
-# Everything else: make full (full-protocol leaderboards), make bench (perf.md), make test-slow.
+# Everything else: make full (full-protocol leaderboards), make bench (perf.md), make test-slow,
+# make studio-screenshots. `hal studio` serves the advice studio (README, "Advice studio").
 # (perf-table1.md records the wall time of `make full`'s Table 1 step.)
 
 PYTHON ?= python3
@@ -12,7 +13,7 @@ export MUJOCO_GL ?= egl
 # Worker processes for sweeps and tests (CI has 2 cores).
 WORKERS ?= 2
 
-.PHONY: install install-test reproduce test test-slow full bench clean
+.PHONY: install install-test browser reproduce test test-slow full bench studio-screenshots clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -21,8 +22,19 @@ $(BIN)/python:
 # torch is pinned in the 'baselines' extra to the CPU build (torch==2.13.0); an unpinned
 # torch would pull a multi-GB CUDA wheel.
 $(VENV)/.installed: pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e '.[test,baselines,ray]'
+	$(BIN)/python -m pip install --quiet -e '.[test,studio,baselines,ray]'
 	touch $@
+
+# The studio's browser tests drive Debian's Chromium (Playwright never downloads one here).
+# Installed with apt-get when missing and possible; otherwise those tests skip and say why.
+CHROMIUM ?= /usr/bin/chromium
+browser:
+	@if [ -x $(CHROMIUM) ]; then :; \
+	elif command -v apt-get >/dev/null 2>&1 && [ "$$(id -u)" = 0 ]; then \
+	  echo "installing Debian's chromium for the studio's browser tests"; \
+	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null \
+	    || echo "warning: could not install chromium; the browser tests will skip"; \
+	else echo "note: no $(CHROMIUM) and no root apt-get; the studio's browser tests will skip"; fi
 
 install: $(VENV)/.installed
 
@@ -32,7 +44,7 @@ reproduce: install
 	$(BIN)/hal gridworld fig2c --quick --workers $(WORKERS)
 	$(BIN)/hal quadruped table1 --quick --workers $(WORKERS)
 
-test: install
+test: install browser
 	$(BIN)/python -m pytest -n $(WORKERS) -q
 
 test-slow: install
@@ -53,7 +65,12 @@ bench: install
 	$(BIN)/python benchmarks/bench_quadruped.py
 	$(BIN)/python benchmarks/bench_littledog.py
 	$(BIN)/python benchmarks/bench_imports.py
+	$(BIN)/python benchmarks/bench_studio.py
 	$(BIN)/python benchmarks/make_perf.py
+
+# The README's studio screenshots (leaderboards/studio-*.png), taken in headless Chromium.
+studio-screenshots: install
+	$(BIN)/python tests/_studio_browser.py --screenshots leaderboards
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache .hypothesis

@@ -6,6 +6,7 @@
     hal quadruped advice               collect the expert's training advice into advice/quadruped/
     hal quadruped table1 [--quick]     Table 1 + Figure 5: four conditions crossing boards in MuJoCo
     hal leaderboard NAME               rebuild leaderboards/NAME.{json,md,png} from its rows
+    hal studio                         the advice studio: a local web page to give HAL advice
 
 Sweeps run through :mod:`hal_learn.runner`: ``--workers`` processes (default: all cores),
 ``--backend ray`` for Ray, ``--resume`` to finish an interrupted sweep. Full-protocol results go
@@ -230,6 +231,12 @@ def build_parser() -> argparse.ArgumentParser:
     t1.add_argument("--resume", action="store_true")
     t1.add_argument("--out", type=Path, default=None)
     t1.add_argument("--no-progress", action="store_true")
+    st = sub.add_parser("studio", help="the advice studio: a local web page where a person gives HAL advice (Figure 3)")
+    st.add_argument("--port", type=int, default=8765, help="port on 127.0.0.1 (default 8765; 0: any free port)")
+    st.add_argument("--advice-dir", type=Path, default=Path("advice/studio"), help="advice files read and written (default advice/studio/)")
+    st.add_argument("--board", default="training", help="terrain board shown first: training, testing or procedural-<seed>")
+    st.add_argument("--grid-seed", type=int, default=0, help="gridworld seed shown first")
+    st.add_argument("--reward-seed", type=int, default=0, help="seed of the gridworld's true weights")
     lb = sub.add_parser("leaderboard", help="rebuild a leaderboard from its rows file")
     lb.add_argument("name", help="e.g. gridworld-fig2b")
     lb.add_argument("--out", type=Path, default=DEFAULT_OUT)
@@ -246,6 +253,12 @@ def main(argv: list[str] | None = None) -> int:
         return _quadruped_advice(args) if args.command == "advice" else _quadruped_table1(args)
     if args.domain == "leaderboard":
         return _leaderboard(args)
+    if args.domain == "studio":
+        try:
+            from hal_learn.studio import serve
+        except ImportError as exc:
+            raise SystemExit(f"hal: error: hal studio needs the 'studio' extra ({exc.name} is missing): pip install -e '.[studio]'")
+        return serve(args.advice_dir, port=args.port, board=args.board, grid_seed=args.grid_seed, reward_seed=args.reward_seed)
     return 2
 
 
