@@ -179,6 +179,7 @@ def create_app(
         Route("/api/terrain/candidates", _action(T, lambda s, b: s.candidates(b)), methods=["POST"]),
         Route("/api/terrain/correction", _action(T, lambda s, b: s.correct(b), lambda s, o: f"{len(s.corrections)} corrections saved to {s.corrections_file}"), methods=["POST"]),
         Route("/api/terrain/learn", _action(T, lambda s, b: s.learn(), lambda s, o: f"learned: {s.weights_label}"), methods=["POST"]),
+        Route("/api/terrain/reset", _action(T, lambda s, b: s.reset_weights(), lambda s, o: "back to the default weights"), methods=["POST"]),
         Route("/api/terrain/walk", _action(T, lambda s, b: s.walk(), walk_message), methods=["POST"]),
         Route("/api/terrain/undo", _action(T, lambda s, b: s.undo_last(), lambda s, o: f"undid the {o}"), methods=["POST"]),
         Route("/api/gridworld", _getter(G)),

@@ -160,9 +160,8 @@ class GridSession:
         lay = self.world.layout
         if s == self.world.goal_state:
             raise StudioError("the goal cell ends the episode: no choice is made there")
-        rs_, cs_ = lay.state_cell[s]
-        if c == s:
-            raise StudioError(f"pick the neighbour of cell ({rs_}, {cs_}) to step to, not the cell itself")
+        # Reachable as in the paper (and the expert): by some action, so next to a wall the
+        # cell itself is reachable (bumping the wall), and a choice to stay is advice too.
         if c not in set(reachable_states(self.world.mdp, s).tolist()):
             rs, cs = lay.state_cell[s]
             rc, cc = lay.state_cell[c]

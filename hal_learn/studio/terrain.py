@@ -429,6 +429,16 @@ class TerrainSession:
         }
         self.walk_info = None
 
+    def reset_weights(self) -> None:
+        """Back to the default weights (no learning) and their plan; the advice stays."""
+        from hal_envs.quadruped.features import DEFAULT_WEIGHTS
+
+        self.weights = np.array(DEFAULT_WEIGHTS, dtype=np.float64)
+        self.weights_label = "default weights (no learning)"
+        self.fit_info = None
+        self.walk_info = None
+        self._replan()
+
     def walk(self) -> dict:
         """Run the current plan in MuJoCo; the outcome and a strip of frames (when GL renders)."""
         from hal_envs.quadruped.littledog import LittleDogSim, run_plan

@@ -216,6 +216,7 @@ function renderTerrainPanels() {
   const w = st.walk;
   if (!w) {
     $("t-walk-result").textContent = "Press Walk to run the plan in simulation.";
+    if (!f) $("t-fit").textContent = "Not learned yet: the plan uses the default weights.";
     $("t-strip").hidden = true;
   }
   const mode = document.querySelector('input[name="t-mode"]:checked').value;
@@ -345,6 +346,7 @@ function setupTerrain() {
   });
   $("t-learn").addEventListener("click", () => terrainPost("/api/terrain/learn", {}, "Learning and replanning"));
   $("t-undo").addEventListener("click", () => terrainPost("/api/terrain/undo", {}, "Undoing"));
+  $("t-reset").addEventListener("click", () => terrainPost("/api/terrain/reset", {}, "Planning with the default weights"));
   $("t-walk").addEventListener("click", async () => {
     const doc = await terrainPost("/api/terrain/walk", {}, "Walking in MuJoCo");
     if (!doc) return;
