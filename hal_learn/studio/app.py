@@ -197,7 +197,9 @@ def create_app(
             threading.Thread(target=_warm, args=(sessions,), daemon=True, name="studio-warm").start()
         yield
 
-    return Starlette(routes=routes, lifespan=lifespan)
+    app = Starlette(routes=routes, lifespan=lifespan)
+    app.state.sessions = sessions  # for benchmarks and tests that look inside
+    return app
 
 
 def _warm(sessions: _Sessions) -> None:
