@@ -280,7 +280,7 @@ def screenshots(out: Path, advice_dir: Path, *, walk: bool = True) -> list[Path]
         sp = StudioPage(browser.page, server.url)
         sp.open("terrain")
         sp.draw_body_path(expert_body_xy())
-        for step, x, y in expert_corrections(6):
+        for step, x, y in expert_corrections(20):
             sp.correct(step, x, y)
         sp.press("t-learn")
         if walk:

@@ -381,3 +381,22 @@ def test_hal_studio_refuses_a_port_in_use():
         port = s.getsockname()[1]
         out = subprocess.run([sys.executable, "-m", "hal_learn.cli", "studio", "--port", str(port)], cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert out.returncode != 0 and f"cannot listen on 127.0.0.1:{port}" in out.stderr
+
+
+@pytest.mark.slow
+def test_hal_quadruped_table1_runs_on_the_advice_a_person_gave(tmp_path, expert):
+    """The CLI, as the README says to run it, on the files the studio wrote (10 MuJoCo crossings)."""
+    with TestClient(create_app(tmp_path / "advice", warm=False)) as c:
+        s = terrain_state(c)
+        post(c, "/api/terrain/body-path", {"points": expert["xy"].tolist()})
+        for k in expert["corrections"][:5]:
+            assert post(c, "/api/terrain/correction", {"plan_id": s["plan_id"], "step": int(k.step), "foothold": k.expert_position[:2].tolist()}).status_code == 200
+        files = terrain_state(c)["files"]
+    cmd = [sys.executable, "-m", "hal_learn.cli", "quadruped", "table1", "--body-demo", files["body_demo"], "--footstep-advice", files["corrections"],
+           "--heldout", "0", "--workers", "2", "--out", str(tmp_path / "out"), "--no-progress"]
+    out = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=1800)
+    assert out.returncode == 0, out.stderr[-2000:]
+    doc = json.loads((tmp_path / "out" / "littledog-table1.json").read_text())
+    w_hal, _ = q.learn_condition("hal", q.load_training_data(files["body_demo"], files["corrections"]))
+    np.testing.assert_allclose(doc["weights"]["hal"], w_hal, atol=1e-8)
+    assert set(doc["per_board"]) == {"training", "testing"}

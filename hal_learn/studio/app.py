@@ -48,12 +48,14 @@ class _Sessions:
 
     def __init__(self, advice_dir: Path, board: str, grid_seed: int, reward_seed: int) -> None:
         self.advice_dir, self.board, self.grid_seed, self.reward_seed = advice_dir, board, grid_seed, reward_seed
-        self._lock = threading.Lock()
+        # One lock per domain: the gridworld answers while the terrain session is still warming.
+        self._terrain_lock = threading.Lock()
+        self._grid_lock = threading.Lock()
         self._terrain = None
         self._grid = None
 
     def terrain(self):
-        with self._lock:
+        with self._terrain_lock:
             if self._terrain is None:
                 from .terrain import TerrainSession
 
@@ -61,7 +63,7 @@ class _Sessions:
             return self._terrain
 
     def grid(self):
-        with self._lock:
+        with self._grid_lock:
             if self._grid is None:
                 from .gridworld import GridSession
 

@@ -66,6 +66,7 @@ class GridSession:
         self.room_demo: PathDemo | None = None
         self.greedy: list[GreedyAdvice] = []
         self.marks: list[dict | None] = []
+        self._heldout: dict = {}
         self._load_files()
         self.set_world(seed)
 
@@ -198,7 +199,12 @@ class GridSession:
         from hal_envs.gridworld import Expert, hierarchical_plan, make_gridworld
         from hal_envs.tabular import path_return
 
-        ex = self.expert if world_seed == self.seed else Expert(make_gridworld(world_seed), self.w_true)
+        if world_seed == self.seed:
+            ex = self.expert
+        else:  # held-out worlds and their optima, built once per session
+            ex = self._heldout.get(world_seed)
+            if ex is None:
+                ex = self._heldout[world_seed] = Expert(make_gridworld(world_seed), self.w_true)
         v_star = path_return(ex.world.mdp, ex.trajectory, ex.reward)
         v_pi = path_return(ex.world.mdp, hierarchical_plan(ex.world, w).path, ex.reward)
         return float((v_star - v_pi) / abs(v_star))
