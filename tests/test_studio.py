@@ -400,3 +400,19 @@ def test_hal_quadruped_table1_runs_on_the_advice_a_person_gave(tmp_path, expert)
     w_hal, _ = q.learn_condition("hal", q.load_training_data(files["body_demo"], files["corrections"]))
     np.testing.assert_allclose(doc["weights"]["hal"], w_hal, atol=1e-8)
     assert set(doc["per_board"]) == {"training", "testing"}
+
+
+@pytest.mark.slow
+def test_walk_runs_the_plan_in_mujoco_as_the_table1_harness_does(tmp_path):
+    from hal_envs.quadruped.features import DEFAULT_WEIGHTS
+
+    with TestClient(create_app(tmp_path, warm=False)) as c:
+        r = post(c, "/api/terrain/walk")
+        assert r.status_code == 200, r.text
+        res = r.json()["result"]
+    walk = res["walk"]
+    ref = q.crossing_job(condition="none", board="training", w=list(DEFAULT_WEIGHTS))
+    assert walk["success"] == ref["success"] and walk["footsteps_done"] == ref["footsteps_done"]
+    assert walk["footsteps_planned"] == ref["footsteps_planned"]
+    if not walk["note"]:  # frames where an offscreen GL context exists (MUJOCO_GL=egl)
+        assert res["strip"].startswith("data:image/png;base64,")

@@ -61,8 +61,13 @@ WALK_FRAME_EVERY = 8.0
 
 
 def _board(name: str):
+    """A board by name, from the one registry (the names the CLI and the envs accept)."""
+    from hal_envs.quadruped.boards import get_board
+
+    if not isinstance(name, str):  # a Board object is for Python callers, not for the page
+        raise StudioError(f"board must be a name such as 'training', got {name!r}")
     try:
-        return q.board_by_name(name)
+        return get_board(name)
     except ValueError as exc:
         raise StudioError(str(exc)) from None
 
@@ -165,7 +170,8 @@ class TerrainSession:
     Args:
         advice_dir: folder of the advice files (created on the first change); advice already
             there is loaded, so a session resumes where the last one stopped.
-        board: the board shown first (``training``, ``testing`` or ``procedural-<seed>``).
+        board: the board shown first, a name of the board registry
+            (:mod:`hal_envs.quadruped.boards`: ``training``, ``testing``, ``procedural-<seed>``, ...).
     """
 
     def __init__(self, advice_dir: str | Path, board: str = "training") -> None:
@@ -236,8 +242,6 @@ class TerrainSession:
     def set_board(self, name: str) -> None:
         from hal_envs.quadruped.bodypath import body_path_model
 
-        if not isinstance(name, str):
-            raise StudioError(f"board must be a name such as 'training', got {name!r}")
         board = self.board_object(name)
         self.board_name = name
         self.board = board
@@ -442,14 +446,13 @@ class TerrainSession:
     def walk(self) -> dict:
         """Run the current plan in MuJoCo; the outcome and a strip of frames (when GL renders)."""
         from hal_envs.quadruped.littledog import LittleDogSim, run_plan
+        from hal_envs.quadruped.littledog.render import LittleDogRenderer
 
         if self._sim is None:
             self._sim = LittleDogSim(self.board)
         t0 = time.perf_counter()
         strip, note = None, ""
         try:
-            from hal_envs.quadruped.littledog.render import LittleDogRenderer
-
             renderer = LittleDogRenderer(self._sim, *FRAME_SIZE)
             try:
                 res = run_plan(self.board, self.plan, sim=self._sim, render=True, frame_every=WALK_FRAME_EVERY, renderer=renderer)

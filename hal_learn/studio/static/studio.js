@@ -236,6 +236,10 @@ function setTerrainState(state) {
   const need = state.board.name;
   if (T.imgBoard !== need) {
     T.imgBoard = need;
+    const m = /^procedural-(\d+)/.exec(need), sel = $("t-board");
+    sel.value = m ? "procedural" : need;
+    if (m) $("t-seed").value = m[1];
+    $("t-seed-label").hidden = !m;
     const canvas = $("t-canvas");
     canvas.height = Math.round((canvas.width * state.board.width) / state.board.length);
     loadImage(`/api/terrain/heightmap.png?board=${encodeURIComponent(need)}`).then((img) => {
@@ -525,6 +529,13 @@ async function show(domain) {
 
 setupTerrain();
 setupGrid();
+// Ctrl+Z / Cmd+Z: undo the last advice of the domain on show.
+document.addEventListener("keydown", (ev) => {
+  if ((ev.ctrlKey || ev.metaKey) && ev.key === "z" && !studio.inflight && !(ev.target instanceof HTMLInputElement)) {
+    ev.preventDefault();
+    $($("terrain").hidden ? "g-undo" : "t-undo").click();
+  }
+});
 document.querySelectorAll("nav button").forEach((b) => b.addEventListener("click", () => show(b.dataset.domain)));
 window.addEventListener("hashchange", () => show(location.hash === "#gridworld" ? "gridworld" : "terrain"));
 show(location.hash === "#gridworld" ? "gridworld" : "terrain");
