@@ -237,6 +237,7 @@ def expert_body_xy():
 def paper_session(advice_dir: Path) -> dict:
     """The paper's amount of advice through the page, timed: one body path, 20 corrections, Learn."""
     times = {}
+    body, corr = expert_body_xy(), expert_corrections(20)  # where to click: not part of the timing
     t0 = time.perf_counter()
     server = Server(advice_dir)
     times["server start (hal studio until it prints its URL)"] = time.perf_counter() - t0
@@ -246,7 +247,6 @@ def paper_session(advice_dir: Path) -> dict:
         t = time.perf_counter()
         sp.open("terrain")
         times["page open, first plan drawn"] = time.perf_counter() - t
-        body, corr = expert_body_xy(), expert_corrections(20)
         t = time.perf_counter()
         sp.draw_body_path(body)
         times["draw the body path (one stroke, %d points)" % len(body)] = time.perf_counter() - t
@@ -262,7 +262,7 @@ def paper_session(advice_dir: Path) -> dict:
         t = time.perf_counter()
         sp.press("t-learn")
         times["Learn (fit HAL + replan, round trip)"] = time.perf_counter() - t
-        times["all of it"] = time.perf_counter() - t0
+        times["all of it, from `hal studio` to the learned plan on the page"] = time.perf_counter() - t0
         state = sp.state("terrain")
         return {"times": times, "fit": state["fit"], "n_corrections": state["advice"]["n_corrections"]}
     finally:
