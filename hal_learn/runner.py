@@ -58,6 +58,9 @@ _PARENT_POLL_S = 1.0
 _ROW_KEYS_OK = ("id", "fn", "kwargs", "status", "result", "seconds", "finished_at")
 _ROW_KEYS_ERROR = ("id", "fn", "kwargs", "status", "error", "traceback", "seconds", "finished_at")
 
+# How a user of the `hal` command line asks for resume=True.
+_RESUME_FLAG = "--resume"
+
 _RAY_HINT = "the 'ray' backend needs Ray: pip install 'hal-gym[ray]'"
 
 # How many failures the summary line names before it says "and N more".
@@ -418,7 +421,8 @@ def _run_process(jobs: Sequence[Job], workers: int) -> Iterator[tuple[Job, dict[
                         outcome = _error_outcome(
                             "WorkerDied: a worker process of the pool died (killed, out of "
                             "memory or crashed) while this job was in flight; it may not be "
-                            "the job that killed it. Rerun with resume=True to retry it."
+                            "the job that killed it. Rerun with resume=True "
+                            f"({_RESUME_FLAG} on the hal command line) to retry it."
                         )
                     except Exception as exc:  # e.g. an outcome that failed to unpickle
                         outcome = _error_outcome(
@@ -526,6 +530,38 @@ def _check_resolvable(jobs: Sequence[Job]) -> None:
             raise ValueError(f"Job {first!r}: cannot import fn {fn!r}: {exc}") from exc
 
 
+def _check_results_path(path: Path) -> None:
+    """Refuse, before anything is touched, a results path that is not a rows file.
+
+    The runner moves an old rows file aside and appends to the path; done to a folder or to a
+    file of the user's, that would hide or grow something that is not ours.
+    """
+    if path.is_dir():
+        raise ValueError(
+            f"results_path {str(path)!r} is a directory; pass a rows file inside it, e.g. "
+            f"{str(path / 'results.rows.jsonl')!r} (nothing was moved)"
+        )
+    if path.suffix != ".jsonl":
+        raise ValueError(
+            f"results_path must be a JSON-lines rows file whose name ends in .jsonl, got {str(path)!r}"
+        )
+    if path.exists() and not path.is_file():
+        raise ValueError(f"results_path {str(path)!r} exists and is not a regular file")
+    if path.exists() and path.stat().st_size:
+        parsed = _parse(path)  # raises on a damaged line that is not the last
+        if parsed.corrupt_tail is not None and not parsed.corrupt_tail.lstrip().startswith(b"{"):
+            raise ValueError(
+                f"results_path {str(path)!r} is not a rows file (its last line is not a JSON "
+                f"row: {parsed.corrupt_tail[:40]!r}); pass a new path (nothing was moved)"
+            )
+        for number, row in enumerate(parsed.rows, start=1):
+            if not isinstance(row.get("id"), str):
+                raise ValueError(
+                    f"results_path {str(path)!r} is not a rows file: row {number} has no string "
+                    f"'id'; pass a new path (nothing was moved)"
+                )
+
+
 def _prepare_file(path: Path, resume: bool) -> list[dict[str, Any]]:
     """Make ``path`` ready for appending; return the rows a resume keeps."""
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -601,7 +637,10 @@ def run_sweep(
 
     Args:
         jobs: the sweep; ids must be unique.
-        results_path: JSON-lines file the rows are appended to (its directory is created).
+        results_path: JSON-lines rows file (name ending in ``.jsonl``) the rows are appended to;
+            its directory is created. A directory, a name without ``.jsonl`` or an existing
+            file that is not a rows file is refused with a ValueError before anything is
+            moved or written.
         backend: ``"inline"`` (this process, in order), ``"process"`` (a local pool of
             ``workers`` spawned processes) or ``"ray"`` (a local Ray started on demand with
             ``workers`` CPUs, or the cluster at ``address``; needs ``pip install 'hal-gym[ray]'``).
@@ -637,6 +676,7 @@ def run_sweep(
     n_workers = workers or os.cpu_count() or 1
 
     path = Path(results_path)
+    _check_results_path(path)
     done = _done_rows(jobs, _prepare_file(path, resume))
     todo = [job for job in jobs if job.id not in done]
     fresh: dict[str, dict[str, Any]] = {}
@@ -666,7 +706,8 @@ def run_sweep(
         bar.close()
         print(
             f"hal runner: interrupted; {len(fresh)} rows of this run are in {path}; "
-            f"rerun with resume=True to finish the other {len(todo) - len(fresh)} jobs",
+            f"rerun with resume=True ({_RESUME_FLAG} on the hal command line) to finish the "
+            f"other {len(todo) - len(fresh)} jobs",
             file=sys.stderr,
         )
         raise

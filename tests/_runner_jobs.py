@@ -52,3 +52,8 @@ def unserialisable() -> object:
 
 
 not_callable = 3
+
+
+def padded(x: int, pad: str) -> int:
+    """A job whose row is as large as ``pad`` (for tests that kill a writer mid-write)."""
+    return x

@@ -343,6 +343,39 @@ def test_bad_sweep_raises_before_writing(tmp_path, jobs, kwargs, match):
     assert not path.exists()
 
 
+@pytest.mark.parametrize("backend, resume", [("inline", False), ("inline", True), ("process", False)])
+def test_a_directory_is_refused_and_never_moved(tmp_path, backend, resume):
+    folder = tmp_path / "my-venv"
+    (folder / "bin").mkdir(parents=True)
+    (folder / "bin" / "python").write_text("keep me")
+    with pytest.raises(ValueError, match="is a directory.*nothing was moved"):
+        run_sweep(squares(1), folder, backend=backend, resume=resume, progress=False)
+    assert (folder / "bin" / "python").read_text() == "keep me"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["my-venv"]  # no .bak, no rows file
+
+
+@pytest.mark.parametrize(
+    "name, content, match",
+    [
+        ("results.txt", None, "must be a JSON-lines rows file"),
+        ("rows", None, "must be a JSON-lines rows file"),
+        ("notes.jsonl", b"my notes\nsecond line\n", "not a JSON object row"),
+        ("notes.jsonl", b"my notes\n", "not a rows file"),
+        ("notes.jsonl", b"my notes", "not a rows file"),
+        ("other.jsonl", b'{"name": "not a row"}\n', "no string 'id'"),
+    ],
+)
+def test_a_file_that_is_not_a_rows_file_is_refused_untouched(tmp_path, name, content, match):
+    path = tmp_path / name
+    if content is not None:
+        path.write_bytes(content)
+    with pytest.raises(ValueError, match=match):
+        run_sweep(squares(1), path, backend="inline", progress=False)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ([name] if content is not None else [])
+    if content is not None:
+        assert path.read_bytes() == content
+
+
 def test_changed_kwargs_under_a_finished_id_raise(tmp_path):
     path = tmp_path / "rows.jsonl"
     run_sweep(squares(2), path, backend="inline", progress=False)
