@@ -57,13 +57,64 @@ _DET_TOL = 1e-12
 _TIE_COST = 1e-6
 
 
+# dtype kinds a numeric array may have here: bool, signed and unsigned integers, floats.
+_REAL_KINDS = "biuf"
+
+
 def _as_float_features(features: np.ndarray) -> np.ndarray:
-    phi = np.asarray(features, dtype=np.float64)
+    raw = np.asarray(features)
+    if raw.dtype.kind not in _REAL_KINDS:
+        if raw.dtype.kind != "O":
+            raise ValueError(f"features must be a real numeric array, got dtype {raw.dtype}")
+        try:
+            raw = raw.astype(np.float64)
+        except (TypeError, ValueError):
+            raise ValueError("features must be a real numeric array, got an object array of non-numbers") from None
+    phi = np.asarray(raw, dtype=np.float64)
     if phi.ndim != 2:
         raise ValueError(f"features must be a 2-D array of shape (n_states, n_features), got shape {phi.shape}")
     if not np.all(np.isfinite(phi)):
         raise ValueError("features contain NaN or infinite entries")
     return phi
+
+
+def _check_transition(a: int, mat: object, n_states: int) -> sp.csr_array:
+    """transitions[a] as a float CSR array whose structure is known to be sound.
+
+    A CSR matrix built from raw arrays (a file, say) is not bounds-checked by scipy: a column
+    index past the last state makes every later product read outside the arrays (a segfault
+    at best). So the index arrays are checked here, at the one door every MDP goes through.
+    """
+    name = f"transitions[{a}]"
+    if sp.issparse(mat):
+        data = np.asarray(mat.data)
+        if data.dtype.kind not in _REAL_KINDS:
+            raise ValueError(f"{name} must hold real probabilities, got dtype {data.dtype}")
+        for attr in ("indices", "indptr", "row", "col", "offsets"):
+            idx = getattr(mat, attr, None)
+            if idx is not None and np.asarray(idx).dtype.kind not in "iu":
+                raise ValueError(f"{name}.{attr} must be an integer array, got dtype {np.asarray(idx).dtype}")
+    else:
+        dense = np.asarray(mat)
+        if dense.dtype.kind not in _REAL_KINDS:
+            raise ValueError(f"{name} must be a real (S, S) matrix, got dtype {dense.dtype}")
+        if dense.ndim != 2:
+            raise ValueError(f"{name} must be a 2-D (S, S) matrix, got shape {dense.shape}")
+    if tuple(mat.shape) != (n_states, n_states):
+        raise ValueError(
+            f"{name} has shape {tuple(mat.shape)}, expected ({n_states}, {n_states}) "
+            f"to match features with {n_states} rows"
+        )
+    try:
+        m = sp.csr_array(mat, dtype=np.float64)
+        if m is mat:  # csr_array of a csr_array may share its arrays: keep the caller's apart
+            m = m.copy()
+        # full_check: indptr starts at 0, never decreases and ends at nnz; every column index
+        # lies in 0..S-1.
+        m.check_format(full_check=True)
+    except (ValueError, TypeError, IndexError, OverflowError) as exc:
+        raise ValueError(f"{name} is not a valid sparse ({n_states}, {n_states}) matrix: {exc}") from None
+    return m
 
 
 @dataclass(frozen=True, eq=False)
@@ -90,6 +141,10 @@ class TabularMDP:
     """(S, A) int table of successors when every transition is deterministic, else None."""
 
     def __post_init__(self) -> None:
+        if not isinstance(self.transitions, (tuple, list)):
+            raise ValueError(
+                f"transitions must be a tuple or list of per-action (S, S) matrices, got {type(self.transitions).__name__}"
+            )
         if len(self.transitions) == 0:
             raise ValueError("transitions must hold at least one action matrix")
         phi = _as_float_features(self.features)
@@ -98,12 +153,7 @@ class TabularMDP:
             raise ValueError("the MDP must have at least one state")
         mats = []
         for a, mat in enumerate(self.transitions):
-            m = sp.csr_array(mat, dtype=np.float64)
-            if m.shape != (n_states, n_states):
-                raise ValueError(
-                    f"transitions[{a}] has shape {m.shape}, expected ({n_states}, {n_states}) "
-                    f"to match features with {n_states} rows"
-                )
+            m = _check_transition(a, mat, n_states)
             if m.nnz and (np.any(m.data < 0) or not np.all(np.isfinite(m.data))):
                 raise ValueError(f"transitions[{a}] has negative or non-finite probabilities")
             sums = np.asarray(m.sum(axis=1)).ravel()
@@ -117,14 +167,18 @@ class TabularMDP:
             mats.append(m)
         start = self._start_distribution(self.start, n_states)
         terminal = self._terminal_mask(self.terminal, n_states)
-        if self.feature_names is not None and len(self.feature_names) != phi.shape[1]:
-            raise ValueError(
-                f"feature_names has {len(self.feature_names)} names for {phi.shape[1]} features"
-            )
-        if self.action_names is not None and len(self.action_names) != len(mats):
-            raise ValueError(f"action_names has {len(self.action_names)} names for {len(mats)} actions")
+        for label, names, n in (("feature_names", self.feature_names, phi.shape[1]), ("action_names", self.action_names, len(mats))):
+            if names is None:
+                continue
+            if isinstance(names, str) or not all(isinstance(x, str) for x in names):
+                raise ValueError(f"{label} must be a sequence of strings, got {names!r:.80}")
+            if len(names) != n:
+                raise ValueError(f"{label} has {len(names)} names for {n} {label.split('_')[0]}s")
+        deterministic = all(m.nnz == n_states and np.all(m.data >= 1.0 - _DET_TOL) for m in mats)
         nxt = self.next_states
-        if nxt is None and all(m.nnz == n_states and np.all(m.data >= 1.0 - _DET_TOL) for m in mats):
+        if nxt is not None:
+            nxt = self._check_next_states(nxt, mats, n_states, deterministic)
+        elif deterministic:
             nxt = np.stack([m.indices for m in mats], axis=1).astype(np.int64)
         phi.setflags(write=False)
         start.setflags(write=False)
@@ -143,15 +197,34 @@ class TabularMDP:
             object.__setattr__(self, "action_names", tuple(self.action_names))
 
     @staticmethod
+    def _check_next_states(nxt: np.ndarray, mats: list[sp.csr_array], n_states: int, deterministic: bool) -> np.ndarray:
+        """A given successor table must say what the transition matrices say."""
+        arr = np.asarray(nxt)
+        if arr.shape != (n_states, len(mats)) or arr.dtype.kind not in "iu":
+            raise ValueError(
+                f"next_states must be an integer array of shape ({n_states}, {len(mats)}), got "
+                f"{arr.dtype} of shape {arr.shape}"
+            )
+        if not deterministic:
+            raise ValueError("next_states was given but the transitions are not deterministic")
+        if not all(np.array_equal(m.indices, arr[:, a]) for a, m in enumerate(mats)):
+            raise ValueError("next_states disagrees with the transition matrices")
+        return arr
+
+    @staticmethod
     def _start_distribution(start: int | np.ndarray, n_states: int) -> np.ndarray:
         arr = np.asarray(start)
         if arr.ndim == 0:
+            if arr.dtype.kind not in "iu":
+                raise ValueError(f"start must be an integer state id or a distribution over states, got {start!r}")
             s = int(arr)
             if not 0 <= s < n_states:
                 raise ValueError(f"start state {s} is outside the MDP's states 0..{n_states - 1}")
             dist = np.zeros(n_states)
             dist[s] = 1.0
             return dist
+        if arr.dtype.kind not in _REAL_KINDS:
+            raise ValueError(f"start distribution must be real numbers, got dtype {arr.dtype}")
         dist = np.asarray(arr, dtype=np.float64)
         if dist.shape != (n_states,):
             raise ValueError(f"start distribution has shape {dist.shape}, expected ({n_states},)")
@@ -166,6 +239,8 @@ class TabularMDP:
             if arr.shape != (n_states,):
                 raise ValueError(f"terminal mask has shape {arr.shape}, expected ({n_states},)")
             return arr.copy()
+        if arr.size and arr.dtype.kind not in "iu":
+            raise ValueError(f"terminal must be a boolean mask or integer state ids, got dtype {arr.dtype}")
         ids = arr.astype(np.int64).ravel()
         if ids.size and (ids.min() < 0 or ids.max() >= n_states):
             raise ValueError(f"terminal state ids must lie in 0..{n_states - 1}, got {ids.tolist()[:5]}")
@@ -186,14 +261,14 @@ class TabularMDP:
     ) -> "TabularMDP":
         """A deterministic MDP: taking action a in state s leads to ``next_states[s, a]``."""
         nxt = np.asarray(next_states)
+        if nxt.dtype.kind not in "iu":
+            raise ValueError(f"next_states must hold integer state ids, got dtype {nxt.dtype}")
         phi = _as_float_features(features)
         n_states = phi.shape[0]
         if nxt.ndim != 2 or nxt.shape[0] != n_states:
             raise ValueError(
                 f"next_states must have shape ({n_states}, n_actions) to match features, got {nxt.shape}"
             )
-        if not np.issubdtype(nxt.dtype, np.integer):
-            raise ValueError(f"next_states must hold integer state ids, got dtype {nxt.dtype}")
         if nxt.size and (nxt.min() < 0 or nxt.max() >= n_states):
             raise ValueError(f"next_states hold ids outside 0..{n_states - 1}")
         rows = np.arange(n_states)

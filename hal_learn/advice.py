@@ -27,7 +27,7 @@ from typing import Protocol, Sequence
 import numpy as np
 import scipy.sparse as sp
 
-from hal_learn._io import atomic_write_bytes
+from hal_learn._io import atomic_write_bytes, npz_array, open_npz
 from hal_envs.tabular import TabularMDP, best_path, check_weights, hamming_loss_vector, path_features, reachable_states, validate_path
 
 __all__ = [
@@ -168,27 +168,93 @@ class PathDemo:
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> "PathDemo":
-        """Load a demonstration saved by :meth:`save` (never unpickles)."""
-        with np.load(path, allow_pickle=False) as z:
-            if "meta" not in z:
-                raise ValueError(f"{path} is not a PathDemo file (no meta record)")
-            meta = json.loads(bytes(z["meta"]).decode())
+        """Load a demonstration saved by :meth:`save` (never unpickles).
+
+        Anything wrong with the file (not an ``.npz`` archive, a missing or malformed array or
+        meta record, transitions that are not a sound sparse matrix) raises a ValueError naming
+        the file and what is wrong; nothing of a damaged file is ever used.
+        """
+        what = "PathDemo file"
+        with open_npz(path, what=what) as z:
+            if "meta" not in z.files:
+                raise ValueError(f"{path} is not a PathDemo file (no meta record; it has {sorted(z.files)[:8]})")
+            meta = _parse_json(bytes(npz_array(z, "meta", path, what=what)), f"{what} {path}: meta record")
+            if not isinstance(meta, dict):
+                raise ValueError(f"{what} {path}: the meta record must be a JSON object, got {type(meta).__name__}")
             if meta.get("format") != _FORMAT or meta.get("kind") != "PathDemo":
                 raise ValueError(f"{path} is not a PathDemo file (format {meta.get('format')!r}, kind {meta.get('kind')!r})")
-            n = z["features"].shape[0]
-            mats = tuple(
-                sp.csr_array((z[f"t{a}_data"], z[f"t{a}_indices"], z[f"t{a}_indptr"]), shape=(n, n))
-                for a in range(int(meta["n_actions"]))
-            )
-            mdp = TabularMDP(
-                transitions=mats,
-                features=z["features"],
-                start=z["start"],
-                terminal=z["terminal"],
-                feature_names=tuple(meta["feature_names"]) if meta["feature_names"] else None,
-                action_names=tuple(meta["action_names"]) if meta["action_names"] else None,
-            )
-            return cls(mdp=mdp, path=z["path"], low_level_steps=meta["low_level_steps"], name=meta["name"])
+            source = f"{what} {path}: meta"
+            n_actions = _field(meta, "n_actions", int, source)
+            if n_actions < 1:
+                raise ValueError(f"{source} key 'n_actions' must be >= 1, got {n_actions}")
+            steps = _field(meta, "low_level_steps", (int, type(None)), source)
+            name = _field(meta, "name", str, source)
+            feature_names = _names(meta, "feature_names", source)
+            action_names = _names(meta, "action_names", source)
+            features = npz_array(z, "features", path, what=what)
+            if features.ndim != 2:
+                raise ValueError(f"{what} {path}: array 'features' must be 2-D (states, features), got shape {features.shape}")
+            n = features.shape[0]
+            mats = []
+            for a in range(n_actions):
+                parts = [npz_array(z, f"t{a}_{k}", path, what=what) for k in ("data", "indices", "indptr")]
+                for key, arr, kinds in zip(("data", "indices", "indptr"), parts, ("biuf", "iu", "iu")):
+                    if arr.ndim != 1 or arr.dtype.kind not in kinds:
+                        raise ValueError(
+                            f"{what} {path}: array 't{a}_{key}' must be a 1-D "
+                            f"{'real' if kinds == 'biuf' else 'integer'} array, got {arr.dtype} of shape {arr.shape}"
+                        )
+                try:
+                    mats.append(sp.csr_array(tuple(parts), shape=(n, n)))
+                except (ValueError, TypeError, IndexError, OverflowError) as exc:
+                    raise ValueError(f"{what} {path}: the transitions of action {a} are not a sparse ({n}, {n}) matrix: {exc}") from None
+            try:
+                mdp = TabularMDP(
+                    transitions=tuple(mats),
+                    features=features,
+                    start=npz_array(z, "start", path, what=what),
+                    terminal=npz_array(z, "terminal", path, what=what),
+                    feature_names=feature_names,
+                    action_names=action_names,
+                )
+                return cls(mdp=mdp, path=npz_array(z, "path", path, what=what), low_level_steps=steps, name=name)
+            except ValueError as exc:
+                raise ValueError(f"{what} {path}: {exc}") from None
+
+
+def _parse_json(data: bytes | str, source: str) -> object:
+    """json.loads with a ValueError naming ``source`` for bad UTF-8, bad JSON or deep nesting."""
+    try:
+        text = data.decode("utf-8") if isinstance(data, bytes) else data
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{source} is not UTF-8 text: {exc}") from None
+    try:
+        return json.loads(text)
+    except RecursionError:  # the decoder's own guard against nesting deeper than the stack
+        raise ValueError(f"{source} nests too deeply to be an advice file") from None
+    except ValueError as exc:
+        raise ValueError(f"{source} is not valid JSON: {exc}") from None
+
+
+def _field(obj: dict, key: str, types: type | tuple[type, ...], source: str) -> object:
+    """obj[key], checked to be of ``types`` (bool is not an int here), or a ValueError naming it."""
+    if key not in obj:
+        raise ValueError(f"{source} has no key {key!r}")
+    value = obj[key]
+    allowed = types if isinstance(types, tuple) else (types,)
+    if (isinstance(value, bool) and bool not in allowed) or not isinstance(value, allowed):
+        names = " or ".join("null" if t is type(None) else t.__name__ for t in allowed)
+        raise ValueError(f"{source} key {key!r} must be {names}, got {type(value).__name__}: {value!r:.60}")
+    return value
+
+
+def _names(obj: dict, key: str, source: str) -> tuple[str, ...] | None:
+    value = _field(obj, key, (list, type(None)), source)
+    if value is None or not value:
+        return None
+    if not all(isinstance(v, str) for v in value):
+        raise ValueError(f"{source} key {key!r} must be a list of strings")
+    return tuple(value)
 
 
 @dataclass(frozen=True, eq=False)
@@ -286,18 +352,39 @@ class GreedyAdvice:
         }
 
     @classmethod
-    def from_json(cls, obj: dict) -> "GreedyAdvice":
-        if not isinstance(obj, dict) or "chosen" not in obj or "alternatives" not in obj:
-            raise ValueError("a greedy advice record needs 'chosen' and 'alternatives'")
+    def from_json(cls, obj: dict, source: str = "greedy advice record") -> "GreedyAdvice":
+        """A record written by :meth:`to_json`; a missing or mistyped key raises a ValueError
+        naming ``source`` (e.g. the file and the record's index) and the key."""
+        if not isinstance(obj, dict):
+            raise ValueError(f"{source} must be a JSON object, got {type(obj).__name__}")
+        for key in ("chosen", "alternatives"):
+            if key not in obj:
+                raise ValueError(f"{source} has no key {key!r} (a greedy advice record needs 'chosen' and 'alternatives')")
+        arrays = {}
+        for key in ("chosen", "alternatives", "margins"):
+            if obj.get(key) is None and key == "margins":
+                continue
+            try:
+                arrays[key] = np.asarray(obj[key], dtype=np.float64)
+            except (TypeError, ValueError) as exc:
+                raise ValueError(f"{source} key {key!r} must hold numbers (a list of lists of the same length): {exc}") from None
+        ints = {}
+        for key in ("state", "chosen_state"):
+            ints[key] = _field(obj, key, (int, type(None)), source) if key in obj else None
         alt_states = obj.get("alternative_states")
-        return cls(
-            chosen=np.asarray(obj["chosen"], dtype=np.float64),
-            alternatives=np.asarray(obj["alternatives"], dtype=np.float64),
-            state=obj.get("state"),
-            chosen_state=obj.get("chosen_state"),
-            alternative_states=None if alt_states is None else tuple(alt_states),
-            margins=None if obj.get("margins") is None else np.asarray(obj["margins"], dtype=np.float64),
-        )
+        if alt_states is not None and (not isinstance(alt_states, list) or not all(isinstance(v, int) and not isinstance(v, bool) for v in alt_states)):
+            raise ValueError(f"{source} key 'alternative_states' must be a list of integers or null")
+        try:
+            return cls(
+                chosen=arrays["chosen"],
+                alternatives=arrays["alternatives"],
+                state=ints["state"],
+                chosen_state=ints["chosen_state"],
+                alternative_states=None if alt_states is None else tuple(alt_states),
+                margins=arrays.get("margins"),
+            )
+        except ValueError as exc:
+            raise ValueError(f"{source}: {exc}") from None
 
 
 def save_greedy_advice(path: str | os.PathLike, advice: Sequence[GreedyAdvice], *, feature_names: Sequence[str] | None = None) -> None:
@@ -319,9 +406,18 @@ def save_greedy_advice(path: str | os.PathLike, advice: Sequence[GreedyAdvice], 
 
 
 def load_greedy_advice(path: str | os.PathLike) -> list[GreedyAdvice]:
-    """Load greedy advice saved by :func:`save_greedy_advice`."""
-    doc = json.loads(Path(path).read_text())
-    if not isinstance(doc, dict) or doc.get("format") != _FORMAT or doc.get("kind") != "GreedyAdvice":
-        raise ValueError(f"{path} is not a greedy advice file")
-    return [GreedyAdvice.from_json(o) for o in doc["advice"]]
+    """Load greedy advice saved by :func:`save_greedy_advice`.
 
+    A file that is not greedy advice, malformed JSON, or a record with a missing or mistyped
+    key raises a ValueError naming the file, the record and the key.
+    """
+    p = Path(path)
+    if p.is_dir():
+        raise ValueError(f"greedy advice file {p} is a directory")
+    if not p.exists():
+        raise FileNotFoundError(f"greedy advice file {p} does not exist")
+    doc = _parse_json(p.read_bytes(), f"greedy advice file {p}")
+    if not isinstance(doc, dict) or doc.get("format") != _FORMAT or doc.get("kind") != "GreedyAdvice":
+        raise ValueError(f"{p} is not a greedy advice file (no format {_FORMAT!r} with kind 'GreedyAdvice')")
+    records = _field(doc, "advice", list, f"greedy advice file {p}")
+    return [GreedyAdvice.from_json(o, source=f"greedy advice file {p}, advice[{i}]") for i, o in enumerate(records)]
