@@ -13,6 +13,12 @@ Two kinds of advice (paper Sections 3.2 and 3.3), both frozen and validated at c
 Saved files never run code: a PathDemo is one ``.npz`` (sparse transitions as arrays, loaded
 with ``allow_pickle=False``), greedy advice is JSON. Writes are atomic (temp file + rename), so
 an interrupted save never leaves a half-written file in place of a user's advice.
+
+Every advice file (format version 2) carries its **domain** (what its states and features are,
+e.g. ``"gridworld"`` or ``"quadruped-footstep"``), its **feature names** and its **format
+version**. Loaders given the domain and feature names they expect refuse a file of another
+domain (gridworld advice has 40 features too, so the dimension alone cannot tell), other
+feature names, an unknown version, or a version-1 file that does not say its domain.
 """
 
 from __future__ import annotations
@@ -43,7 +49,10 @@ __all__ = [
 _FORMAT = "hal-advice"
 #: Competing paths may take up to this many times the expert's steps when rewards can be positive.
 HORIZON_FACTOR = 2
-_VERSION = 1
+#: The advice file format written; version 2 added the domain and required feature names.
+FORMAT_VERSION = 2
+#: Versions this code reads (version 1 files have no domain).
+READABLE_VERSIONS = (1, 2)
 
 
 class MarginPlanner(Protocol):
@@ -94,8 +103,13 @@ class PathDemo:
     """Low-level actions the demonstration spans, when known (sets the default C_h / C_l = t)."""
     name: str = ""
     """Free-form label (e.g. the MDP's seed), kept in saved files."""
+    domain: str | None = None
+    """What the MDP's states and features are (e.g. ``"quadruped-body"``): saved with the
+    demonstration (required to save) and checked by :meth:`load`'s ``domain``."""
 
     def __post_init__(self) -> None:
+        if self.domain is not None and (not isinstance(self.domain, str) or not self.domain.strip()):
+            raise ValueError(f"domain must be a non-empty string or None, got {self.domain!r}")
         if not isinstance(self.mdp, TabularMDP):
             raise ValueError(f"mdp must be a TabularMDP, got {type(self.mdp).__name__}")
         p = validate_path(self.mdp, self.path, name="path")
@@ -136,13 +150,18 @@ class PathDemo:
         steps = None
         if self.low_level_steps is not None:
             steps = int(round(self.low_level_steps * n_actions / self.n_actions))
-        return PathDemo(self.mdp, self.path[: n_actions + 1], low_level_steps=steps, name=self.name)
+        return PathDemo(self.mdp, self.path[: n_actions + 1], low_level_steps=steps, name=self.name, domain=self.domain)
 
     # --- persistence ----------------------------------------------------------------------
     def save(self, path: str | os.PathLike) -> None:
-        """Save as ``.npz`` (arrays only, no pickle), atomically."""
+        """Save as ``.npz`` (arrays only, no pickle), atomically, with the demonstration's
+        domain and its MDP's feature names (both required)."""
         if not str(path).endswith(".npz"):
             raise ValueError(f"a PathDemo is saved as .npz, got {path!r}")
+        if self.domain is None:
+            raise ValueError("a PathDemo needs a domain to be saved (e.g. PathDemo(..., domain='gridworld-rooms')), so that loading can tell its advice from another domain's")
+        if self.mdp.feature_names is None:
+            raise ValueError("a PathDemo is saved with its feature names: build its TabularMDP with feature_names=...")
         arrays: dict[str, np.ndarray] = {
             "features": self.mdp.features,
             "start": self.mdp.start,
@@ -154,11 +173,12 @@ class PathDemo:
         meta = {
             "format": _FORMAT,
             "kind": "PathDemo",
-            "version": _VERSION,
+            "version": FORMAT_VERSION,
+            "domain": self.domain,
             "n_actions": self.mdp.n_actions,
             "low_level_steps": self.low_level_steps,
             "name": self.name,
-            "feature_names": list(self.mdp.feature_names) if self.mdp.feature_names else None,
+            "feature_names": list(self.mdp.feature_names),
             "action_names": list(self.mdp.action_names) if self.mdp.action_names else None,
         }
         arrays["meta"] = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
@@ -167,12 +187,16 @@ class PathDemo:
         atomic_write_bytes(path, buf.getvalue())
 
     @classmethod
-    def load(cls, path: str | os.PathLike) -> "PathDemo":
+    def load(
+        cls, path: str | os.PathLike, *, domain: str | None = None, feature_names: Sequence[str] | None = None
+    ) -> "PathDemo":
         """Load a demonstration saved by :meth:`save` (never unpickles).
 
         Anything wrong with the file (not an ``.npz`` archive, a missing or malformed array or
         meta record, transitions that are not a sound sparse matrix) raises a ValueError naming
-        the file and what is wrong; nothing of a damaged file is ever used.
+        the file and what is wrong; nothing of a damaged file is ever used. With ``domain``
+        and/or ``feature_names``, a file of another domain or with other feature names is
+        refused (see the module docstring).
         """
         what = "PathDemo file"
         with open_npz(path, what=what) as z:
@@ -184,13 +208,15 @@ class PathDemo:
             if meta.get("format") != _FORMAT or meta.get("kind") != "PathDemo":
                 raise ValueError(f"{path} is not a PathDemo file (format {meta.get('format')!r}, kind {meta.get('kind')!r})")
             source = f"{what} {path}: meta"
+            file_domain = _check_version_and_domain(meta, source)
             n_actions = _field(meta, "n_actions", int, source)
             if n_actions < 1:
                 raise ValueError(f"{source} key 'n_actions' must be >= 1, got {n_actions}")
             steps = _field(meta, "low_level_steps", (int, type(None)), source)
             name = _field(meta, "name", str, source)
-            feature_names = _names(meta, "feature_names", source)
+            feature_names_arg, feature_names = feature_names, _names(meta, "feature_names", source)
             action_names = _names(meta, "action_names", source)
+            _check_expected(f"{what} {path}", file_domain, feature_names, domain, feature_names_arg)
             features = npz_array(z, "features", path, what=what)
             if features.ndim != 2:
                 raise ValueError(f"{what} {path}: array 'features' must be 2-D (states, features), got shape {features.shape}")
@@ -217,7 +243,9 @@ class PathDemo:
                     feature_names=feature_names,
                     action_names=action_names,
                 )
-                return cls(mdp=mdp, path=npz_array(z, "path", path, what=what), low_level_steps=steps, name=name)
+                return cls(
+                    mdp=mdp, path=npz_array(z, "path", path, what=what), low_level_steps=steps, name=name, domain=file_domain
+                )
             except ValueError as exc:
                 raise ValueError(f"{what} {path}: {exc}") from None
 
@@ -234,6 +262,49 @@ def _parse_json(data: bytes | str, source: str) -> object:
         raise ValueError(f"{source} nests too deeply to be an advice file") from None
     except ValueError as exc:
         raise ValueError(f"{source} is not valid JSON: {exc}") from None
+
+
+def _check_version_and_domain(doc: dict, source: str) -> str | None:
+    """The file's domain (None for a version-1 file), after checking its format version."""
+    version = _field(doc, "version", int, source)
+    if version not in READABLE_VERSIONS:
+        newer = " (written by a newer hal-gym?)" if version > max(READABLE_VERSIONS) else ""
+        raise ValueError(f"{source} key 'version' is {version}{newer}; this hal-gym reads versions {READABLE_VERSIONS}")
+    if version == 1:
+        return None
+    domain = _field(doc, "domain", str, source)
+    if not domain.strip():
+        raise ValueError(f"{source} key 'domain' is empty")
+    return domain
+
+
+def _check_expected(
+    source: str,
+    file_domain: str | None,
+    file_names: Sequence[str] | None,
+    domain: str | None,
+    feature_names: Sequence[str] | None,
+) -> None:
+    """Refuse advice of another domain or with other feature names than the caller expects."""
+    if domain is not None:
+        if file_domain is None:
+            raise ValueError(
+                f"{source} does not say its domain (format version 1); expected {domain!r} advice. "
+                f"Re-save it in the current format (load it without domain=, set the domain, save), "
+                f"or regenerate it (`hal quadruped advice` for the quadruped files)"
+            )
+        if file_domain != domain:
+            raise ValueError(f"{source} holds {file_domain!r} advice, expected {domain!r} advice")
+    if feature_names is not None:
+        expected = tuple(feature_names)
+        if file_names is None:
+            raise ValueError(f"{source} does not name its features; expected the {len(expected)} features {expected[:3]}...")
+        got = tuple(file_names)
+        if got != expected:
+            if len(got) != len(expected):
+                raise ValueError(f"{source} has {len(got)} features, expected {len(expected)}")
+            i = next(k for k, (a, b) in enumerate(zip(got, expected)) if a != b)
+            raise ValueError(f"{source} names feature {i} {got[i]!r}, expected {expected[i]!r}: it is advice over other features")
 
 
 def _field(obj: dict, key: str, types: type | tuple[type, ...], source: str) -> object:
@@ -387,37 +458,59 @@ class GreedyAdvice:
             raise ValueError(f"{source}: {exc}") from None
 
 
-def save_greedy_advice(path: str | os.PathLike, advice: Sequence[GreedyAdvice], *, feature_names: Sequence[str] | None = None) -> None:
-    """Save greedy advice as JSON, atomically."""
+def save_greedy_advice(
+    path: str | os.PathLike, advice: Sequence[GreedyAdvice], *, domain: str, feature_names: Sequence[str]
+) -> None:
+    """Save greedy advice as JSON, atomically, with its domain and feature names (see the
+    module docstring; both are required so that loading can tell whose advice it is)."""
     items = list(advice)
     if any(not isinstance(a, GreedyAdvice) for a in items):
         raise ValueError("advice must be a sequence of GreedyAdvice")
     dims = {a.n_features for a in items}
     if len(dims) > 1:
         raise ValueError(f"all advice must share one feature dimension, got {sorted(dims)}")
+    if not isinstance(domain, str) or not domain.strip():
+        raise ValueError(f"domain must be a non-empty string (e.g. 'gridworld'), got {domain!r}")
+    names = feature_names
+    if isinstance(names, str) or not all(isinstance(n, str) for n in names):
+        raise ValueError(f"feature_names must be a sequence of strings, got {names!r:.60}")
+    if dims and len(names) != dims.pop():
+        raise ValueError(f"feature_names has {len(names)} names for advice with {items[0].n_features} features")
     doc = {
         "format": _FORMAT,
         "kind": "GreedyAdvice",
-        "version": _VERSION,
-        "feature_names": None if feature_names is None else list(feature_names),
+        "version": FORMAT_VERSION,
+        "domain": domain,
+        "feature_names": list(names),
         "advice": [a.to_json() for a in items],
     }
-    atomic_write_bytes(path, (json.dumps(doc, indent=1) + "\n").encode())
+    atomic_write_bytes(path, (json.dumps(doc, indent=1, allow_nan=False) + "\n").encode())
 
 
-def load_greedy_advice(path: str | os.PathLike) -> list[GreedyAdvice]:
+def load_greedy_advice(
+    path: str | os.PathLike, *, domain: str | None = None, feature_names: Sequence[str] | None = None
+) -> list[GreedyAdvice]:
     """Load greedy advice saved by :func:`save_greedy_advice`.
 
     A file that is not greedy advice, malformed JSON, or a record with a missing or mistyped
-    key raises a ValueError naming the file, the record and the key.
+    key raises a ValueError naming the file, the record and the key. With ``domain`` and/or
+    ``feature_names``, advice of another domain or over other features is refused.
     """
     p = Path(path)
     if p.is_dir():
         raise ValueError(f"greedy advice file {p} is a directory")
     if not p.exists():
         raise FileNotFoundError(f"greedy advice file {p} does not exist")
-    doc = _parse_json(p.read_bytes(), f"greedy advice file {p}")
+    source = f"greedy advice file {p}"
+    doc = _parse_json(p.read_bytes(), source)
     if not isinstance(doc, dict) or doc.get("format") != _FORMAT or doc.get("kind") != "GreedyAdvice":
         raise ValueError(f"{p} is not a greedy advice file (no format {_FORMAT!r} with kind 'GreedyAdvice')")
-    records = _field(doc, "advice", list, f"greedy advice file {p}")
-    return [GreedyAdvice.from_json(o, source=f"greedy advice file {p}, advice[{i}]") for i, o in enumerate(records)]
+    file_domain = _check_version_and_domain(doc, source)
+    file_names = _names(doc, "feature_names", source) if "feature_names" in doc else None
+    _check_expected(source, file_domain, file_names, domain, feature_names)
+    records = _field(doc, "advice", list, source)
+    out = [GreedyAdvice.from_json(o, source=f"{source}, advice[{i}]") for i, o in enumerate(records)]
+    if file_names is not None and any(a.n_features != len(file_names) for a in out):
+        bad = next(i for i, a in enumerate(out) if a.n_features != len(file_names))
+        raise ValueError(f"{source}, advice[{bad}] has {out[bad].n_features} features; the file names {len(file_names)}")
+    return out

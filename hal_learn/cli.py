@@ -164,7 +164,10 @@ def _quadruped_table1(args: argparse.Namespace) -> int:
     if args.body_demo is None and args.footstep_advice is None and not (q.DEFAULT_ADVICE_DIR / q.BODY_DEMO_FILE).exists():
         print(f"collecting the expert's advice into {q.DEFAULT_ADVICE_DIR}/ (first run)")
         q.save_training_data(q.collect_training_data())
-    data = q.load_training_data(args.body_demo, args.footstep_advice)
+    try:
+        data = q.load_training_data(args.body_demo, args.footstep_advice)
+    except (ValueError, FileNotFoundError) as exc:
+        raise SystemExit(f"hal: error: {exc}") from None
     weights = q.learn_all(data)
     for c, info in weights.items():
         if info["iterations"] is not None:

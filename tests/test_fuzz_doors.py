@@ -31,7 +31,11 @@ def chain_mdp(n: int = 6, n_features: int = 2) -> TabularMDP:
     """States 0..n-1 in a line; action 0 moves right, action 1 stays; n-1 is the goal."""
     nxt = np.array([[min(s + 1, n - 1), s] for s in range(n)])
     phi = np.arange(n * n_features, dtype=np.float64).reshape(n, n_features) % 3
-    return TabularMDP.from_next_states(nxt, phi, 0, [n - 1])
+    return TabularMDP.from_next_states(nxt, phi, 0, [n - 1], feature_names=[f"x{i}" for i in range(n_features)])
+
+
+def chain_demo() -> PathDemo:
+    return PathDemo(chain_mdp(), np.arange(6), domain="chain")
 
 
 def run_python(code: str, *args: str, timeout: float = 120) -> subprocess.CompletedProcess:
@@ -66,7 +70,7 @@ def test_out_of_range_column_indices_raise(where, value):
 
 @pytest.mark.parametrize("kind", ["decreasing", "first", "last", "short", "float"])
 def test_bad_indptr_in_a_file_raises(tmp_path, kind):
-    demo = PathDemo(chain_mdp(), np.arange(6))
+    demo = chain_demo()
     demo.save(tmp_path / "good.npz")
     arrays = dict(np.load(tmp_path / "good.npz"))
     indptr = arrays["t0_indptr"].copy()
@@ -132,7 +136,7 @@ def test_from_next_states_refuses_float_ids():
 
 
 def _crafted_demo(tmp_path: Path, index: int) -> Path:
-    demo = PathDemo(chain_mdp(), np.arange(6))
+    demo = chain_demo()
     good = tmp_path / "good.npz"
     demo.save(good)
     arrays = dict(np.load(good))
@@ -181,14 +185,14 @@ def test_in_range_but_wrong_index_is_caught_by_the_row_sums(tmp_path):
         (lambda a: a.pop("t1_indptr"), "has no array 't1_indptr'"),
         (lambda a: a.pop("meta"), "not a PathDemo file .no meta record"),
         (lambda a: a.update(meta=np.frombuffer(b"{not json", dtype=np.uint8)), "meta record is not valid JSON"),
-        (lambda a: a.update(meta=np.frombuffer(json.dumps({"format": "hal-advice", "kind": "PathDemo"}).encode(), dtype=np.uint8)), "no key 'n_actions'"),
+        (lambda a: a.update(meta=np.frombuffer(json.dumps({"format": "hal-advice", "kind": "PathDemo", "version": 2, "domain": "chain"}).encode(), dtype=np.uint8)), "no key 'n_actions'"),
         (lambda a: a.update(features=np.ones(6)), "'features' must be 2-D"),
         (lambda a: a.update(path=np.array([0, 3])), "path is not connected"),
         (lambda a: a.update(t0_data=np.full(6, 0.5)), r"transitions\[0\] row 0 sums to 0.5"),
     ],
 )
 def test_damaged_demo_file_names_the_file_and_the_key(tmp_path, damage, match):
-    demo = PathDemo(chain_mdp(), np.arange(6))
+    demo = chain_demo()
     demo.save(tmp_path / "good.npz")
     arrays = dict(np.load(tmp_path / "good.npz"))
     damage(arrays)
@@ -279,7 +283,7 @@ def test_random_advice_records_load_or_raise_a_value_error(record):
 
 def test_saved_advice_round_trips(tmp_path):
     advice = [GreedyAdvice(chosen=[0.0, 1.0], alternatives=[[1.0, 0.0], [0.5, 0.5]], state=3, margins=[1.0, 0.5])]
-    save_greedy_advice(tmp_path / "a.json", advice, feature_names=("x", "y"))
+    save_greedy_advice(tmp_path / "a.json", advice, domain="test", feature_names=("x", "y"))
     (back,) = load_greedy_advice(tmp_path / "a.json")
     assert np.array_equal(back.alternatives, advice[0].alternatives) and back.state == 3
     assert np.array_equal(back.margins, advice[0].margins)
@@ -291,3 +295,99 @@ def test_mdp_checks_leave_valid_mdps_alone():
     assert np.array_equal(again.next_states, mdp.next_states)
     assert occupancy(again, np.zeros(6, dtype=int), 10).sum() == pytest.approx(6.0)
     assert policy_evaluation(again, np.zeros(6, dtype=int), -np.ones(6))[0] == -6.0
+
+
+# ---------------------------------------------------------------------------------------------
+# Door: whose advice is it? Domain, feature names and format version (item 3)
+
+
+def _gridworld_advice(tmp_path: Path) -> Path:
+    from hal_envs.gridworld import Expert, make_gridworld
+    from hal_learn.experiments.gridworld import CELL_DOMAIN
+
+    world = make_gridworld(3, rooms_per_side=3, room_size=5)
+    ex = Expert(world, -np.ones(world.mdp.n_features))
+    rng = np.random.default_rng(0)
+    advice = [GreedyAdvice.from_mdp(world.mdp, g.state, g.chosen) for g in ex.greedy_advice(5, rng)]
+    path = tmp_path / "gridworld-advice.json"
+    save_greedy_advice(path, advice, domain=CELL_DOMAIN, feature_names=world.mdp.feature_names)
+    return path
+
+
+def test_gridworld_advice_is_refused_as_footstep_advice_by_the_cli(tmp_path):
+    """Both have 40 features; before, Table 1 learned from it and crossed."""
+    from hal_learn.cli import main
+
+    with pytest.raises(SystemExit, match="holds 'gridworld' advice, expected 'quadruped-footstep' advice"):
+        main(["quadruped", "table1", "--quick", "--footstep-advice", str(_gridworld_advice(tmp_path)),
+              "--out", str(tmp_path / "lb"), "--backend", "inline", "--no-progress"])
+    assert not (tmp_path / "lb").exists()
+
+
+def test_swapped_or_foreign_demo_is_refused(tmp_path):
+    from hal_envs.quadruped.features import FOOTSTEP_FEATURE_NAMES
+    from hal_learn.experiments import quadruped as q
+
+    demo_path = tmp_path / "chain.npz"
+    chain_demo().save(demo_path)
+    with pytest.raises(ValueError, match="holds 'chain' advice, expected 'quadruped-body' advice"):
+        PathDemo.load(demo_path, domain=q.BODY_DOMAIN)
+    with pytest.raises(ValueError, match="has 2 features, expected 40"):
+        PathDemo.load(demo_path, feature_names=FOOTSTEP_FEATURE_NAMES)
+    with pytest.raises(ValueError, match="names feature 0 'x0', expected 'y'"):
+        PathDemo.load(demo_path, feature_names=("y", "x1"))
+    assert PathDemo.load(demo_path, domain="chain", feature_names=("x0", "x1")).domain == "chain"
+
+
+@pytest.mark.parametrize(
+    "edit, kwargs, match",
+    [
+        (lambda d: d.update(version=3), {}, r"key 'version' is 3 \(written by a newer hal-gym\?\)"),
+        (lambda d: d.update(version="2"), {}, "key 'version' must be int"),
+        (lambda d: d.pop("domain"), {}, "has no key 'domain'"),
+        (lambda d: d.update(domain=""), {}, "key 'domain' is empty"),
+        (lambda d: (d.pop("domain"), d.update(version=1)), {"domain": "test"}, "does not say its domain .format version 1."),
+        (lambda d: d.update(feature_names=["x", "z"]), {"feature_names": ("x", "y")}, "names feature 1 'z', expected 'y'"),
+        (lambda d: d.update(feature_names=["x", "y", "z"]), {}, r"advice\[0\] has 2 features; the file names 3"),
+        (lambda d: d.update(domain="gridworld"), {"domain": "test"}, "holds 'gridworld' advice, expected 'test'"),
+    ],
+)
+def test_advice_file_version_and_domain_are_checked(tmp_path, edit, kwargs, match):
+    path = tmp_path / "a.json"
+    save_greedy_advice(path, [GreedyAdvice(chosen=[0.0, 1.0], alternatives=[[1.0, 0.0]])], domain="test", feature_names=("x", "y"))
+    doc = json.loads(path.read_text())
+    edit(doc)
+    path.write_text(json.dumps(doc))
+    with pytest.raises(ValueError, match=match):
+        load_greedy_advice(path, **kwargs)
+
+
+def test_version_1_files_still_load_without_a_domain_check(tmp_path):
+    path = tmp_path / "v1.json"
+    path.write_text(json.dumps({"format": "hal-advice", "kind": "GreedyAdvice", "version": 1, "feature_names": None, "advice": [GOOD_RECORD]}))
+    (advice,) = load_greedy_advice(path)
+    assert advice.n_features == 2
+
+
+@pytest.mark.parametrize(
+    "call, match",
+    [
+        (lambda p: save_greedy_advice(p, [], domain="", feature_names=()), "domain must be a non-empty string"),
+        (lambda p: save_greedy_advice(p, [GreedyAdvice(chosen=[0.0], alternatives=[[1.0]])], domain="t", feature_names=("a", "b")), "feature_names has 2 names"),
+        (lambda p: save_greedy_advice(p, [GreedyAdvice(chosen=[0.0], alternatives=[[1.0]])], domain="t", feature_names="a"), "feature_names must be a sequence of strings"),
+        (lambda p: PathDemo(chain_mdp(), np.arange(6)).save(p.with_suffix(".npz")), "needs a domain to be saved"),
+    ],
+)
+def test_saving_advice_requires_its_domain_and_names(tmp_path, call, match):
+    with pytest.raises(ValueError, match=match):
+        call(tmp_path / "a.json")
+
+
+def test_the_shipped_quadruped_advice_is_in_the_current_format():
+    from hal_learn.advice import FORMAT_VERSION
+    from hal_learn.experiments import quadruped as q
+
+    doc = json.loads((REPO_ROOT / q.DEFAULT_ADVICE_DIR / q.CORRECTIONS_FILE).read_text())
+    assert (doc["version"], doc["domain"]) == (FORMAT_VERSION, q.FOOTSTEP_DOMAIN)
+    data = q.load_training_data(REPO_ROOT / q.DEFAULT_ADVICE_DIR / q.BODY_DEMO_FILE, REPO_ROOT / q.DEFAULT_ADVICE_DIR / q.CORRECTIONS_FILE)
+    assert data.body_demo.domain == q.BODY_DOMAIN and len(data.corrections) == q.N_CORRECTIONS

@@ -84,10 +84,10 @@ def _small_data(n_mdps: int, seed: int = 0):
     for i in range(n_mdps):
         world = make_gridworld(1000 + i, **SMALL)
         ex = Expert(world, W_PLANTED)
-        demos.append(PathDemo(room_mdp(world), ex.room_path, low_level_steps=ex.trajectory.size - 1))
+        demos.append(PathDemo(room_mdp(world), ex.room_path, low_level_steps=ex.trajectory.size - 1, domain="gridworld-rooms"))
         n = min(ex.trajectory.size - 1, 3 * (ex.room_path.size - 1))
         advice += [GreedyAdvice.from_mdp(world.mdp, g.state, g.chosen) for g in ex.greedy_advice(n, rng)]
-        flat.append(PathDemo(world.mdp, ex.trajectory))
+        flat.append(PathDemo(world.mdp, ex.trajectory, domain="gridworld"))
     return demos, advice, flat
 
 
@@ -243,7 +243,7 @@ def test_greedy_advice_json_round_trip(tmp_path_factory, n, k, data):
     alts = np.array(data.draw(st.lists(st.lists(floats, min_size=n, max_size=n), min_size=k, max_size=k)))
     adv = [GreedyAdvice(chosen=chosen, alternatives=alts, state=3, chosen_state=4, alternative_states=tuple(range(k)))]
     path = tmp_path_factory.mktemp("adv") / "advice.json"
-    save_greedy_advice(path, adv)
+    save_greedy_advice(path, adv, domain="test", feature_names=[f"x{i}" for i in range(n)])
     json.loads(path.read_text())  # plain JSON a user can read and edit
     back = load_greedy_advice(path)
     np.testing.assert_array_equal(back[0].chosen, chosen)

@@ -73,7 +73,8 @@ def test_wrong_feature_dimension_is_refused(tmp_path, data):
     bad = tmp_path / "bad.json"
     from hal_learn import save_greedy_advice
 
-    save_greedy_advice(bad, [GreedyAdvice(chosen=np.zeros(3), alternatives=np.ones((2, 3)))])
+    save_greedy_advice(bad, [GreedyAdvice(chosen=np.zeros(3), alternatives=np.ones((2, 3)))],
+                       domain=q.FOOTSTEP_DOMAIN, feature_names=("a", "b", "c"))
     with pytest.raises(ValueError, match="features"):
         q.load_training_data(body, bad)
 

@@ -54,6 +54,10 @@ __all__ = [
 ]
 
 ROOM_ADVICE = ("optimal", "trajectory")
+#: Advice domains (saved in advice files, checked when loading): cell-level advice and full
+#: trajectories, and room-level paths.
+CELL_DOMAIN = "gridworld"
+ROOM_DOMAIN = "gridworld-rooms"
 METHODS_2B = ("hal", "flat")
 METHODS_2C = ("hal", "high", "low")
 _MODE = {"hal": "both", "high": "high", "low": "low"}
@@ -144,7 +148,7 @@ def _hal_data(
     """HAL's advice from training MDP mdp_index: room path (or its prefix) + as many greedy actions."""
     ex = _expert(_run_base(seed, run) + mdp_index, _reward_seed(seed, run))
     rooms = ex.optimal_room_path if room_advice == "optimal" else ex.room_path
-    demo = PathDemo(ex.high_mdp, rooms, low_level_steps=int(ex.trajectory.size - 1), name=f"mdp{mdp_index}")
+    demo = PathDemo(ex.high_mdp, rooms, low_level_steps=int(ex.trajectory.size - 1), name=f"mdp{mdp_index}", domain=ROOM_DOMAIN)
     if n_high is not None and n_high < demo.n_actions:
         demo = demo.prefix(n_high)
     rng = np.random.default_rng([int(seed), int(run), int(mdp_index), 0xAD71CE])
@@ -155,7 +159,7 @@ def _hal_data(
 
 def _flat_demo(seed: int, run: int, mdp_index: int) -> PathDemo:
     ex = _expert(_run_base(seed, run) + mdp_index, _reward_seed(seed, run))
-    return PathDemo(ex.world.mdp, ex.trajectory, name=f"mdp{mdp_index}")
+    return PathDemo(ex.world.mdp, ex.trajectory, name=f"mdp{mdp_index}", domain=CELL_DOMAIN)
 
 
 def _fit_summary(res) -> dict:

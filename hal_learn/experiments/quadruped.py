@@ -74,6 +74,10 @@ HELDOUT_SEEDS = tuple(range(1000, 1020))
 DEFAULT_ADVICE_DIR = Path("advice/quadruped")
 BODY_DEMO_FILE = "training-body-path.npz"
 CORRECTIONS_FILE = "training-footstep-corrections.json"
+#: The advice files' domains: body-path MDP states, and footholds (both over the footstep
+#: features, so their dimension alone cannot tell them from each other or from gridworld advice).
+BODY_DOMAIN = "quadruped-body"
+FOOTSTEP_DOMAIN = "quadruped-footstep"
 #: Footstep corrections of Section 4.2.2.
 N_CORRECTIONS = 20
 #: Margin rescaling of the corrections: an alternative foothold d metres from the expert's needs
@@ -116,7 +120,7 @@ def collect_training_data(k: int = N_CORRECTIONS) -> TrainingData:
     states = expert_body_path(board)
     # t of footnote 6: footsteps per body-path action, from the expert's own crossing.
     steps = plan_crossing_steps(board, states)
-    demo = PathDemo(model.mdp, states, low_level_steps=steps, name="training board body path")
+    demo = PathDemo(model.mdp, states, low_level_steps=steps, name="training board body path", domain=BODY_DOMAIN)
     plan = plan_crossing(board, DEFAULT_WEIGHTS)
     corr = footstep_corrections(board, DEFAULT_WEIGHTS, k, plan=plan)
     advice = tuple(
@@ -155,21 +159,22 @@ def save_training_data(data: TrainingData, folder: str | os.PathLike = DEFAULT_A
     folder = Path(folder)
     body, feet = folder / BODY_DEMO_FILE, folder / CORRECTIONS_FILE
     data.body_demo.save(body)
-    save_greedy_advice(feet, data.corrections, feature_names=FOOTSTEP_FEATURE_NAMES)
+    save_greedy_advice(feet, data.corrections, domain=FOOTSTEP_DOMAIN, feature_names=FOOTSTEP_FEATURE_NAMES)
     return body, feet
 
 
 def load_training_data(body: str | os.PathLike | None = None, corrections: str | os.PathLike | None = None) -> TrainingData:
-    """Read advice files (defaults: ``advice/quadruped/``)."""
-    from hal_envs.quadruped.features import N_FEATURES
+    """Read advice files (defaults: ``advice/quadruped/``), refusing advice of another domain
+    (gridworld advice, or the body and footstep files swapped) or over other features."""
+    from hal_envs.quadruped.features import FOOTSTEP_FEATURE_NAMES, N_FEATURES
 
     body = Path(body) if body is not None else DEFAULT_ADVICE_DIR / BODY_DEMO_FILE
     corrections = Path(corrections) if corrections is not None else DEFAULT_ADVICE_DIR / CORRECTIONS_FILE
     for p in (body, corrections):
         if not p.exists():
             raise ValueError(f"advice file {p} does not exist; run `hal quadruped advice` to collect it")
-    demo = PathDemo.load(body)
-    advice = tuple(load_greedy_advice(corrections))
+    demo = PathDemo.load(body, domain=BODY_DOMAIN, feature_names=FOOTSTEP_FEATURE_NAMES)
+    advice = tuple(load_greedy_advice(corrections, domain=FOOTSTEP_DOMAIN, feature_names=FOOTSTEP_FEATURE_NAMES))
     for name, n in (("body demonstration", demo.n_features), *(("footstep correction", a.n_features) for a in advice)):
         if n != N_FEATURES:
             raise ValueError(f"{name} has {n} features; the quadruped features have {N_FEATURES}")
