@@ -29,6 +29,7 @@ import numpy as np
 import torch
 from stable_baselines3 import PPO
 
+from hal_learn._io import atomic_save
 from hal_learn.evaluate import evaluate
 from hal_learn.experiments import sb3 as harness
 from hal_learn.rewards import LinearReward
@@ -130,7 +131,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     )
     model.learn(total_timesteps=args.total_timesteps, callback=progress)
     model_path = out / f"{tag}.zip"
-    model.save(model_path)
+    atomic_save(model_path, model.save)  # a kill mid-save keeps the old model whole
     train_seconds = time.perf_counter() - t0
 
     # --- score under the true reward on both boards --------------------------------------

@@ -26,6 +26,7 @@ import numpy as np
 import torch
 from stable_baselines3 import PPO
 
+from hal_learn._io import atomic_save
 from hal_learn.evaluate import evaluate
 from hal_learn.experiments import sb3 as harness
 from hal_learn.experiments.gridworld import _reward_seed
@@ -154,7 +155,7 @@ def main(argv: list[str] | None = None) -> dict:
     progress = harness.progress_callback(args.total_timesteps, args.progress)
     model.learn(total_timesteps=args.total_timesteps, callback=progress)
     model_path = out / f"{tag}.zip"
-    model.save(model_path)
+    atomic_save(model_path, model.save)  # a kill mid-save keeps the old model whole
 
     # --- score under the true reward on held-out MDPs -----------------------------------
     problems = harness.gridworld_problems(

@@ -31,6 +31,7 @@ import numpy as np
 import torch
 from stable_baselines3 import PPO
 
+from hal_learn._io import atomic_save
 from hal_learn.evaluate import HeldOutProblem, evaluate
 from hal_learn.experiments import sb3 as harness
 
@@ -126,7 +127,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     progress = harness.progress_callback(args.total_timesteps, args.progress, success=lambda info: crossed(True, False, info))
     model.learn(total_timesteps=args.total_timesteps, callback=progress)
     model_path = out / f"{tag}.zip"
-    model.save(model_path)
+    atomic_save(model_path, model.save)  # a kill mid-save keeps the old model whole
     train_seconds = time.perf_counter() - t0
 
     # --- score under the true reward -----------------------------------------------------

@@ -33,6 +33,8 @@ from hal_envs.tabular import shortest_path, value_iteration
 
 from _common import cpu_model, median_time, table  # noqa: E402  (benchmarks/ is the script folder)
 
+from hal_envs._io import atomic_write_bytes  # noqa: E402
+
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_OUT = ROOT / "leaderboards" / "perf-gridworld.md"
 # Targets from issue 2.
@@ -185,7 +187,7 @@ def main(argv: list[str] | None = None) -> int:
         "bounds and compare rows of the same run.\n"
     )
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(doc)
+    atomic_write_bytes(args.out, doc.encode())
     print(f"\nwrote {args.out}", file=sys.stderr)
     return 0
 

@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from hal_learn import HAL, FlatApprenticeship
+from hal_learn._io import atomic_write_bytes
 from hal_learn.experiments import gridworld as gw
 from hal_learn.runner import run_sweep
 
@@ -113,7 +114,7 @@ def main() -> int:
     text = "\n".join(lines)
     print(text)
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(text)
+    atomic_write_bytes(args.out, text.encode())
     return 0
 
 

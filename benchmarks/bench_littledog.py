@@ -20,6 +20,7 @@ from pathlib import Path
 
 import mujoco
 
+from hal_envs._io import atomic_write_bytes
 from hal_envs.quadruped.littledog import CrawlController, GaitParams, LittleDogSim, nominal_footsteps
 from hal_envs.quadruped.littledog import model as M
 from hal_envs.quadruped.terrain import flat_board, procedural_board
@@ -115,7 +116,7 @@ def main() -> None:
     print(setup)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(md)
+    atomic_write_bytes(out, md.encode())
     print(f"wrote {out}")
 
 

@@ -42,6 +42,8 @@ from hal_envs.tabular import shortest_path, value_iteration  # noqa: E402
 
 from _common import cpu_model, median_time, table  # noqa: E402  (benchmarks/ is the script folder)
 
+from hal_envs._io import atomic_write_bytes  # noqa: E402
+
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_OUT = ROOT / "leaderboards" / "perf-quadruped.md"
 # Target from issue 4: a whole board planned in under 1 s on one core.
@@ -151,7 +153,7 @@ def main(argv: list[str] | None = None) -> int:
         "absolute times as upper bounds and compare rows of the same run.\n"
     )
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(doc)
+    atomic_write_bytes(args.out, doc.encode())
     print(f"\nwrote {args.out}", file=sys.stderr)
     if not args.no_figures:
         for p in save_default_and_expert_figures(args.out.parent):

@@ -9,6 +9,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from hal_envs._io import atomic_write_bytes
+
 ORDER = ("gridworld", "learners", "quadruped", "littledog", "table1", "sb3", "imports")
 
 
@@ -25,7 +27,7 @@ def main(folder: Path = Path("leaderboards")) -> int:
         "",
     ]
     body = [p.read_text().rstrip() + "\n" for p in sections]
-    (folder / "perf.md").write_text("\n".join(head) + "\n".join(body))
+    atomic_write_bytes(folder / "perf.md", ("\n".join(head) + "\n".join(body)).encode())
     print(f"wrote {folder / 'perf.md'} from {', '.join(p.name for p in sections)}")
     return 0
 

@@ -14,17 +14,18 @@ This module is the ground floor's (``hal_envs`` imports nothing of ``hal_learn``
 
 from __future__ import annotations
 
+import io
 import os
 import re
 import tempfile
 import time
 import zipfile
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
-__all__ = ["atomic_write_bytes", "clean_stale_temps", "open_npz", "npz_array"]
+__all__ = ["atomic_write_bytes", "atomic_save", "clean_stale_temps", "open_npz", "npz_array"]
 
 # A temp file of a writer without a pid in its name (the format before pids were recorded) is
 # stale once it is this old (s): no write of ours takes an hour.
@@ -60,6 +61,18 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
             os.unlink(tmp)
         raise
     _fsync_dir(target.parent)
+
+
+def atomic_save(path: str | os.PathLike, write: Callable[[io.BytesIO], object]) -> Path:
+    """``write(buffer)`` into memory, then :func:`atomic_write_bytes` to ``path``; returns it.
+
+    For writers that want a file object (``np.savez``, ``Figure.savefig``, an SB3 model's
+    ``save``), so that what they write reaches the path whole or not at all.
+    """
+    buf = io.BytesIO()
+    write(buf)
+    atomic_write_bytes(path, buf.getvalue())
+    return Path(path)
 
 
 def _pid_alive(pid: int) -> bool:

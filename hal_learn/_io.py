@@ -7,6 +7,6 @@ whole new one, never half-written; see :mod:`hal_envs._io` (``hal_envs`` cannot 
 
 from __future__ import annotations
 
-from hal_envs._io import atomic_write_bytes, clean_stale_temps, npz_array, open_npz
+from hal_envs._io import atomic_save, atomic_write_bytes, clean_stale_temps, npz_array, open_npz
 
-__all__ = ["atomic_write_bytes", "clean_stale_temps", "npz_array", "open_npz"]
+__all__ = ["atomic_save", "atomic_write_bytes", "clean_stale_temps", "npz_array", "open_npz"]

@@ -114,3 +114,66 @@ def test_sigkill_during_a_sweep_keeps_every_old_row(tmp_path, mode):
             for bak in tmp_path.glob("sweep.rows.jsonl.*.bak"):
                 bak.unlink()
             path.write_bytes(b"".join((json.dumps(r, separators=(",", ":")) + "\n").encode() for r in old))
+
+
+# ---------------------------------------------------------------------------------------------
+# Item 4: every user-visible file goes through the atomic writer
+
+WRITER_VICTIM = """
+import os, sys, time
+from pathlib import Path
+import _kill_writers_cases as cases
+kind, target = sys.argv[1], Path(sys.argv[2])
+# A slow disk: each fsync takes 200 ms, so many kills land while the temp file is written.
+_fsync = os.fsync
+os.fsync = lambda fd: (time.sleep(0.2), _fsync(fd))
+cases.write(kind, target, 0)  # warm up imports before the kills start
+print("ready", flush=True)
+version = 0
+while True:
+    version = 1 - version
+    cases.write(kind, target, version)
+"""
+
+
+@pytest.mark.parametrize("kind", ["board", "pathdemo", "greedy", "reward", "leaderboard", "picture"])
+def test_sigkill_during_a_save_keeps_the_file_readable(tmp_path, kind):
+    import _kill_writers_cases as cases
+
+    target = tmp_path / cases.TARGETS[kind]
+    cases.write(kind, target, 0)
+    for trial in range(2):
+        kill_while_writing(WRITER_VICTIM, [kind, str(target)], delay_s=_RNG.uniform(0.05, 0.8))
+        assert cases.read(kind, target) in (-1, 0, 1), f"trial {trial}: unreadable after a kill"
+    # A killed writer cannot remove its temp file; the next write of the name does.
+    cases.write(kind, target, 1)
+    assert cases.read(kind, target) in (-1, 1)
+    assert not list(tmp_path.glob(f".{target.name}.*.tmp"))
+
+
+def test_stale_temp_files_of_dead_writers_are_removed_and_live_ones_kept(tmp_path):
+    from hal_envs._io import atomic_write_bytes, clean_stale_temps
+
+    target = tmp_path / "f.json"
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    dead_pid = int(dead.stdout)
+    stale = tmp_path / f".f.json.{dead_pid}.abcd1234.tmp"
+    live = tmp_path / f".f.json.{os.getpid()}.efgh5678.tmp"
+    old_style = tmp_path / ".f.json.ab_cd123.tmp"
+    other = tmp_path / f".g.json.{dead_pid}.abcd1234.tmp"
+    for p in (stale, live, old_style, other):
+        p.write_bytes(b"half")
+    os.utime(old_style, (time.time() - 7200, time.time() - 7200))
+    atomic_write_bytes(target, b"{}")
+    assert target.read_bytes() == b"{}"
+    assert not stale.exists() and not old_style.exists()
+    assert live.exists() and other.exists()  # a live writer's, and another file's
+    assert clean_stale_temps(tmp_path / "g.json") == [other]
+
+
+def test_the_atomic_writer_refuses_a_directory(tmp_path):
+    from hal_envs._io import atomic_write_bytes
+
+    (tmp_path / "d").mkdir()
+    with pytest.raises(IsADirectoryError, match="is a directory"):
+        atomic_write_bytes(tmp_path / "d", b"x")

@@ -16,6 +16,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
+from hal_envs._io import atomic_save
 from hal_envs.gridworld.layout import GridLayout, GridWorld
 from hal_envs.tabular import check_weights
 
@@ -189,6 +190,6 @@ def plot_world(
     ax.set_yticks([])
     ax.set_title(title or f"{lay.size} x {lay.size} multi-room gridworld (seed {world.seed})")
     out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=dpi, bbox_inches="tight")
-    return out
+    fmt = out.suffix.lstrip(".").lower() or "png"
+    # Into memory first, then in place atomically: a kill mid-save keeps the old picture.
+    return atomic_save(out, lambda buf: fig.savefig(buf, format=fmt, dpi=dpi, bbox_inches="tight"))

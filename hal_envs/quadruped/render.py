@@ -13,6 +13,8 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from hal_envs._io import atomic_save
+
 from .terrain import Board
 
 __all__ = ["draw_board", "draw_plan", "render_rgb", "save_plan_figure", "save_default_and_expert_figures", "LEG_COLORS"]
@@ -89,9 +91,8 @@ def save_plan_figure(path: str | Path, panels: Sequence[tuple[Board, Sequence[tu
         fig.suptitle(title)
     fig.tight_layout()
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    return path
+    fmt = path.suffix.lstrip(".").lower() or "png"
+    return atomic_save(path, lambda buf: fig.savefig(buf, format=fmt))
 
 
 def save_default_and_expert_figures(out_dir: str | Path = "leaderboards") -> list[Path]:

@@ -18,6 +18,8 @@ from typing import Callable
 
 import numpy as np
 
+from hal_envs._io import atomic_save, npz_array, open_npz
+
 __all__ = [
     "Board",
     "training_board",
@@ -136,30 +138,40 @@ class Board:
         return bilinear(self.heights, *self.to_grid(x, y))
 
     def save(self, path: str | Path) -> None:
-        """Write the board to ``path`` as ``.npz`` (no pickled objects)."""
-        np.savez_compressed(
-            path,
+        """Write the board to ``path`` as ``.npz`` (no pickled objects), atomically: a kill
+        mid-save leaves the old file, never a truncated one."""
+        if not str(path).endswith(".npz"):
+            raise ValueError(f"a Board is saved as .npz, got {str(path)!r}")
+        atomic_save(path, lambda buf: np.savez_compressed(
+            buf,
             name=np.array(self.name),
             heights=self.heights,
             resolution=np.array(self.resolution),
             start_x=np.array(self.start_x),
             goal_x=np.array(self.goal_x),
-        )
+        ))
 
     @classmethod
     def load(cls, path: str | Path) -> "Board":
-        """Read a board written by :meth:`save`."""
-        with np.load(path, allow_pickle=False) as data:
+        """Read a board written by :meth:`save` (never unpickles; a file that is not a board
+        raises a ValueError naming it)."""
+        what = "Board file"
+        with open_npz(path, what=what) as data:
             missing = {"name", "heights", "resolution", "start_x", "goal_x"} - set(data.files)
             if missing:
                 raise ValueError(f"{path} is not a Board file: missing {sorted(missing)}")
-            return cls(
-                name=str(data["name"]),
-                heights=np.array(data["heights"], dtype=np.float64),
-                resolution=float(data["resolution"]),
-                start_x=float(data["start_x"]),
-                goal_x=float(data["goal_x"]),
-            )
+            fields = {k: npz_array(data, k, path, what=what) for k in ("name", "heights", "resolution", "start_x", "goal_x")}
+            try:
+                if fields["name"].dtype.kind != "U" or fields["name"].ndim != 0:
+                    raise ValueError(f"'name' must be a string, got {fields['name'].dtype} of shape {fields['name'].shape}")
+                scalars = {}
+                for k in ("resolution", "start_x", "goal_x"):
+                    if fields[k].ndim != 0 or fields[k].dtype.kind not in "iuf":
+                        raise ValueError(f"{k!r} must be a number, got {fields[k].dtype} of shape {fields[k].shape}")
+                    scalars[k] = float(fields[k])
+                return cls(name=str(fields["name"]), heights=fields["heights"], **scalars)
+            except ValueError as exc:
+                raise ValueError(f"{what} {path}: {exc}") from None
 
 
 def bilinear(grid: np.ndarray, fx: np.ndarray, fy: np.ndarray) -> np.ndarray:
