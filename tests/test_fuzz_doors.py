@@ -391,3 +391,192 @@ def test_the_shipped_quadruped_advice_is_in_the_current_format():
     assert (doc["version"], doc["domain"]) == (FORMAT_VERSION, q.FOOTSTEP_DOMAIN)
     data = q.load_training_data(REPO_ROOT / q.DEFAULT_ADVICE_DIR / q.BODY_DEMO_FILE, REPO_ROOT / q.DEFAULT_ADVICE_DIR / q.CORRECTIONS_FILE)
     assert data.body_demo.domain == q.BODY_DOMAIN and len(data.corrections) == q.N_CORRECTIONS
+
+
+# ---------------------------------------------------------------------------------------------
+# Door: every env's step/reset/action contract (items 6, 7, 8 and 9's premature step)
+
+import gymnasium as gym  # noqa: E402
+
+import hal_envs  # noqa: E402,F401  (registers the ids)
+
+GRID_SMALL = {"rooms_per_side": 3, "room_size": 5}
+ALL_IDS = ("hal/MultiRoomGrid-v0", "hal/RoomGrid-v0", "hal/BodyPath-v0", "hal/Footstep-v0",
+           "hal/LittleDogCrossing-v0", "hal/LittleDogJoints-v0")
+DISCRETE_IDS = ALL_IDS[:5]
+_ENV_KWARGS = {
+    "hal/MultiRoomGrid-v0": GRID_SMALL,
+    "hal/RoomGrid-v0": GRID_SMALL,
+    "hal/BodyPath-v0": {},
+    "hal/Footstep-v0": {},
+    "hal/LittleDogCrossing-v0": {"board": "flat"},
+    "hal/LittleDogJoints-v0": {},
+}
+_RAW: dict[str, gym.Env] = {}
+
+
+def raw_env(env_id: str) -> gym.Env:
+    """The env class itself, without gym.make's wrappers (one instance per id, reset here)."""
+    if env_id not in _RAW:
+        _RAW[env_id] = gym.make(env_id, **_ENV_KWARGS[env_id]).unwrapped
+    return _RAW[env_id]
+
+
+def fresh_raw(env_id: str, **kwargs) -> gym.Env:
+    return gym.make(env_id, **{**_ENV_KWARGS[env_id], **kwargs}).unwrapped
+
+
+@pytest.mark.parametrize("env_id", ALL_IDS)
+def test_raw_class_refuses_step_before_reset(env_id):
+    """seals' test_premature_step, on the classes themselves (not only through OrderEnforcing)."""
+    env = fresh_raw(env_id)
+    with pytest.raises(gym.error.ResetNeeded, match="call reset.. before step"):
+        env.step(env.action_space.sample())
+
+
+def _end_an_episode(env_id: str) -> tuple[gym.Env, dict]:
+    """An env whose episode has just ended, and the last step's info."""
+    if env_id == "hal/MultiRoomGrid-v0":
+        env = fresh_raw(env_id, start=(1, 1), goal=(1, 2))
+        env.reset()
+        out = env.step(1)  # RIGHT onto the goal
+    elif env_id == "hal/RoomGrid-v0":
+        env = fresh_raw(env_id, start=(1, 1), goal=(1, 7))
+        env.reset()
+        out = env.step(1)  # RIGHT into the goal room
+    elif env_id == "hal/BodyPath-v0":
+        from hal_envs.quadruped.bodypath import plan_body_path
+
+        env = raw_env(env_id)
+        env.reset()
+        states = plan_body_path(env.board, env.weights)
+        for u, v in zip(states[:-1], states[1:]):
+            out = env.step(int(np.flatnonzero(env.mdp.next_states[u] == v)[0]))
+    elif env_id == "hal/Footstep-v0":
+        env = raw_env(env_id)
+        _, info = env.reset()
+        out = env.step(int(np.flatnonzero(info["action_mask"] == 0)[0]))  # a masked foothold
+    elif env_id == "hal/LittleDogCrossing-v0":
+        env = fresh_raw(env_id, time_limit=0.2)
+        env.reset()
+        out = env.step(24)  # one footstep takes longer than the time limit: truncated
+    else:
+        env = raw_env(env_id)
+        env.reset(seed=0)
+        env.sim.data.qvel[6:] = 1e6  # a blow-up: numerical_instability truncation
+        out = env.step(env.stance_action())
+    assert out[2] or out[3], f"{env_id}: the episode did not end"
+    return env, out[4]
+
+
+@pytest.mark.parametrize("env_id", ALL_IDS)
+def test_episodes_that_ended_stay_ended_until_reset(env_id):
+    env, _ = _end_an_episode(env_id)
+    for _ in range(3):  # before the fix, a fallen LittleDog said terminated=False 4 steps in 5
+        with pytest.raises(gym.error.ResetNeeded, match="episode has ended"):
+            env.step(env.action_space.sample())
+    env.reset()
+    env.step(env.action_space.sample())  # a new episode runs
+
+
+@pytest.mark.parametrize("env_id", DISCRETE_IDS)
+@pytest.mark.parametrize(
+    "action",
+    [1.7, 1.0, np.float32(2.0), "1", True, np.bool_(False), None, np.array([1]), np.array([[1]]), -1, 49, 10**12, [1], 1 + 0j],
+    ids=repr,
+)
+def test_discrete_envs_refuse_non_integer_actions(env_id, action):
+    env = raw_env(env_id)
+    env.reset()
+    if isinstance(action, int) and not isinstance(action, bool) and 0 <= action < env.action_space.n:
+        pytest.skip("a valid action for this env")
+    with pytest.raises(ValueError, match=r"action must be an integer in Discrete"):
+        env.step(action)
+
+
+@given(a=st.floats(allow_nan=True, allow_infinity=True).filter(lambda x: x != int(x) if np.isfinite(x) else True))
+def test_gridworld_refuses_every_non_integral_float(a):
+    env = raw_env("hal/MultiRoomGrid-v0")
+    env.reset()
+    with pytest.raises(ValueError, match=r"Discrete\(4\)"):
+        env.step(a)
+
+
+@pytest.mark.parametrize("env_id", DISCRETE_IDS)
+def test_discrete_envs_take_numpy_and_0d_integer_actions(env_id):
+    env = raw_env(env_id)
+    env.reset()
+    for action in (np.int64(0), np.array(0), np.uint8(0)):
+        env.reset()
+        env.step(action)
+
+
+@pytest.mark.parametrize(
+    "action, match",
+    [
+        (np.full(12, np.nan), "must be finite"),
+        (np.r_[np.zeros(11), np.inf], "must be finite"),
+        (np.r_[-np.inf, np.zeros(11)], "must be finite"),
+        (np.zeros((12, 1)), r"must have shape \(12,\)"),
+        (np.zeros((3, 4)), r"must have shape \(12,\)"),
+        (np.zeros(11), r"must have shape \(12,\)"),
+        (np.zeros(()), r"must have shape \(12,\)"),
+        (None, "must be a real array"),
+        ("0.5", "must be a real array"),
+        (["0.1"] * 12, "must be a real array"),
+        (np.zeros(12, dtype=bool), "must be a real array"),
+        ([[0.0] * 12, [0.0]], "must be a real array"),
+    ],
+)
+def test_joints_env_refuses_bad_actions(action, match):
+    env = raw_env("hal/LittleDogJoints-v0")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=f"LittleDogJointsEnv: action {match}|LittleDogJointsEnv: action.*{match}"):
+        env.step(action)
+
+
+@given(scale=st.floats(1.0, 1e30), sign=st.sampled_from([-1.0, 1.0]), k=st.integers(0, 11))
+def test_joints_env_clips_finite_out_of_range_actions(scale, sign, k):
+    """The one documented rule: finite values beyond [-1, 1] act as the bound."""
+    env = raw_env("hal/LittleDogJoints-v0")
+    base = env.stance_action().astype(np.float64)
+    wild = base.copy()
+    wild[k] = sign * scale
+    clipped = np.clip(wild, -1.0, 1.0)
+    env.reset(seed=5)
+    a = env.step(wild)
+    env.reset(seed=5)
+    b = env.step(clipped)
+    np.testing.assert_array_equal(a[0], b[0])
+    assert a[1] == b[1]
+
+
+@pytest.mark.parametrize("env_id", ALL_IDS)
+def test_unknown_reset_options_are_refused(env_id):
+    env = raw_env(env_id)
+    with pytest.raises(ValueError, match=r"unknown reset options \['colour'\]"):
+        env.reset(options={"colour": "red"})
+    env.reset(options={})  # an empty dict is no option
+
+
+@pytest.mark.parametrize(
+    "env_id, kwargs, match",
+    [
+        ("hal/MultiRoomGrid-v0", {"mdp_seed": -1}, "mdp_seed must be a non-negative integer"),
+        ("hal/MultiRoomGrid-v0", {"reward_seed": -3}, "reward_seed must be a non-negative integer"),
+        ("hal/MultiRoomGrid-v0", {"world_seed": 2.5}, "world_seed must be a non-negative integer"),
+        ("hal/RoomGrid-v0", {"mdp_seed": True}, "mdp_seed must be a non-negative integer"),
+        ("hal/LittleDogCrossing-v0", {"time_limit": float("nan")}, "time_limit must be a finite number"),
+        ("hal/LittleDogCrossing-v0", {"time_limit": float("inf")}, "time_limit must be a finite number"),
+        ("hal/LittleDogCrossing-v0", {"time_limit": "60"}, "time_limit must be a finite number"),
+    ],
+)
+def test_bad_env_arguments_name_the_argument(env_id, kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        gym.make(env_id, **{**_ENV_KWARGS[env_id], **kwargs})
+
+
+def test_negative_mdp_seed_in_reset_options_is_named():
+    env = raw_env("hal/MultiRoomGrid-v0")
+    with pytest.raises(ValueError, match=r"options\['mdp_seed'\] must be a non-negative integer, got -1"):
+        env.reset(options={"mdp_seed": -1})

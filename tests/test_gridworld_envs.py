@@ -70,13 +70,19 @@ def test_seeded_determinism_rollout(env_id):
 def test_pickle_round_trip(env_id):
     env = gym.make(env_id, **SMALL)
     env.reset(seed=0)
-    for a in [Action.RIGHT, Action.DOWN, Action.DOWN]:
+    for a in [Action.RIGHT, Action.DOWN]:
         env.step(a)
     clone = pickle.loads(pickle.dumps(env))
     assert clone.unwrapped.state == env.unwrapped.state
     np.testing.assert_array_equal(clone.unwrapped.mdp.features, env.unwrapped.mdp.features)
-    for a in [Action.RIGHT, Action.RIGHT, Action.UP, Action.LEFT]:
-        assert clone.step(a) == env.step(a)
+    for a in [Action.DOWN, Action.RIGHT, Action.RIGHT, Action.UP, Action.LEFT]:
+        out = env.step(a)
+        assert clone.step(a) == out
+        if out[2]:  # the goal: both copies refuse to go on until reset
+            for e in (env, clone):
+                with pytest.raises(gym.error.ResetNeeded, match="episode has ended"):
+                    e.unwrapped.step(a)
+            break
 
 
 @pytest.mark.parametrize("env_id", GRID_IDS)
@@ -212,9 +218,9 @@ def test_bad_constructor_and_step_arguments_raise():
         env.step(4)
     with pytest.raises(ValueError, match="unknown reset options"):
         env.reset(options={"seed": 3})
-    with pytest.raises(ValueError, match="mdp_seed'\\] must be an integer"):
+    with pytest.raises(ValueError, match="mdp_seed'\\] must be a non-negative integer"):
         env.reset(options={"mdp_seed": 1.5})
-    with pytest.raises(ValueError, match="mdp_seed must be an integer"):
+    with pytest.raises(ValueError, match="mdp_seed must be a non-negative integer"):
         gym.make("hal/MultiRoomGrid-v0", mdp_seed="0")
 
 

@@ -180,6 +180,10 @@ def test_joints_blow_up_truncates_with_flag():
     obs, reward, term, trunc, info = env.step(env.stance_action())
     assert trunc and not term and info["numerical_instability"]
     assert np.all(np.isfinite(obs))
+    # MuJoCo has reset its state: the episode is over until reset, never silently resumed.
+    with pytest.raises(gym.error.ResetNeeded, match="numerical_instability"):
+        env.step(env.stance_action())
+    env.reset(seed=1)
     env.sim.data.qpos[7] = np.nan
     _, _, _, trunc, info = env.step(env.stance_action())
     assert trunc and info["numerical_instability"]

@@ -21,6 +21,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from hal_envs._contract import NOT_RESET, check_reset_options, check_running, check_seed, discrete_action, ended
 from hal_envs.gridworld import render as _render
 from hal_envs.gridworld.hierarchy import room_mdp
 from hal_envs.gridworld.layout import N_FEATURES, WEIGHT_GROUPS, Action, GridWorld, make_gridworld, true_weights
@@ -44,10 +45,7 @@ def _group_slices() -> list[slice]:
     return out
 
 
-def _seed_arg(value: Any, name: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise ValueError(f"{name} must be an integer, got {value!r}")
-    return int(value)
+_seed_arg = check_seed
 
 
 class _GridEnvBase(gym.Env):
@@ -105,6 +103,7 @@ class _GridEnvBase(gym.Env):
         else:
             self.observation_space = spaces.Box(0.0, 1.0, shape=(2,), dtype=np.float32)
         self._s = self._start
+        self._end: str | None = NOT_RESET  # why step() may not run now; None while an episode runs
 
     # --- the hook ---------------------------------------------------------------------
     def _tables(self, world: GridWorld) -> tuple[TabularMDP, np.ndarray, np.ndarray, list[dict]]:
@@ -149,24 +148,24 @@ class _GridEnvBase(gym.Env):
     # --- gymnasium API ------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[Any, dict]:
         super().reset(seed=seed)
-        if options:
-            unknown = set(options) - {"mdp_seed"}
-            if unknown:
-                raise ValueError(f"unknown reset options {sorted(unknown)}; the only option is 'mdp_seed'")
+        options = check_reset_options(options, ("mdp_seed",), type(self).__name__)
+        if "mdp_seed" in options:
             k = _seed_arg(options["mdp_seed"], "options['mdp_seed']")
             if k != self.mdp_seed:
                 self._load(k)
         self._s = self._start
+        self._end = None
         return self._obs(self._s), dict(self._info[self._s])
 
     def step(self, action: int) -> tuple[Any, float, bool, bool, dict]:
-        a = int(action)
-        if not 0 <= a < 4:
-            raise ValueError(f"action must be an Action in 0..3, got {action!r}")
+        check_running(self._end, type(self).__name__)
+        a = discrete_action(action, self.action_space, type(self).__name__)
         s = self._next[self._s][a]
         self._s = s
+        terminated = s == self._goal
+        self._end = ended(terminated, False, "the goal was reached")
         # Time limits are the registry's job (TimeLimit wrapper): truncated is always False here.
-        return self._obs(s), self._reward[s], s == self._goal, False, dict(self._info[s])
+        return self._obs(s), self._reward[s], terminated, False, dict(self._info[s])
 
     # --- rendering ----------------------------------------------------------------------
     def set_overlay(self, path: np.ndarray | None) -> None:
@@ -226,7 +225,9 @@ class MultiRoomGridEnv(_GridEnvBase):
     - 2: `Action.DOWN` (row + 1)
     - 3: `Action.LEFT` (col - 1)
 
-    A move into a wall leaves the agent where it is. Moves are deterministic.
+    A move into a wall leaves the agent where it is. Moves are deterministic. Anything but an
+    integer in 0..3 (a Python or NumPy int, or a 0-d integer array) raises a ValueError naming
+    the action space: `1.7`, `1.0`, `True` and `'1'` included.
 
     ## Observation Space
     With `obs_mode="state"` (default), `Discrete(S)`: the state id of the agent's cell, with
@@ -257,6 +258,9 @@ class MultiRoomGridEnv(_GridEnvBase):
     - Truncation: after `max_episode_steps` steps (2000 in the registry, set with
       `gym.make(..., max_episode_steps=N)`).
 
+    Once the episode has terminated, `step` raises `gymnasium.error.ResetNeeded` until `reset`;
+    so does a `step` before the first `reset` (on the raw class too).
+
     ## Arguments
     ```python
     import gymnasium as gym
@@ -283,8 +287,9 @@ class MultiRoomGridEnv(_GridEnvBase):
       costs 0-9 with the agent's room `A` and the goal room `G`, plus the agent's cell).
     * `heatmap="reward"`, `cell_px=None`: what the frame colours and its pixels per cell.
 
-    `reset(options={"mdp_seed": k})` resamples the MDP with seed k (same layout, start, goal,
-    weights; `env.unwrapped.mdp` and `world` are replaced); the spaces do not change.
+    `reset(options={"mdp_seed": k})` resamples the MDP with seed k >= 0 (same layout, start,
+    goal, weights; `env.unwrapped.mdp` and `world` are replaced); the spaces do not change.
+    Any other option key raises a ValueError, as does a negative or non-integer seed.
 
     ## Version History
     * v0: Initial version (111 x 111 grid of footnote 6).
@@ -334,7 +339,8 @@ class RoomGridEnv(_GridEnvBase):
     ## Action Space
     `Discrete(4)`, the `Action` IntEnum: 0 `UP`, 1 `RIGHT`, 2 `DOWN`, 3 `LEFT` move to the
     neighbouring room (every neighbour is joined by a door); at the border of the grid the
-    agent stays in its room.
+    agent stays in its room. Anything but an integer in 0..3 raises a ValueError naming the
+    action space, as in `hal/MultiRoomGrid-v0`.
 
     ## Observation Space
     With `obs_mode="state"` (default), `Discrete(n_rooms)` (100): the room id
@@ -358,6 +364,9 @@ class RoomGridEnv(_GridEnvBase):
     ## Episode End
     - Termination: the agent enters the goal cell's room (the last room by default).
     - Truncation: after `max_episode_steps` steps (200 in the registry).
+
+    Once the episode has terminated, `step` raises `gymnasium.error.ResetNeeded` until `reset`;
+    so does a `step` before the first `reset` (on the raw class too).
 
     ## Arguments
     The same as `hal/MultiRoomGrid-v0` (`mdp_seed`, `world_seed`, `reward_seed`,

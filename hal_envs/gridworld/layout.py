@@ -37,6 +37,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from hal_envs._contract import check_seed
 from hal_envs.tabular import TabularMDP
 
 __all__ = [
@@ -196,7 +197,7 @@ def make_layout(rooms_per_side: int = 10, room_size: int = 10, door_width: int =
 
 def true_weights(reward_seed: int = 0) -> np.ndarray:
     """The true reward weights w* of footnote 6 (10 small, 20 medium, 10 high, all negative)."""
-    rng = np.random.default_rng([reward_seed, 0x5EED])
+    rng = np.random.default_rng([check_seed(reward_seed, "reward_seed"), 0x5EED])
     return np.concatenate([rng.uniform(lo, hi, size=n) for n, lo, hi in WEIGHT_GROUPS])
 
 
@@ -254,8 +255,11 @@ def make_gridworld(
     if int(n_features) != n_features or n_features < 1:
         raise ValueError(f"n_features must be a positive integer, got {n_features!r}")
     layout = make_layout(rooms_per_side, room_size, door_width)
-    rng = np.random.default_rng([int(seed), 0xCE11])
-    world_rng = rng if world_seed is None else np.random.default_rng([int(world_seed), 0x0F1D])
+    seed = check_seed(seed, "seed")
+    if world_seed is not None:
+        world_seed = check_seed(world_seed, "world_seed")
+    rng = np.random.default_rng([seed, 0xCE11])
+    world_rng = rng if world_seed is None else np.random.default_rng([world_seed, 0x0F1D])
     room_probs = sample_room_distributions(world_rng, layout.n_rooms, n_features)
     phi = sample_features(rng, layout, room_probs)
     s0 = layout.state_of(start if start is not None else (1, 1), "start")

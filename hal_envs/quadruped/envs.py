@@ -17,6 +17,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from hal_envs._contract import NOT_RESET, check_reset_options, check_running, discrete_action, ended
+
 from ..tabular import check_weights
 from .boards import get_board
 from .bodypath import BodyAction, body_path_model, plan_body_path
@@ -60,7 +62,8 @@ class FootstepEnv(gym.Env):
     would collide with the terrain, or on which the static gait cannot stand (no trunk position
     2 cm inside the support triangle with every foot in reach, for this swing and the next:
     ``footstep.stance_feasibility``) are infeasible and masked in ``info["action_mask"]``
-    (np.int8, 1 = allowed).
+    (np.int8, 1 = allowed). Anything but an integer in 0..48 (a Python or NumPy int, or a 0-d
+    integer array) raises a ValueError naming the action space: ``1.7``, ``True``, ``'1'``.
 
     ## Observation Space
 
@@ -88,7 +91,9 @@ class FootstepEnv(gym.Env):
 
     Terminated when the body has reached the end of its path (past the goal line), after a
     masked action, or when no candidate is feasible. Truncated by the registered
-    ``max_episode_steps`` (400; a crossing takes about 90-130 steps).
+    ``max_episode_steps`` (400; a crossing takes about 90-130 steps). Once the episode has
+    terminated, ``step`` raises ``gymnasium.error.ResetNeeded`` until ``reset``; so does a
+    ``step`` before the first ``reset`` (on the raw class too).
 
     ## Arguments
 
@@ -97,7 +102,8 @@ class FootstepEnv(gym.Env):
     registry (:mod:`hal_envs.quadruped.boards`: ``"flat"``, ``"training"``, ``"testing"``,
     ``"procedural-<seed>"``, ``"procedural-<seed>-<difficulty>"``), or ``"procedural"`` (a new
     ``procedural_board`` of ``difficulty`` drawn from the env's ``np_random`` at every reset); ``body_path`` is an optional (P, 2) array of body
-    positions (m) to follow instead of the planned one (fixed boards only).
+    positions (m) to follow instead of the planned one (fixed boards only). ``reset`` takes no
+    options; an option key raises a ValueError.
 
     ## Version History
 
@@ -134,6 +140,7 @@ class FootstepEnv(gym.Env):
         self.feet = np.zeros((4, 3))
         self.k = 0
         self._footsteps: list[tuple[int, float, float, float]] = []
+        self._end: str | None = NOT_RESET  # why step() may not run now; None while an episode runs
 
     def _make_problem(self, board: Board) -> FootstepProblem:
         if self._body_path_arg is not None:
@@ -165,6 +172,7 @@ class FootstepEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
+        check_reset_options(options, (), type(self).__name__)
         if self.procedural:
             board_seed = int(self.np_random.integers(_MAX_BOARD_SEED))
             self.problem = self._make_problem(procedural_board(board_seed, self.difficulty))
@@ -173,15 +181,16 @@ class FootstepEnv(gym.Env):
         self._footsteps = []
         obs, info = self._observe()
         info["board"] = self.problem.board.name
+        self._end = None
         return obs, info
 
     def step(self, action):
-        a = int(action)
-        if not 0 <= a < N_CANDIDATES:
-            raise ValueError(f"action must be a candidate index in 0..{N_CANDIDATES - 1}, got {action!r}")
+        check_running(self._end, type(self).__name__)
+        a = discrete_action(action, self.action_space, type(self).__name__)
         if self._mask[a] == 0:
             obs, info = self._observe()
             info.update(infeasible_action=True, reward_terms={})
+            self._end = ended(True, False, f"candidate {a} was masked (infeasible)")
             return obs, INFEASIBLE_REWARD, True, False, info
         leg = self.problem.leg(self.k)
         phi = self._phi[a]
@@ -205,6 +214,7 @@ class FootstepEnv(gym.Env):
         if stuck:
             reward += INFEASIBLE_REWARD
         info["stuck"] = stuck
+        self._end = ended(done or stuck, False, "no candidate is feasible" if stuck else "the end of the body path")
         return obs, reward, bool(done or stuck), False, info
 
     def render(self):
@@ -228,7 +238,8 @@ class BodyPathEnv(gym.Env):
 
     ``Discrete(4)``, ``BodyAction``: 0 FORWARD (+x), 1 LEFT (+y), 2 RIGHT (-y), 3 BACK (-x), each
     one grid cell. A move into an infeasible cell or off the grid leaves the state unchanged;
-    ``info["action_mask"]`` marks the moves that change it.
+    ``info["action_mask"]`` marks the moves that change it. Anything but an integer in 0..3
+    raises a ValueError naming the action space.
 
     ## Observation Space
 
@@ -249,14 +260,17 @@ class BodyPathEnv(gym.Env):
     ## Episode End
 
     Terminated on entering a terminal state (centre of mass past ``board.goal_x``). Truncated by
-    the registered ``max_episode_steps`` (1000).
+    the registered ``max_episode_steps`` (1000). Once the episode has terminated, ``step``
+    raises ``gymnasium.error.ResetNeeded`` until ``reset``; so does a ``step`` before the first
+    ``reset`` (on the raw class too).
 
     ## Arguments
 
     ``gym.make("hal/BodyPath-v0", board="training", weights=None, render_mode=None)``: ``board``
     is a ``Board`` or a name of the board registry (:mod:`hal_envs.quadruped.boards`:
     ``"flat"``, ``"training"``, ``"testing"``, ``"procedural-<seed>"``,
-    ``"procedural-<seed>-<difficulty>"``).
+    ``"procedural-<seed>-<difficulty>"``). ``reset`` takes no options;
+    an option key raises a ValueError.
 
     ## Version History
 
@@ -278,6 +292,7 @@ class BodyPathEnv(gym.Env):
         self.action_space = spaces.Discrete(len(BodyAction))
         self.state = self.mdp.start_state
         self._visited: list[int] = [self.state]
+        self._end: str | None = NOT_RESET  # why step() may not run now; None while an episode runs
 
     def _info(self) -> dict[str, Any]:
         nxt = self.mdp.next_states[self.state]
@@ -285,20 +300,23 @@ class BodyPathEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
+        check_reset_options(options, (), type(self).__name__)
         self.state = self.mdp.start_state
         self._visited = [self.state]
+        self._end = None
         return self.state, self._info()
 
     def step(self, action):
-        a = int(action)
-        if not 0 <= a < len(BodyAction):
-            raise ValueError(f"action must be a BodyAction in 0..{len(BodyAction) - 1}, got {action!r}")
+        check_running(self._end, type(self).__name__)
+        a = discrete_action(action, self.action_space, type(self).__name__)
         self.state = int(self.mdp.next_states[self.state, a])
         self._visited.append(self.state)
         phi = self.mdp.features[self.state]
         info = self._info()
         info["reward_terms"] = _terms(self.weights, phi)
-        return self.state, float(self._reward[self.state]), bool(self.mdp.terminal[self.state]), False, info
+        terminated = bool(self.mdp.terminal[self.state])
+        self._end = ended(terminated, False, "the goal line was passed")
+        return self.state, float(self._reward[self.state]), terminated, False, info
 
     def render(self):
         if self.render_mode != "rgb_array":

@@ -20,6 +20,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
+from hal_envs._contract import NOT_RESET, box_action, check_reset_options, check_running, discrete_action, ended
 from hal_envs.quadruped import kinematics as K
 from hal_envs.quadruped.boards import get_board
 from hal_envs.quadruped.robot import GAIT
@@ -77,9 +78,12 @@ class _LittleDogBase(gym.Env):
         self.sim = LittleDogSim(self.board)
         self._renderer: Optional[LittleDogRenderer] = None
         self._size = (int(width), int(height))
+        self._end: Optional[str] = NOT_RESET  # why step() may not run now; None while an episode runs
 
     def _reset_sim(self, options: Optional[dict]) -> None:
-        if options and "board" in options:
+        options = check_reset_options(options, ("board",), type(self).__name__)
+        self._end = None
+        if "board" in options:
             self.board = resolve_board(options["board"])
             rebuilt = self.sim.set_board(self.board)
             if self._renderer is not None and not rebuilt:
@@ -119,6 +123,8 @@ class LittleDogCrossingEnv(_LittleDogBase):
     nominal foothold. ``info["action_mask"]`` marks the feasible candidates (on the board,
     reachable with a 1 cm margin from the reference trunk pose, no leg-terrain collision); the
     nominal candidate is always allowed. Infeasible actions are executed anyway and flagged.
+    Anything but an integer in 0..N_CANDIDATES-1 (a Python or NumPy int, or a 0-d integer
+    array) raises a ValueError naming the action space: ``1.7``, ``True``, ``'1'``.
 
     ## Observation Space
     ``Box(-1000, 1000, (71,), float32)``: goal distance ``goal_x - x``, trunk y, trunk height above
@@ -140,14 +146,17 @@ class LittleDogCrossingEnv(_LittleDogBase):
     trunk tilt above ``FALL_TILT`` = 0.6 rad, the trunk touching the terrain, or the trunk centre
     less than 5 cm above the mean foot centre (legs collapsed; nominal 13 cm). Truncated when the episode exceeds
     ``time_limit`` simulated seconds, a single footstep takes more than ``STEP_TIME_LIMIT``, or by
-    the registry's ``max_episode_steps`` (400 footsteps).
+    the registry's ``max_episode_steps`` (400 footsteps). Once the episode has terminated or
+    the env has truncated it, ``step`` raises ``gymnasium.error.ResetNeeded`` until ``reset``;
+    so does a ``step`` before the first ``reset`` (on the raw class too).
 
     ## Arguments
     ``board``: a ``Board`` or a name of the board registry (``hal_envs.quadruped.boards``: "flat",
     "training", "testing", "procedural-<seed>", "procedural-<seed>-<difficulty>"; default "training");
-    ``time_limit``: simulated seconds (default 240); ``gait``: ``GaitParams``;
+    ``time_limit``: simulated seconds, finite and > 0 (default 240); ``gait``: ``GaitParams``;
     ``render_mode``: None or "rgb_array"; ``width``, ``height`` of rendered frames.
-    ``reset(options={"board": ...})`` swaps the board. ``info`` carries ``sim_time``, ``falls``,
+    ``reset(options={"board": ...})`` swaps the board; any other option key raises a
+    ValueError. ``info`` carries ``sim_time``, ``falls``,
     ``slips``, ``missed_touchdowns``, ``crossing_time`` (None until the goal), ``footsteps``.
 
     ## Version History
@@ -158,8 +167,9 @@ class LittleDogCrossingEnv(_LittleDogBase):
                  gait: GaitParams = GaitParams(), render_mode: Optional[str] = None,
                  width: int = 320, height: int = 240):
         super().__init__(board, render_mode, width, height)
-        if time_limit <= 0:
-            raise ValueError(f"time_limit must be > 0 s, got {time_limit}")
+        if isinstance(time_limit, bool) or not isinstance(time_limit, (int, float, np.integer, np.floating)) \
+                or not math.isfinite(time_limit) or time_limit <= 0:
+            raise ValueError(f"time_limit must be a finite number of seconds > 0, got {time_limit!r}")
         self.time_limit = float(time_limit)
         self.gait = gait
         self.action_space = spaces.Discrete(N_CANDIDATES)
@@ -247,11 +257,8 @@ class LittleDogCrossingEnv(_LittleDogBase):
         return self._observe(), self._info()
 
     def step(self, action):
-        if self.controller is None:
-            raise RuntimeError("call reset() before step()")
-        a = int(action)
-        if not 0 <= a < N_CANDIDATES:
-            raise ValueError(f"action must be in [0, {N_CANDIDATES}), got {action!r}")
+        check_running(self._end, type(self).__name__)
+        a = discrete_action(action, self.action_space, type(self).__name__)
         mask = self.action_mask()
         target = self.candidates()[a]
         sim, ctrl = self.sim, self.controller
@@ -284,6 +291,7 @@ class LittleDogCrossingEnv(_LittleDogBase):
         info = self._info()
         info.update(reward_progress=progress, reward_time=-TIME_COST * dt, reward_fall=r_fall,
                     infeasible_action=not bool(mask[a]))
+        self._end = ended(terminated, truncated, "fell" if ctrl.fallen else "")
         return self._observe(), float(reward), terminated, truncated, info
 
 
@@ -299,6 +307,9 @@ class LittleDogJointsEnv(_LittleDogBase):
     ``Box(-1, 1, (12,), float32)``: joint targets in the order FL, FR, HL, HR x (hip roll,
     hip pitch, knee), mapped linearly from [-1, 1] onto each joint's range
     (``kinematics.JOINT_LIMITS``). ``LittleDogJointsEnv.stance_action()`` is the nominal stance.
+    Finite values outside [-1, 1] are clipped to it (the joint ranges are the robot's limits);
+    NaN, +-inf, any shape but ``(12,)`` (``(12, 1)`` and ``(3, 4)`` included), ``None`` and
+    strings raise a ValueError naming the action space.
 
     ## Observation Space
     ``Box(-1000, 1000, (64,), float32)`` (clipped): joint angles (12) and velocities (12); trunk height above
@@ -322,13 +333,16 @@ class LittleDogJointsEnv(_LittleDogBase):
     (``info["success"]``). Truncated on a numerical blow-up (NaN state, MuJoCo's bad-acceleration
     warning, or a joint speed above 100 rad/s) with ``info["numerical_instability"] = True``; the
     observation is then the last finite one. Time limits come from ``max_episode_steps``
-    (registry default 1000 steps = 20 s).
+    (registry default 1000 steps = 20 s). Once the episode has terminated or the env has
+    truncated it (a numerical blow-up included: MuJoCo has reset its state by then), ``step``
+    raises ``gymnasium.error.ResetNeeded`` until ``reset``; so does a ``step`` before the first
+    ``reset`` (on the raw class too).
 
     ## Arguments
     ``board``: a ``Board`` or a name of the board registry (``hal_envs.quadruped.boards``: "flat",
     "training", "testing", "procedural-<seed>", "procedural-<seed>-<difficulty>"; default "flat"); ``frame_skip``;
     ``render_mode``: None or "rgb_array"; ``width``, ``height``. ``reset(options={"board": ...})``
-    swaps the board.
+    swaps the board; any other option key raises a ValueError.
 
     ## Version History
     * v0: initial version.
@@ -382,10 +396,8 @@ class LittleDogJointsEnv(_LittleDogBase):
         return self._last_obs.copy(), {"sim_time": self.sim.time, "success": False}
 
     def step(self, action):
-        a = np.asarray(action, dtype=np.float64).reshape(-1)
-        if a.shape != (12,):
-            raise ValueError(f"action must have shape (12,), got {np.shape(action)}")
-        a = np.clip(np.nan_to_num(a, nan=0.0), -1.0, 1.0)
+        check_running(self._end, type(self).__name__)
+        a = box_action(action, self.action_space, type(self).__name__)
         sim, d = self.sim, self.sim.data
         d.ctrl[:] = self._lo + (a + 1.0) * 0.5 * (self._hi - self._lo)
         x0, t0 = float(d.qpos[0]), sim.time
@@ -403,6 +415,8 @@ class LittleDogJointsEnv(_LittleDogBase):
         info: dict[str, Any] = {"sim_time": sim.time, "numerical_instability": bool(unstable), "success": False}
         if unstable:
             info.update(reward_forward=0.0, reward_ctrl=0.0, reward_fall=0.0, fall_reason="")
+            # MuJoCo has reset its state: going on would step from there with no flag.
+            self._end = ended(False, True, "numerical_instability")
             return self._last_obs.copy(), 0.0, False, True, info
         reason = fall_reason(sim)
         fell = bool(reason)
@@ -414,4 +428,5 @@ class LittleDogJointsEnv(_LittleDogBase):
         obs = self._observe()
         self._last_obs = obs
         info.update(reward_forward=forward, reward_ctrl=-ctrl_cost, reward_fall=r_fall, fall_reason=reason, success=bool(success))
+        self._end = ended(fell or success, False, f"fell ({reason})" if fell else "the goal line was passed")
         return obs, float(reward), bool(fell or success), False, info
