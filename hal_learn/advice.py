@@ -137,10 +137,29 @@ class PathDemo:
     def most_violated(
         self, w: np.ndarray, *, loss_scale: float = 1.0, planner: MarginPlanner | None = None
     ) -> tuple[np.ndarray, float, np.ndarray]:
-        """(mu(pi), loss(E, pi), pi) of the loss-augmented best path under R = w . phi."""
+        """(mu(pi), loss(E, pi), pi) of the loss-augmented best path under R = w . phi.
+
+        A ``planner`` of the caller's is checked at this door: its path must run through the MDP
+        from the expert's first state to its last, and its loss must be a finite number >= 0
+        (a NaN loss would make every constraint look satisfied and "converge" at w = 0).
+        """
         w = check_weights(w, self.n_features)
         plan = tabular_margin_planner if planner is None else planner
         pi, loss = plan(self.mdp, self.mdp.features @ w, self.path, loss_scale)
+        if planner is not None:
+            name = getattr(planner, "__name__", type(planner).__name__)
+            try:
+                loss = float(loss)
+            except (TypeError, ValueError):
+                raise ValueError(f"planner {name} returned a loss that is not a number: {loss!r:.60}") from None
+            if not np.isfinite(loss) or loss < 0:
+                raise ValueError(f"planner {name} returned the loss {loss}; a loss must be a finite number >= 0")
+            pi = validate_path(self.mdp, pi, name=f"the path planner {name} returned")
+            if pi[0] != self.path[0] or pi[-1] != self.path[-1]:
+                raise ValueError(
+                    f"planner {name} returned a path from state {pi[0]} to {pi[-1]}; it must run from the "
+                    f"expert's first state {self.path[0]} to its last {self.path[-1]}"
+                )
         return path_features(self.mdp, pi), float(loss), np.asarray(pi)
 
     def prefix(self, n_actions: int) -> "PathDemo":

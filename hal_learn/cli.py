@@ -27,11 +27,22 @@ __all__ = ["main"]
 DEFAULT_OUT = Path("leaderboards")
 
 
+def _seed_type(text: str) -> int:
+    """--seed: a non-negative integer, checked before any job starts (numpy refuses negative seeds)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {value}")
+    return value
+
+
 def _add_sweep_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quick", action="store_true", help="small profile (2 runs, 5 held-out MDPs, 3 points)")
     p.add_argument("--runs", type=int, default=None, help="independent runs (paper: 10)")
     p.add_argument("--holdout", type=int, default=None, help="held-out MDPs per run (paper: 25)")
-    p.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
+    p.add_argument("--seed", type=_seed_type, default=0, help="base seed, >= 0 (default 0)")
     p.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
     p.add_argument("--backend", choices=("inline", "process", "ray"), default="process")
     p.add_argument("--address", default=None, help="Ray cluster address (with --backend ray)")
@@ -189,8 +200,14 @@ def _quadruped_table1(args: argparse.Namespace) -> int:
 
 
 def _leaderboard(args: argparse.Namespace) -> int:
-    from hal_learn.experiments.leaderboard import rebuild
+    from hal_learn.experiments.leaderboard import check_benchmark_name, rebuild
 
+    try:
+        check_benchmark_name(args.name)
+    except ValueError as exc:
+        raise SystemExit(f"hal: error: {exc}") from None
+    if args.name == "sb3":
+        raise SystemExit("hal: error: the sb3 leaderboard is rebuilt by `python baselines/make_leaderboard.py`")
     out = args.out
     if args.name == "littledog-table1":
         from hal_learn.experiments.quadruped import build_table1
@@ -213,7 +230,7 @@ def build_parser() -> argparse.ArgumentParser:
     grid = sub.add_parser("gridworld", help="the multi-room gridworld (paper Section 4.1)")
     gsub = grid.add_subparsers(dest="command", required=True)
     demo = gsub.add_parser("demo", help="build a gridworld, plan on it, print a summary and save a picture")
-    demo.add_argument("--seed", type=int, default=0)
+    demo.add_argument("--seed", type=_seed_type, default=0)
     demo.add_argument("--out", default="leaderboards/quick/gridworld-demo.png")
     for fig in ("fig2b", "fig2c"):
         p = gsub.add_parser(fig, help=f"Figure 2({fig[-1]}) of the paper")

@@ -47,8 +47,12 @@ class FlatApprenticeship:
         loss_scale: float = 1.0,
         planner: MarginPlanner | None = None,
     ) -> None:
-        if not np.isfinite(c) or c <= 0:
-            raise ValueError(f"c must be a positive number, got {c}")
+        from hal_learn.hal import MAX_PENALTY
+
+        if isinstance(c, bool) or not isinstance(c, (int, float, np.integer, np.floating)) or not np.isfinite(c) or c <= 0:
+            raise ValueError(f"c must be a positive number, got {c!r}")
+        if c > MAX_PENALTY:
+            raise ValueError(f"c must be at most {MAX_PENALTY:g} (larger slack penalties make the QP numerically unsolvable), got {c:g}")
         self.c = float(c)
         # Max-margin planning is eq. 3's path half on its own with margin scaling: HAL's
         # high-level mode, given low-level MDPs and full trajectories.

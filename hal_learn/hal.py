@@ -29,6 +29,11 @@ from hal_learn.qp import DEFAULT_SOLVER, ConstraintBlock, check_solver, solve_ma
 
 __all__ = ["HAL", "FitResult", "IterationRecord", "constraint_generation", "greedy_block"]
 
+#: The largest slack penalty C_l or C_h accepted: above about 1e9 the interior-point QP solver
+#: loses the margins to rounding (measured on the Table 1 advice: 1e8 solves, 1e10 is reported
+#: unbounded, 1e300 makes the solver fail), so larger penalties are refused up front.
+MAX_PENALTY = 1e8
+
 Mode = Literal["both", "high", "low"]
 MODES: tuple[str, ...] = ("both", "high", "low")
 MARGINS: tuple[str, ...] = ("auto", "loss", "unit")
@@ -243,11 +248,24 @@ class HAL:
     ) -> None:
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+        for name, val in (("c_low", c_low), ("c_high", c_high), ("level_ratio", level_ratio), ("tol", tol), ("loss_scale", loss_scale)):
+            if val is not None and (isinstance(val, bool) or not isinstance(val, (int, float, np.integer, np.floating))):
+                raise ValueError(f"{name} must be a number, got {val!r}")
         for name, val in (("c_low", c_low), ("c_high", c_high), ("level_ratio", level_ratio)):
             if val is not None and (not np.isfinite(val) or val <= 0):
                 raise ValueError(f"{name} must be a positive number, got {val}")
-        if loss_scale < 0:
-            raise ValueError(f"loss_scale must be >= 0, got {loss_scale}")
+        for name, val in (("c_low", c_low), ("c_high", c_high)):
+            if val is not None and val > MAX_PENALTY:
+                raise ValueError(
+                    f"{name} must be at most {MAX_PENALTY:g} (larger slack penalties make the QP numerically "
+                    f"unsolvable; scale the features instead), got {val:g}"
+                )
+        if not np.isfinite(loss_scale) or loss_scale < 0:
+            raise ValueError(f"loss_scale must be a finite number >= 0, got {loss_scale}")
+        if not np.isfinite(tol) or tol < 0:
+            raise ValueError(f"tol must be a finite number >= 0, got {tol}")
+        if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
+            raise ValueError(f"max_iter must be an integer >= 1, got {max_iter!r}")
         self.mode = mode
         self.c_low = float(c_low)
         self.c_high = None if c_high is None else float(c_high)
@@ -298,6 +316,10 @@ class HAL:
         if self.mode == "both" and not (use_demos or use_advice):
             raise ValueError("HAL needs advice: got an empty demonstration set and no greedy advice")
         c_high = self.c_high if self.c_high is not None else self.ratio_for(demos) * self.c_low
+        if c_high > MAX_PENALTY:
+            raise ValueError(
+                f"C_h = level_ratio * c_low = {c_high:g} exceeds {MAX_PENALTY:g}; lower c_low or pass c_high"
+            )
         self.result_ = constraint_generation(
             use_demos,
             use_advice,

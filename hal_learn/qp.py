@@ -137,7 +137,13 @@ def solve_margin_qp(
         cons.append(w <= 0)
     prob = cp.Problem(cp.Minimize(objective), cons)
     t0 = time.perf_counter()
-    prob.solve(solver=solver)
+    try:
+        prob.solve(solver=solver)
+    except cp.error.SolverError as exc:  # cvxpy's own words name neither the cause nor the knobs
+        raise RuntimeError(
+            f"the margin QP did not solve ({exc}); with c_low={c_low:g}, c_high={c_high:g}: very large "
+            f"penalties or badly scaled features are the usual cause"
+        ) from None
     seconds = time.perf_counter() - t0
     if prob.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or w.value is None:
         raise RuntimeError(f"the margin QP did not solve: status {prob.status!r} with solver {solver}")

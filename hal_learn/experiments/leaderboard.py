@@ -8,6 +8,7 @@ times (those go to ``perf.md``): the same seeds give byte-identical leaderboard 
 from __future__ import annotations
 
 import json
+import re
 from collections import defaultdict
 from pathlib import Path
 from typing import Iterable
@@ -17,7 +18,7 @@ import numpy as np
 from hal_learn._io import atomic_write_bytes
 from hal_learn.runner import latest_rows
 
-__all__ = ["FIGURES", "build_fig2", "figure_spec", "rows_path", "rebuild"]
+__all__ = ["FIGURES", "OTHER_BENCHMARKS", "build_fig2", "check_benchmark_name", "dump_json", "figure_spec", "rows_path", "rebuild"]
 
 #: benchmark name -> (x key in job kwargs, x label, methods in plotting order, title)
 FIGURES = {
@@ -28,8 +29,44 @@ LABELS = {"hal": "HAL", "flat": "Flat AL", "high": "High-level only", "low": "Lo
 COLORS = {"hal": "tab:green", "flat": "tab:red", "high": "tab:blue", "low": "tab:orange"}
 
 
+#: The variants the CLI names a figure's leaderboard by, in the order it appends them:
+#: trajectory room advice, sign-free weights, a grid size other than the paper's.
+_VARIANTS = r"(-trajectory-advice)?(-signfree)?(-grid[1-9][0-9]*x[1-9][0-9]*)?"
+#: Leaderboards that are not Figure 2 variants.
+OTHER_BENCHMARKS = ("littledog-table1", "sb3")
+
+
+def check_benchmark_name(name: str) -> str:
+    """``name`` if it is a known benchmark (a Figure 2 board with its variants, or one of
+    OTHER_BENCHMARKS), else a ValueError listing them. Names become file names under the
+    leaderboard folder, so nothing else (a path, ``..``) may pass."""
+    figures = "|".join(re.escape(k) for k in FIGURES)
+    if isinstance(name, str) and (name in OTHER_BENCHMARKS or re.fullmatch(f"({figures}){_VARIANTS}", name)):
+        return name
+    raise ValueError(
+        f"unknown leaderboard {name!r}; known: {sorted(FIGURES)} with the variant suffixes "
+        f"-trajectory-advice, -signfree, -grid<R>x<S> (in that order), and {list(OTHER_BENCHMARKS)}"
+    )
+
+
+def dump_json(doc: dict, name: str) -> bytes:
+    """A leaderboard document as strict JSON bytes (sorted keys, one space indent).
+
+    NaN and infinities are refused (``allow_nan=False``): Python would write ``NaN`` or
+    ``Infinity``, which is not JSON and which other readers reject. A row forged or broken
+    enough to overflow a mean raises a ValueError naming the leaderboard instead.
+    """
+    try:
+        return (json.dumps(doc, indent=1, sort_keys=True, allow_nan=False) + "\n").encode()
+    except ValueError as exc:
+        raise ValueError(
+            f"leaderboard {name!r} holds a number that is not finite (NaN or an overflow from its rows), "
+            f"which JSON cannot carry; check its rows file: {exc}"
+        ) from None
+
+
 def rows_path(out_dir: Path, name: str) -> Path:
-    return Path(out_dir) / f"{name}.rows.jsonl"
+    return Path(out_dir) / f"{check_benchmark_name(name)}.rows.jsonl"
 
 
 def _stats(values: Iterable[float]) -> tuple[float, float]:
@@ -40,6 +77,7 @@ def _stats(values: Iterable[float]) -> tuple[float, float]:
 
 def figure_spec(name: str) -> tuple[str, str, tuple[str, ...], str]:
     """The FIGURES entry of a leaderboard name; a variant ``<figure>-<tag>`` shares its figure's."""
+    check_benchmark_name(name)
     for key, spec in FIGURES.items():
         if name == key or name.startswith(key + "-"):
             if name != key:
@@ -109,7 +147,7 @@ def build_fig2(name: str, rows: dict[str, dict], out_dir: Path, *, command: str 
         "points": points,
     }
     out = Path(out_dir)
-    atomic_write_bytes(out / f"{name}.json", (json.dumps(doc, indent=1, sort_keys=True) + "\n").encode())
+    atomic_write_bytes(out / f"{name}.json", dump_json(doc, name))
     atomic_write_bytes(out / f"{name}.md", _markdown(doc, methods).encode())
     _plot(doc, methods, out / f"{name}.png")
     return doc
