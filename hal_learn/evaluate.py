@@ -9,8 +9,11 @@ V* of that problem,
 the metric of the paper's Figure 2 (Section 4.1). V^pi is the true return of the episode, plus
 the problem's ``start_reward`` (the tabular core counts R(s_0), which an env step never pays).
 An episode that ends without success (the step limit ran out, the robot fell) is *not*
-dropped: it contributes its truncated return, which is usually far below V*, and counts as a
-failure in the success rate.
+dropped, and it never scores better than arriving: when every reward is a cost, a truncated
+return is *above* V* (fewer costs were paid), so it is scored as the return so far **plus the
+best true return still to collect from where it stopped** (the problem's ``value_to_go``:
+V*(s_T) - R(s_T) on a tabular problem), and in any case **no better than V***. It also counts
+as a failure in the success rate.
 
 Policies plug in through :class:`PolicyPredictor`, the shape of SB3's ``predict``; a policy
 that needs to see the problem first (a planner) also has ``start_episode(env)``.
@@ -97,6 +100,11 @@ class HeldOutProblem:
     """True reward counted before the first step (R(s_0) for the tabular core's returns)."""
     max_episode_steps: int | None = None
     """Step limit of the rollout; None keeps the registry's."""
+    value_to_go: Callable[[gym.Env], float] | None = None
+    """For an episode that ends without success: the optimal true return still to collect from
+    the state it stopped in (called with the unwrapped env at the episode's end; the reward of
+    that state itself already paid). The failed episode is scored as its return plus this, so it
+    never beats finishing. None: only the cap at V* applies."""
 
     def __post_init__(self) -> None:
         if self.v_star is not None and (not np.isfinite(self.v_star) or self.v_star == 0):
@@ -129,6 +137,9 @@ class EpisodeScore:
     """Whether the success function accepted the episode's end."""
     steps: int
     """Env steps taken."""
+    scored_return: float | None = None
+    """For a failed episode, the V^pi its suboptimality is computed from (the return plus the
+    value still to go, capped at V*); None for a success, scored by ``true_return``."""
 
 
 @dataclass(frozen=True)
@@ -170,6 +181,7 @@ class EvalReport:
                     "v_star": _round(e.v_star, 6),
                     "success": e.success,
                     "steps": e.steps,
+                    **({} if e.scored_return is None else {"scored_return": round(e.scored_return, 6)}),
                 }
                 for e in self.episodes
             ],
@@ -270,17 +282,31 @@ def evaluate(
         env = prob.make_env()
         try:
             ret, steps, term, trunc, info = _rollout(env, policy, seed=seed + i, deterministic=deterministic)
+            ok = bool(success(term, trunc, info))
+            v_pi = prob.start_reward + ret
+            scored = None
+            if not ok:
+                scored = v_pi + (_to_go(prob, env) if prob.value_to_go is not None else 0.0)
+                if prob.v_star is not None:
+                    scored = min(scored, float(prob.v_star))
         finally:
             env.close()
-        v_pi = prob.start_reward + ret
         scores.append(
             EpisodeScore(
                 problem=prob.name,
                 true_return=float(v_pi),
                 v_star=None if prob.v_star is None else float(prob.v_star),
-                suboptimality=None if prob.v_star is None else suboptimality(prob.v_star, v_pi),
-                success=bool(success(term, trunc, info)),
+                suboptimality=None if prob.v_star is None else suboptimality(prob.v_star, v_pi if scored is None else scored),
+                success=ok,
                 steps=steps,
+                scored_return=None if scored is None else float(scored),
             )
         )
     return EvalReport(episodes=tuple(scores))
+
+
+def _to_go(prob: HeldOutProblem, env: gym.Env) -> float:
+    value = float(prob.value_to_go(env.unwrapped))
+    if not np.isfinite(value):
+        raise ValueError(f"problem {prob.name!r}: value_to_go returned {value}; it must be finite (is the goal reachable?)")
+    return value

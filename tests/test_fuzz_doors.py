@@ -580,3 +580,229 @@ def test_negative_mdp_seed_in_reset_options_is_named():
     env = raw_env("hal/MultiRoomGrid-v0")
     with pytest.raises(ValueError, match=r"options\['mdp_seed'\] must be a non-negative integer, got -1"):
         env.reset(options={"mdp_seed": -1})
+
+
+# ---------------------------------------------------------------------------------------------
+# Door: leaderboard names (item 5) and leaderboard JSON (item 8)
+
+
+@pytest.mark.parametrize(
+    "name",
+    ["gridworld-fig2b-/../../outside/evil", "../gridworld-fig2b", "gridworld-fig2b/../x", "gridworld-fig2b-",
+     "gridworld-fig2b-signfree-trajectory-advice", "gridworld-fig2d", "/etc/passwd", "", "littledog-table1/.."],
+)
+def test_leaderboard_names_outside_the_known_benchmarks_are_refused(tmp_path, name, capsys):
+    from hal_learn.cli import main
+
+    with pytest.raises(SystemExit, match="unknown leaderboard"):
+        main(["leaderboard", name, "--out", str(tmp_path / "lb")])
+    assert not (tmp_path / "outside").exists() and not (tmp_path / "lb").exists()
+
+
+@given(name=st.text(max_size=40))
+def test_only_known_names_become_file_names(name):
+    from hal_learn.experiments.leaderboard import check_benchmark_name, rows_path
+
+    try:
+        check_benchmark_name(name)
+    except ValueError:
+        with pytest.raises(ValueError, match="unknown leaderboard"):
+            rows_path(Path("leaderboards"), name)
+    else:
+        assert "/" not in name and ".." not in name and rows_path(Path("lb"), name).parent == Path("lb")
+
+
+@pytest.mark.parametrize("name", ["gridworld-fig2b", "gridworld-fig2c-trajectory-advice-signfree", "gridworld-fig2b-signfree-grid3x5", "littledog-table1", "sb3"])
+def test_known_names_pass(name):
+    from hal_learn.experiments.leaderboard import check_benchmark_name
+
+    assert check_benchmark_name(name) == name
+
+
+def test_a_forged_overflowing_row_cannot_write_non_standard_json(tmp_path):
+    import sys as _sys
+
+    _sys.path.insert(0, str(REPO_ROOT / "tests"))
+    from _kill_writers_cases import _fig2_rows
+
+    from hal_learn.experiments.leaderboard import build_fig2
+
+    rows = _fig2_rows(0)
+    for r in rows.values():
+        if r["kwargs"]["method"] == "hal":
+            r["result"]["suboptimality"] = 1e308  # the mean over runs overflows to inf
+    with pytest.raises(ValueError, match="leaderboard 'gridworld-fig2b' holds a number that is not finite"):
+        build_fig2("gridworld-fig2b", rows, tmp_path)
+    assert not (tmp_path / "gridworld-fig2b.json").exists()
+
+
+# ---------------------------------------------------------------------------------------------
+# Door: learners and planners (item 8)
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"c_low": 1e300}, "c_low must be at most 1e\\+08"),
+        ({"c_high": 1e12}, "c_high must be at most 1e\\+08"),
+        ({"c_low": float("nan")}, "c_low must be a positive number"),
+        ({"c_low": "1"}, "c_low must be a number"),
+        ({"c_low": 0.0}, "c_low must be a positive number"),
+        ({"loss_scale": float("nan")}, "loss_scale must be a finite number"),
+        ({"tol": -1.0}, "tol must be a finite number"),
+        ({"max_iter": 2.5}, "max_iter must be an integer"),
+        ({"max_iter": True}, "max_iter must be an integer"),
+    ],
+)
+def test_hal_refuses_bad_settings_before_any_solve(kwargs, match):
+    from hal_learn import HAL
+
+    with pytest.raises(ValueError, match=match):
+        HAL(**kwargs)
+
+
+def test_derived_high_penalty_is_bounded_too():
+    from hal_learn import HAL
+
+    demo = PathDemo(chain_mdp(), np.arange(6), low_level_steps=500)  # t = 100
+    with pytest.raises(ValueError, match="C_h = level_ratio \\* c_low"):
+        HAL(mode="high", c_low=1e7).fit([demo])
+
+
+def test_flat_refuses_huge_c():
+    from hal_learn import FlatApprenticeship
+
+    with pytest.raises(ValueError, match="c must be at most"):
+        FlatApprenticeship(c=1e300)
+
+
+@pytest.mark.parametrize(
+    "planner_out, match",
+    [
+        (lambda mdp, path: (path, float("nan")), "returned the loss nan"),
+        (lambda mdp, path: (path, -1.0), "returned the loss -1.0"),
+        (lambda mdp, path: (path, "big"), "loss that is not a number"),
+        (lambda mdp, path: (np.array([0, 2]), 0.0), "is not connected"),
+        (lambda mdp, path: (np.array([0, 1, 99]), 0.0), "leaves the MDP"),
+        (lambda mdp, path: (path[:3], 0.0), "from state 0 to 2; it must run from"),
+    ],
+)
+def test_a_planner_of_the_callers_is_checked_at_the_door(planner_out, match):
+    """Before, a planner returning a NaN loss let HAL 'converge' with w = 0."""
+    from hal_learn import HAL
+
+    def planner(mdp, reward, expert_path, loss_scale):
+        return planner_out(mdp, np.asarray(expert_path))
+
+    with pytest.raises(ValueError, match=match):
+        HAL(mode="high", planner=planner).fit([PathDemo(chain_mdp(), np.arange(6))])
+
+
+# ---------------------------------------------------------------------------------------------
+# Door: the command line (item 8)
+
+
+def test_negative_seed_is_refused_before_a_sweep_starts(tmp_path, capsys):
+    from hal_learn.cli import main
+
+    for argv in (["gridworld", "fig2b", "--quick", "--seed", "-1"], ["gridworld", "demo", "--seed", "-1"], ["gridworld", "fig2c", "--seed", "x"]):
+        with pytest.raises(SystemExit) as info:
+            main([*argv, "--out", str(tmp_path / "o")])
+        assert info.value.code == 2
+        assert "argument --seed: must be a non-negative integer" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
+INTERRUPTED = """
+import os, signal, sys, threading
+from hal_learn.runner import Job, run_sweep
+jobs = [Job(f"s/x={i}", "_runner_jobs:slow", {"x": i, "delay": 0.5}) for i in range(8)]
+threading.Timer(1.5, lambda: os.kill(os.getpid(), signal.SIGINT)).start()
+run_sweep(jobs, sys.argv[1], backend="inline", progress=False)
+"""
+
+
+def test_ctrl_c_message_names_the_resume_flag(tmp_path):
+    env = {"PYTHONPATH": f"{REPO_ROOT}:{REPO_ROOT / 'tests'}"}
+    import os
+
+    proc = subprocess.run([sys.executable, "-c", INTERRUPTED, str(tmp_path / "r.rows.jsonl")], cwd=REPO_ROOT,
+                          capture_output=True, text=True, timeout=120, env={**os.environ, **env})
+    assert proc.returncode != 0
+    assert "rerun with resume=True (--resume on the hal command line)" in proc.stderr
+
+
+# ---------------------------------------------------------------------------------------------
+# Door: the evaluator (item 9): a policy that does not arrive never scores better than arriving
+
+
+def test_truncated_gridworld_episode_never_beats_arriving():
+    """The issue's case, made small: cut short, a good policy's return is above V* (fewer costs
+    paid), which scored a negative suboptimality at 0% success."""
+    import dataclasses
+
+    from hal_envs.gridworld import flat_plan
+    from hal_learn.evaluate import PathPolicy, evaluate
+
+    problems = [dataclasses.replace(p, max_episode_steps=10) for p in _small_problems()]
+    true_w = PathPolicy(lambda env: flat_plan(env.world, env.w), name="optimal")
+    rep = evaluate(true_w, problems)
+    assert rep.success_rate == 0
+    for e in rep.episodes:
+        assert e.true_return > e.v_star  # the old score: better than optimal
+        # Now: the 10 optimal steps plus the optimal rest is exactly V*, never above.
+        assert e.scored_return == pytest.approx(e.v_star) and e.suboptimality == pytest.approx(0.0, abs=1e-12)
+    arriving = evaluate(true_w, _small_problems())
+    assert arriving.success_rate == 1 and arriving.suboptimality == pytest.approx(0.0, abs=1e-12)
+
+
+@given(steps=st.integers(40, 120))
+def test_any_step_limit_scores_a_failure_at_or_below_v_star(steps):
+    import dataclasses
+
+    from hal_envs.gridworld import flat_plan
+    from hal_learn.evaluate import PathPolicy, evaluate
+
+    problems = [dataclasses.replace(p, max_episode_steps=steps) for p in _small_problems()]
+    rep = evaluate(PathPolicy(lambda env: flat_plan(env.world, -np.ones(40)), name="w=-1"), problems)
+    for e in rep.episodes:
+        v = e.true_return if e.success else e.scored_return
+        assert v <= e.v_star + 1e-9 or e.success
+
+
+_PROBLEMS: list = []
+
+
+def _small_problems():
+    from hal_learn.experiments import sb3 as h
+
+    if not _PROBLEMS:
+        _PROBLEMS.extend(h.gridworld_problems(holdout=2))
+    return _PROBLEMS
+
+
+def test_default_step_limit_leaves_room_for_the_optimal_path_on_the_paper_grid():
+    from hal_learn.experiments import sb3 as h
+
+    grid = {"rooms_per_side": 10, "room_size": 10}
+    (p,) = h.gridworld_problems(holdout=1, grid=grid)
+    assert p.max_episode_steps >= 6 * 216
+    with pytest.raises(ValueError, match="shorter than the optimal path"):
+        h.gridworld_problems(holdout=1, grid=grid, max_episode_steps=200)
+
+
+def test_footstep_failure_is_charged_the_rest_of_the_reference_plan():
+    from hal_learn.evaluate import evaluate
+    from hal_learn.experiments import sb3 as h
+
+    class Quit:
+        def start_episode(self, env):
+            self.env = env
+
+        def predict(self, obs, state=None, episode_start=None, deterministic=False):
+            return np.int64(np.flatnonzero(self.env.unwrapped._mask == 0)[0]), None
+
+    problems = h.footstep_problems(("training",))
+    (e,) = evaluate(Quit(), problems, success=h.footstep_success).episodes
+    assert not e.success and e.true_return == -10.0 > e.v_star  # the old score was -0.96
+    assert e.scored_return == pytest.approx(e.v_star - 10.0) and e.suboptimality > 0

@@ -285,15 +285,32 @@ def _summary(rows: list[dict]) -> dict:
     return out
 
 
+#: Row fields that are wall-clock measurements: kept in the rows and in
+#: ``littledog-table1.timings.json``, never in the leaderboard JSON, so the same seeds give a
+#: byte-identical ``littledog-table1.json``.
+WALL_CLOCK_FIELDS = ("wall_time",)
+
+
 def build_table1(rows: dict[str, dict], out_dir: str | os.PathLike, *, command: str = "", plans_png: bool = True) -> dict:
-    """Write ``littledog-table1.{json,md}`` (and ``littledog-plans.png``) from the sweep's rows."""
-    from hal_learn._io import atomic_write_bytes
+    """Write ``littledog-table1.{json,md}`` (and ``littledog-plans.png``) from the sweep's rows,
+    with the crossings' wall times in ``littledog-table1.timings.json``."""
     import json
+
+    from hal_learn._io import atomic_write_bytes
+    from hal_learn.experiments.leaderboard import dump_json
 
     ok = [r for r in rows.values() if r.get("status") == "ok" and r["id"].startswith("table1/")]
     if not ok:
         raise ValueError("no finished Table 1 rows: run `hal quadruped table1` first")
-    results = [r["result"] for r in ok]
+    results = [{k: v for k, v in r["result"].items() if k not in WALL_CLOCK_FIELDS} for r in ok]
+    timings = {
+        "benchmark": "littledog-table1",
+        "what": "wall-clock seconds of each crossing's simulation (machine- and load-dependent; not part of the leaderboard)",
+        "wall_time": {
+            f"{r['result']['board']}/{r['result']['condition']}": r["result"][k]
+            for r in sorted(ok, key=lambda r: r["id"]) for k in WALL_CLOCK_FIELDS if k in r["result"]
+        },
+    }
     weights = {r["kwargs"]["condition"]: r["kwargs"]["w"] for r in ok}
     boards = sorted({r["board"] for r in results}, key=lambda b: (b != "training", b != "testing", b))
     heldout = [b for b in boards if b.startswith("procedural-")]
@@ -312,8 +329,9 @@ def build_table1(rows: dict[str, dict], out_dir: str | os.PathLike, *, command: 
         "paper": PAPER_TABLE1,
     }
     out = Path(out_dir)
-    atomic_write_bytes(out / "littledog-table1.json", (json.dumps(doc, indent=1, sort_keys=True, default=_json_default) + "\n").encode())
+    atomic_write_bytes(out / "littledog-table1.json", dump_json(json.loads(json.dumps(doc, default=_json_default)), "littledog-table1"))
     atomic_write_bytes(out / "littledog-table1.md", _table1_markdown(doc).encode())
+    atomic_write_bytes(out / "littledog-table1.timings.json", dump_json(timings, "littledog-table1"))
     if plans_png:
         save_plans_figure(weights, out / "littledog-plans.png")
     return doc

@@ -31,7 +31,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import datetime as _dt
-import json
 import sys
 import time
 import typing
@@ -45,7 +44,7 @@ from gymnasium import spaces
 
 import hal_envs  # noqa: F401  (registers the hal/ env ids)
 from hal_envs.gridworld import Expert, flat_plan, hierarchical_plan, make_gridworld, true_weights
-from hal_envs.tabular import best_path, path_return
+from hal_envs.tabular import best_path, path_return, shortest_path
 from hal_learn._io import atomic_write_bytes
 from hal_learn.evaluate import EvalReport, HeldOutProblem, PathPolicy, evaluate
 from hal_learn.experiments.gridworld import _HOLDOUT_OFFSET, _reward_seed, _run_base, fig2b_job
@@ -96,6 +95,9 @@ OBS_MODES = ("state", "coords", "neighbours")
 SMALL_GRID = {"rooms_per_side": 3, "room_size": 5}
 #: Step limit on the small grid: about six times the optimal path length.
 SMALL_GRID_STEPS = 200
+#: The default step limit of a held-out problem is this many times its optimal path, and at
+#: least SMALL_GRID_STEPS (the 111 x 111 grid's optimal paths take over 200 steps).
+STEP_LIMIT_FACTOR = 6
 
 
 # --- rewards ---------------------------------------------------------------------------------
@@ -150,9 +152,14 @@ def gridworld_problems(
     holdout: int = 5,
     grid: Mapping[str, int] | None = None,
     obs_mode: str = "state",
-    max_episode_steps: int = SMALL_GRID_STEPS,
+    max_episode_steps: int | None = None,
 ) -> list[HeldOutProblem]:
-    """Figure 2's held-out MDPs of (seed, run), at the given grid size, under the true reward."""
+    """Figure 2's held-out MDPs of (seed, run), at the given grid size, under the true reward.
+
+    ``max_episode_steps`` (default: STEP_LIMIT_FACTOR times each problem's optimal path, at
+    least SMALL_GRID_STEPS) must leave room for the optimal path; an episode that does not
+    arrive is scored with the optimal cost of finishing from where it stopped.
+    """
     grid = dict(SMALL_GRID if grid is None else grid)
     rs = _reward_seed(seed, run)
     env_obs = "coords" if obs_mode == "neighbours" else obs_mode
@@ -164,6 +171,15 @@ def gridworld_problems(
         base = env.unwrapped
         ex = Expert(base.world, base.w)
         v_star = path_return(base.mdp, ex.trajectory, base.reward_vector)
+        optimal_steps = int(ex.trajectory.size - 1)
+        steps = max(SMALL_GRID_STEPS, STEP_LIMIT_FACTOR * optimal_steps) if max_episode_steps is None else int(max_episode_steps)
+        if steps < optimal_steps:
+            raise ValueError(
+                f"max_episode_steps={steps} is shorter than the optimal path ({optimal_steps} steps) of held-out "
+                f"problem mdp_seed={mdp_seed}: no policy could arrive; pass at least {optimal_steps} or leave it None"
+            )
+        # V*(s) for every state: a failed episode is charged the optimal cost of finishing.
+        to_go = shortest_path(base.mdp, base.reward_vector).values - base.reward_vector
         problems.append(
             HeldOutProblem(
                 name=f"mdp_seed={mdp_seed}",
@@ -171,11 +187,22 @@ def gridworld_problems(
                 env_kwargs=kwargs,
                 v_star=float(v_star),
                 start_reward=float(base.reward_vector[base.state]),
-                max_episode_steps=int(max_episode_steps),
+                max_episode_steps=steps,
+                value_to_go=_ValueToGo(to_go),
             )
         )
         env.close()
     return problems
+
+
+class _ValueToGo:
+    """The optimal true return still to collect from a tabular env's state (picklable)."""
+
+    def __init__(self, to_go: np.ndarray) -> None:
+        self.to_go = np.asarray(to_go, dtype=np.float64)
+
+    def __call__(self, env: gym.Env) -> float:
+        return float(self.to_go[env.state])
 
 
 # --- training envs ---------------------------------------------------------------------------
@@ -400,18 +427,43 @@ def footstep_planner(w: np.ndarray) -> Callable[[gym.Env], list[int]]:
 def footstep_problems(boards: Sequence[str] = ("training", "testing")) -> list[HeldOutProblem]:
     """One problem per board, V* = the true-weight planner's true return on it.
 
-    The planner is a five-step receding-horizon search, not an exact optimum, so a policy can
-    score a (slightly) negative suboptimality.
+    The planner is a five-step receding-horizon search, not an exact optimum, so a policy that
+    crosses can score a (slightly) negative suboptimality. One that fails at footstep k is
+    charged what the reference plan still pays from its footstep k on (and never scores
+    better than V*).
     """
-    from hal_learn.evaluate import PlanPolicy
-
     out = []
-    w_true = footstep_true_reward().w
+    plan = footstep_planner(footstep_true_reward().w)
     for b in boards:
-        ref = HeldOutProblem(name=f"board={b}", env_id=FOOTSTEP_ENV_ID, env_kwargs={"board": b}, v_star=None)
-        rep = evaluate(PlanPolicy(footstep_planner(w_true), name="true planner"), [ref], success=footstep_success)
-        out.append(dataclasses.replace(ref, v_star=rep.episodes[0].true_return))
+        env = gym.make(FOOTSTEP_ENV_ID, board=b)
+        try:
+            env.reset(seed=0)
+            rewards = []
+            for a in plan(env.unwrapped):
+                _, r, terminated, truncated, _ = env.step(a)
+                rewards.append(float(r))
+                if terminated or truncated:
+                    break
+        finally:
+            env.close()
+        suffix = np.concatenate([np.cumsum(rewards[::-1])[::-1], [0.0]])
+        out.append(
+            HeldOutProblem(
+                name=f"board={b}", env_id=FOOTSTEP_ENV_ID, env_kwargs={"board": b}, v_star=float(np.sum(rewards)),
+                value_to_go=_FootstepToGo(suffix),
+            )
+        )
     return out
+
+
+class _FootstepToGo:
+    """What the reference plan still pays from the env's footstep k on (picklable)."""
+
+    def __init__(self, suffix: np.ndarray) -> None:
+        self.suffix = np.asarray(suffix, dtype=np.float64)
+
+    def __call__(self, env: gym.Env) -> float:
+        return float(self.suffix[min(int(env.k), self.suffix.size - 1)])
 
 
 # --- planner rows ----------------------------------------------------------------------------
@@ -516,6 +568,9 @@ _REWARD_LABEL = {"none": "-", "true": "true w*", "hal": "HAL w", "flat": "flat A
 
 def build_leaderboard(rows_file: str | Path, out_dir: str | Path, *, name: str = "sb3") -> dict:
     """Write ``<name>.json`` and ``<name>.md`` from the rows file (latest row per id wins)."""
+    from hal_learn.experiments.leaderboard import check_benchmark_name, dump_json
+
+    check_benchmark_name(name)
     rows = [r for r in latest_rows(rows_file).values() if r.get("status") == "ok"]
     if not rows:
         raise ValueError(f"no result rows in {rows_file}: run a baseline script first")
@@ -546,26 +601,51 @@ def build_leaderboard(rows_file: str | Path, out_dir: str | Path, *, name: str =
                 "train_success_rate": None if any(v is None for v in tr) else round(float(np.mean(tr)), 4),
                 "problems": len(g[0]["result"].get("per_problem", [])),
                 "env_steps": int(np.mean([r["result"]["env_steps"] for r in g])),
-                "wall_seconds": round(float(np.mean([r["result"]["wall_seconds"] for r in g])), 1),
                 "command": sorted({r.get("kwargs", {}).get("command", "") for r in g} - {""}),
             }
         )
     entries.sort(key=lambda e: (e["benchmark"], e["kind"] == "sb3", e["algo"], e["reward"], e["obs"]))
+    # Wall times depend on the machine and its load: they go to <name>.timings.json and the
+    # markdown, never into <name>.json, which the same rows rebuild byte for byte.
+    timings = [
+        {**{k: e[k] for k in ("benchmark", "kind", "algo", "reward", "obs")},
+         "wall_seconds": round(float(np.mean([r["result"]["wall_seconds"] for r in groups[(e["benchmark"], e["kind"], e["algo"], e["reward"], e["obs"])]])), 1)}
+        for e in entries
+    ]
     doc = {
         "benchmark": name,
         "metric": (
             "suboptimality (V* - V^pi) / |V*| under the true reward, mean over held-out problems "
             "(gridworld: Figure 2's held-out MDP seeds at the table's grid size; footsteps: the "
             "board, V* = the true-weight planner's return), then mean +- standard error over "
-            "runs (Figure 2's runs: each its own w*, training and held-out MDPs); an episode that does not reach the goal within the step limit counts "
-            "with its truncated return and as a failure"
+            "runs (Figure 2's runs: each its own w*, training and held-out MDPs); " + _failure_rule(rows)
         ),
         "entries": entries,
     }
     out = Path(out_dir)
-    atomic_write_bytes(out / f"{name}.json", (json.dumps(doc, indent=1, sort_keys=True) + "\n").encode())
-    atomic_write_bytes(out / f"{name}.md", markdown(doc).encode())
+    atomic_write_bytes(out / f"{name}.json", dump_json(doc, name))
+    atomic_write_bytes(out / f"{name}.timings.json", dump_json({"benchmark": name, "entries": timings}, name))
+    atomic_write_bytes(out / f"{name}.md", markdown(doc, timings).encode())
     return doc
+
+
+def _failure_rule(rows: Sequence[Mapping[str, Any]]) -> str:
+    """How the rows scored episodes that did not arrive (rows evaluated before the fix lack
+    ``scored_return`` on their failed episodes)."""
+    old = any(
+        not p.get("success", True) and "scored_return" not in p
+        for r in rows for p in r["result"].get("per_problem", [])
+    )
+    if old:
+        return (
+            "an episode that does not reach the goal within the step limit counts with its truncated "
+            "return and as a failure (rows evaluated before the failure-scoring fix; a rerun scores it "
+            "with the optimal cost of finishing, never better than V*)"
+        )
+    return (
+        "an episode that does not reach the goal counts as a failure and with its return plus the "
+        "optimal cost of finishing from where it stopped (gridworld), never better than V*"
+    )
 
 
 def _mean_se(values: Sequence[float]) -> tuple[float, float]:
@@ -577,7 +657,9 @@ def _fmt(v: float | None, spec: str) -> str:
     return "-" if v is None else format(v + 0.0, spec).replace("-0.0000", "0.0000")
 
 
-def markdown(doc: dict) -> str:
+def markdown(doc: dict, timings: Sequence[Mapping[str, Any]] = ()) -> str:
+    """The leaderboard page; ``timings`` (from ``<name>.timings.json``) fill the wall-time column."""
+    wall = {tuple(t[k] for k in ("benchmark", "kind", "algo", "reward", "obs")): t["wall_seconds"] for t in timings}
     lines = [
         "# Model-free agents (Stable-Baselines3) vs. planners on learned rewards",
         "",
@@ -607,7 +689,7 @@ def markdown(doc: dict) -> str:
             lines.append(
                 f"| {e['algo']} | {_REWARD_LABEL.get(e['reward'], e['reward'])} | {e['obs'] or '-'} | "
                 f"{sub} | {100 * e['success_rate']:.0f}% | {_fmt(e.get('mean_return'), '.1f')} | "
-                f"{e['problems']} | {e['seeds']} | {e['env_steps']:,} | {e['wall_seconds']:.1f} | "
+                f"{e['problems']} | {e['seeds']} | {e['env_steps']:,} | {_fmt(wall.get(tuple(e[k] for k in ('benchmark', 'kind', 'algo', 'reward', 'obs'))), '.1f')} | "
                 f"{'-' if tr is None else f'{100 * tr:.0f}%'} |"
             )
         if any(e["success_rate"] < 1 for e in rows):
