@@ -13,7 +13,7 @@ export MUJOCO_GL ?= egl
 # Worker processes for sweeps and tests (CI has 2 cores).
 WORKERS ?= 2
 
-.PHONY: install install-test browser reproduce test test-slow full bench studio-screenshots clean
+.PHONY: install install-test browser reproduce test test-slow census full bench studio-screenshots clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -49,6 +49,11 @@ test: install browser
 
 test-slow: install
 	$(BIN)/python -m pytest -n $(WORKERS) -q -m slow
+
+# Every public door tried with the catalogue of bad inputs (tests/doors/catalogue.py): a count
+# table of clear errors, documented behaviour, unclear errors, silent acceptance and crashes.
+census: install
+	$(BIN)/python tests/doors/census.py
 
 full: install
 	$(BIN)/hal gridworld fig2b --workers $(WORKERS)

@@ -806,3 +806,17 @@ def test_footstep_failure_is_charged_the_rest_of_the_reference_plan():
     (e,) = evaluate(Quit(), problems, success=h.footstep_success).episodes
     assert not e.success and e.true_return == -10.0 > e.v_star  # the old score was -0.96
     assert e.scored_return == pytest.approx(e.v_star - 10.0) and e.suboptimality > 0
+
+
+# ---------------------------------------------------------------------------------------------
+# The census: every catalogued bad input gives a clear error or documented behaviour
+
+
+def test_census_of_every_door_has_no_unclear_silent_or_crashing_case():
+    proc = subprocess.run([sys.executable, str(REPO_ROOT / "tests" / "doors" / "census.py")], cwd=REPO_ROOT,
+                          capture_output=True, text=True, timeout=1200)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-2000:]
+    last = proc.stdout.strip().splitlines()
+    total = next(line for line in last if line.startswith("| all doors"))
+    cells = [c.strip() for c in total.strip("|").split("|")]
+    assert int(cells[2]) >= 250 and cells[5:] == ["0", "0", "0"], total
