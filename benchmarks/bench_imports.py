@@ -26,6 +26,8 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import cpu_model  # noqa: E402  (benchmarks/ is the script folder)
 
+from hal_envs._io import atomic_write_bytes  # noqa: E402
+
 ROOT = Path(__file__).resolve().parents[1]
 TARGET_S = 0.5
 HEAVY = ("scipy", "cvxpy", "mujoco", "matplotlib", "gymnasium", "torch", "stable_baselines3")
@@ -106,8 +108,7 @@ def main(argv: list[str] | None = None) -> int:
     text = "\n".join(lines) + "\n"
     print(text)
     if args.against is None:  # a comparison run is not the section perf.md shows
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(text)
+        atomic_write_bytes(args.out, text.encode())
         print(f"wrote {args.out}")
     return 1 if missed else 0
 

@@ -16,6 +16,8 @@ from typing import Optional, Sequence
 import mujoco
 import numpy as np
 
+from hal_envs._io import atomic_save
+
 from .model import LittleDogSim
 
 __all__ = ["LittleDogRenderer", "save_strip", "save_video"]
@@ -84,10 +86,8 @@ def save_strip(frames: Sequence[np.ndarray], path: str | Path, n: int = STRIP_FR
     for k, f in enumerate(chosen):
         r, c = divmod(k, cols)
         canvas[r * (h + pad) : r * (h + pad) + h, c * (w + pad) : c * (w + pad) + w] = f[..., :3]
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    mpimg.imsave(path, canvas)
-    return path
+    # Into memory first, then in place atomically: a kill mid-save keeps the old strip.
+    return atomic_save(path, lambda buf: mpimg.imsave(buf, canvas, format="png"))
 
 
 def save_video(frames: Sequence[np.ndarray], path: str | Path, fps: int = 10) -> Path:
