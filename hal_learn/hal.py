@@ -212,8 +212,9 @@ class HAL:
     Args:
         mode: ``"both"`` (HAL), ``"high"`` (path demonstrations only) or ``"low"`` (greedy
             advice only). The single-level modes ignore the other kind of advice.
-        c_low: C_l, the penalty on low-level slacks.
-        c_high: C_h, the penalty on high-level slacks; default ``level_ratio * c_low``.
+        c_low: C_l, the penalty on low-level slacks, in (0, MAX_PENALTY = 1e8].
+        c_high: C_h, the penalty on high-level slacks; default ``level_ratio * c_low``
+            (either way at most MAX_PENALTY).
         level_ratio: t of footnote 6 (low-level actions per high-level action), used when
             c_high is not given; default: measured from the demonstrations' low_level_steps,
             1 if they do not say.

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import io
 import json
+import signal
 import subprocess
 import sys
 import textwrap
@@ -726,8 +727,10 @@ def test_ctrl_c_message_names_the_resume_flag(tmp_path):
     env = {"PYTHONPATH": f"{REPO_ROOT}:{REPO_ROOT / 'tests'}"}
     import os
 
+    # SIGINT at its default, as in a terminal (a background test run inherits it ignored).
     proc = subprocess.run([sys.executable, "-c", INTERRUPTED, str(tmp_path / "r.rows.jsonl")], cwd=REPO_ROOT,
-                          capture_output=True, text=True, timeout=120, env={**os.environ, **env})
+                          capture_output=True, text=True, timeout=120, env={**os.environ, **env},
+                          preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     assert proc.returncode != 0
     assert "rerun with resume=True (--resume on the hal command line)" in proc.stderr
 

@@ -710,8 +710,10 @@ run_sweep(jobs, sys.argv[1], backend="inline", progress=False)
 
 
 def _ctrl_c(tmp: Path) -> object:
+    # SIGINT at its default, as in a terminal (a run started in the background inherits it ignored).
     proc = subprocess.run([sys.executable, "-c", INTERRUPTED, str(tmp / "r.rows.jsonl")], cwd=REPO_ROOT, capture_output=True,
-                          text=True, timeout=120, env={**os.environ, "PYTHONPATH": f"{REPO_ROOT}{os.pathsep}{TESTS_DIR}"})
+                          text=True, timeout=120, env={**os.environ, "PYTHONPATH": f"{REPO_ROOT}{os.pathsep}{TESTS_DIR}"},
+                          preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     if proc.returncode == 0:
         raise Accepted("the sweep was not interrupted")
     raise KeyboardInterrupt(next((line for line in proc.stderr.splitlines() if "interrupted" in line), proc.stderr[-200:]))
