@@ -26,6 +26,7 @@ import numpy as np
 
 from hal_envs.tabular import reachable_states
 from hal_learn.advice import GreedyAdvice, PathDemo, load_greedy_advice, save_greedy_advice
+from hal_learn.experiments.gridworld import CELL_DOMAIN, ROOM_DOMAIN
 from hal_learn.hal import HAL
 
 from ._common import StudioError, UndoStack, integer, png_bytes, remove_file, require
@@ -73,9 +74,9 @@ class GridSession:
     def _load_files(self) -> None:
         try:
             if self.room_file.exists():
-                self.room_demo = PathDemo.load(self.room_file)
+                self.room_demo = PathDemo.load(self.room_file, domain=ROOM_DOMAIN)
             if self.greedy_file.exists():
-                self.greedy = list(load_greedy_advice(self.greedy_file))
+                self.greedy = list(load_greedy_advice(self.greedy_file, domain=CELL_DOMAIN))
                 self.marks = [None] * len(self.greedy)
         except (ValueError, OSError) as exc:
             raise ValueError(f"cannot resume from the advice in {self.advice_dir}: {exc}") from exc
@@ -90,7 +91,7 @@ class GridSession:
         if not self.greedy:
             remove_file(self.greedy_file)
         else:
-            save_greedy_advice(self.greedy_file, self.greedy, feature_names=self.world.mdp.feature_names)
+            save_greedy_advice(self.greedy_file, self.greedy, domain=CELL_DOMAIN, feature_names=self.world.mdp.feature_names)
 
     # --- the world ------------------------------------------------------------------------------
     def set_world(self, seed) -> None:
@@ -139,7 +140,7 @@ class GridSession:
             if b not in nb[a]:
                 raise StudioError(f"room {b} is not next to room {a}: a room path moves through doors to neighbouring rooms")
         demo = PathDemo(self.high, np.asarray(rooms), low_level_steps=int(lay.pitch * (len(rooms) - 1)),
-                        name=f"studio room path, gridworld seed {self.seed}")
+                        name=f"studio room path, gridworld seed {self.seed}", domain=ROOM_DOMAIN)
         previous = self.room_demo
         self.room_demo = demo
         try:

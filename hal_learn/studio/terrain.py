@@ -204,12 +204,12 @@ class TerrainSession:
 
         try:
             if self.body_file.exists():
-                demo = PathDemo.load(self.body_file)
+                demo = PathDemo.load(self.body_file, domain=q.BODY_DOMAIN)
                 if demo.n_features != N_FEATURES:
                     raise ValueError(f"it has {demo.n_features} features; the quadruped's have {N_FEATURES}")
                 self.body_demo = demo
             if self.corrections_file.exists():
-                adv = load_greedy_advice(self.corrections_file)
+                adv = load_greedy_advice(self.corrections_file, domain=q.FOOTSTEP_DOMAIN)
                 bad = [a.n_features for a in adv if a.n_features != N_FEATURES]
                 if bad:
                     raise ValueError(f"a correction has {bad[0]} features; the quadruped's have {N_FEATURES}")
@@ -230,7 +230,7 @@ class TerrainSession:
         if not self.corrections:
             remove_file(self.corrections_file)
         else:
-            save_greedy_advice(self.corrections_file, self.corrections, feature_names=FOOTSTEP_FEATURE_NAMES)
+            save_greedy_advice(self.corrections_file, self.corrections, domain=q.FOOTSTEP_DOMAIN, feature_names=FOOTSTEP_FEATURE_NAMES)
 
     # --- boards and plans -------------------------------------------------------------------
     def board_object(self, name: str):
@@ -297,7 +297,7 @@ class TerrainSession:
         states = snap_body_path(self.model, xy)
         demo = PathDemo(
             self.model.mdp, states, low_level_steps=q.plan_crossing_steps(self.board, states),
-            name=f"studio body path on board {self.board_name}",
+            name=f"studio body path on board {self.board_name}", domain=q.BODY_DOMAIN,
         )
         previous = self.body_demo
         self.body_demo = demo
