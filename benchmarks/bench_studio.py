@@ -49,16 +49,26 @@ DEFAULT_OUT = ROOT / "leaderboards" / "perf-studio.md"
 LEARN_TARGET_S = 2.0
 
 
+#: CPU seconds (this process, all threads) of each timed row, by the wall median it belongs to.
+CPU: dict[float, float] = {}
+
+
 def timed(fn, repeats: int, before=None) -> float:
-    """Median wall time of fn() over repeats, running before() (untimed) ahead of each."""
-    times = []
+    """Median wall time of fn() over repeats, running before() (untimed) ahead of each; the
+    median CPU time of the same calls (this process, all threads: the TestClient runs the app
+    here) is kept in CPU. CPU time is less sensitive to other jobs than wall time, but not
+    immune: on a shared virtual machine it grows too."""
+    times, cpu = [], []
     for _ in range(repeats):
         if before is not None:
             before()
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         fn()
         times.append(time.perf_counter() - t0)
-    return float(np.median(times))
+        cpu.append(time.process_time() - c0)
+    wall = float(np.median(times))
+    CPU[wall] = float(np.median(cpu))
+    return wall
 
 
 def ok(r) -> None:
@@ -124,8 +134,11 @@ def main() -> int:
             t_grid = timed(lambda: ok(c.post("/api/gridworld/learn")), n)
     load1 = os.getloadavg()[0]
 
-    def ms(t: float) -> str:
+    def fmt(t: float) -> str:
         return f"{t * 1e3:.0f} ms" if t < 10 else f"{t:.1f} s"
+
+    def ms(t: float) -> str:
+        return fmt(t) + (f" (CPU {fmt(CPU[t])})" if t in CPU else "")
 
     def status(t: float) -> str:
         return "met" if t < LEARN_TARGET_S else "MISSED"
@@ -157,7 +170,8 @@ def main() -> int:
         f"Machine: {cpu_model(platform.processor() or 'unknown CPU')}; {os.cpu_count()} logical cores; Python {platform.python_version()}. "
         f"Load average {load0:.1f} at the start, {load1:.1f} at the end; run {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}. "
         "Where the load is above 0.5 the CPU was shared: then read the Learn rows as multiples of the warm plan_crossing of the "
-        "same run (an idle 2-core machine plans the testing board in 0.88 s warm, `perf-quadruped.md`).",
+        "same run (an idle 2-core machine plans the testing board in 0.88 s warm, `perf-quadruped.md`); the CPU time in "
+        "brackets grows with the load too, only less.",
     ]
     text = "\n".join(lines) + "\n"
     print(text)
