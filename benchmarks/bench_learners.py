@@ -39,11 +39,15 @@ def _fit_rows(repeats: int) -> list[tuple[str, str, str]]:
         flat.append(gw._flat_demo(0, 0, i))
     hal_t, hal_qp, hal_it, flat_t, flat_qp, flat_it = [], [], [], [], [], []
     for _ in range(repeats):
-        r = HAL().fit(demos, advice)
+        learner = HAL()
+        learner.fit(demos, advice)
+        r = learner.result_
         hal_t.append(r.seconds)
         hal_qp.append(r.qp_seconds_per_iteration)
         hal_it.append(r.iterations)
-        r = FlatApprenticeship().fit(flat)
+        learner = FlatApprenticeship()
+        learner.fit(flat)
+        r = learner.result_
         flat_t.append(r.seconds)
         flat_qp.append(r.qp_seconds_per_iteration)
         flat_it.append(r.iterations)

@@ -44,6 +44,12 @@ __all__ = [
     "feature_expectations",
     "reachable_states",
     "hamming_loss_vector",
+    "HORIZON_FACTOR",
+    "fewest_steps",
+    "planning_horizon",
+    "DenseMDP",
+    "to_dense",
+    "DENSE_MAX_BYTES",
 ]
 
 # Rows of a transition matrix must sum to one within this tolerance.
@@ -860,3 +866,118 @@ def hamming_loss_vector(mdp: TabularMDP, expert_path: Sequence[int]) -> np.ndarr
     loss = np.zeros(mdp.n_states)
     loss[np.unique(np.asarray(expert_path, dtype=np.int64))] = 1.0
     return loss
+
+
+# --- horizons -----------------------------------------------------------------------------
+
+#: With rewards of either sign, planners look for the best path that reaches its goal within
+#: this many times the fewest steps to it (the finite horizon H of the paper's Section 2).
+HORIZON_FACTOR = 2
+
+
+def fewest_steps(mdp: TabularMDP, start: int | None = None, goals: np.ndarray | None = None) -> int:
+    """The fewest actions from ``start`` (default: the start state) to a goal of a
+    deterministic MDP (``goals`` overrides its terminal states); ValueError if none is reachable."""
+    s0 = mdp.start_state if start is None else int(start)
+    if not 0 <= s0 < mdp.n_states:
+        raise ValueError(f"start state {s0} is outside the MDP's states 0..{mdp.n_states - 1}")
+    values = shortest_path(mdp, -np.ones(mdp.n_states), goals=goals).values
+    if not np.isfinite(values[s0]):
+        raise ValueError(f"no goal is reachable from state {s0}")
+    # Every visited state costs 1, the start and the goal included: steps = states - 1.
+    return int(round(-values[s0])) - 1
+
+
+def planning_horizon(
+    mdp: TabularMDP, start: int | None = None, goals: np.ndarray | None = None, *, factor: float = HORIZON_FACTOR
+) -> int:
+    """H = factor x the fewest steps from start to a goal, plus one: the finite horizon every
+    planner and learner of the suite uses when rewards may be positive (Section 2's H).
+
+    With the default factor 2, a path may take twice the fewest steps (and one more, so that
+    a start next to its goal still leaves room to wander); the sign-free gridworld planners,
+    the margin planner's competing paths and MaxEnt IRL's path distribution all use it.
+    """
+    if not np.isfinite(factor) or factor < 1:
+        raise ValueError(f"factor must be a number >= 1, got {factor}")
+    return int(factor * fewest_steps(mdp, start, goals)) + 1
+
+
+# --- dense export for the tabular tools users already have ---------------------------------
+
+#: The export refuses to allocate more than this for the dense transition tensor (256 MiB;
+#: the 111 x 111 gridworld would need 3.4 GB).
+DENSE_MAX_BYTES = 256 * 2**20
+
+
+@dataclass(frozen=True)
+class DenseMDP:
+    """A TabularMDP as dense arrays with one extra absorbing state, in the layout of seals'
+    ``TabularModelPOMDP`` (``transition_matrix[s, a, s']``, ``observation_matrix``,
+    ``initial_state_dist``) that imitation's ``mce_partition_fh`` and ``mce_occupancy_measures``
+    read.
+
+    The suite's terminal states end an episode after their own reward is counted. A dense
+    model has no such notion, so every action of a terminal state leads to the extra state
+    ``absorbing`` (index S, all features zero), which loops to itself: the goal's reward is
+    earned once, and nothing after it. (Its A identical self-loops still carry log A of
+    causal entropy per step in a maximum-entropy model; see :mod:`hal_learn.maxent`.)
+    """
+
+    transition: np.ndarray
+    """(S + 1, A, S + 1) probabilities P(s' | s, a); rows sum to one."""
+    features: np.ndarray
+    """(S + 1, n) feature matrix; the absorbing row is zero."""
+    initial: np.ndarray
+    """(S + 1,) start distribution (no mass on the absorbing state)."""
+    absorbing: int
+    """Index of the absorbing state (= the TabularMDP's n_states)."""
+
+    @property
+    def n_states(self) -> int:
+        return int(self.transition.shape[0])
+
+    @property
+    def n_actions(self) -> int:
+        return int(self.transition.shape[1])
+
+    def reward(self, w: np.ndarray) -> np.ndarray:
+        """R(s) = w . phi(s) for every dense state (0 on the absorbing state)."""
+        return self.features @ check_weights(w, self.features.shape[1])
+
+    def to_tabular(self) -> TabularMDP:
+        """The dense model back as a TabularMDP with no terminal states (the absorbing state is
+        an ordinary state whose actions loop): the same process as the dense arrays describe."""
+        mats = tuple(sp.csr_array(self.transition[:, a, :]) for a in range(self.n_actions))
+        return TabularMDP(transitions=mats, features=self.features, start=self.initial, terminal=np.zeros(self.n_states, dtype=bool))
+
+
+def to_dense(mdp: TabularMDP, *, max_bytes: int = DENSE_MAX_BYTES) -> DenseMDP:
+    """Export a small TabularMDP to dense arrays with an absorbing goal (:class:`DenseMDP`).
+
+    For interop with tools that take dense tabular models (imitation's MCE-IRL on seals'
+    ``TabularModelPOMDP``). The tensor has (S + 1)^2 A entries: the export refuses when that
+    would take more than ``max_bytes`` (default :data:`DENSE_MAX_BYTES`), naming the size; a
+    19 x 19 gridworld (249 states) takes 2 MB, the paper's 111 x 111 grid would take 3.4 GB.
+    """
+    n, a = mdp.n_states + 1, mdp.n_actions
+    need = n * n * a * 8
+    if need > max_bytes:
+        raise ValueError(
+            f"a dense export of this MDP ({mdp.n_states} states, {a} actions) needs {need / 2**20:.0f} MiB "
+            f"for the (S+1, A, S+1) tensor, more than max_bytes={max_bytes / 2**20:.0f} MiB; dense tools are for "
+            "small MDPs (use the sparse TabularMDP, or raise max_bytes deliberately)"
+        )
+    trans = np.zeros((n, a, n))
+    for k, m in enumerate(mdp.transitions):
+        coo = m.tocoo()
+        trans[coo.row, k, coo.col] = coo.data
+    term = np.flatnonzero(mdp.terminal)
+    trans[term, :, :] = 0.0
+    trans[term, :, n - 1] = 1.0
+    trans[n - 1, :, n - 1] = 1.0
+    feats = np.zeros((n, mdp.n_features))
+    feats[: n - 1] = mdp.features
+    init = np.zeros(n)
+    init[: n - 1] = mdp.start
+    return DenseMDP(transition=trans, features=feats, initial=init, absorbing=n - 1)

@@ -3,6 +3,7 @@
     hal gridworld demo                 build a gridworld, plan on it, print a summary, save a picture
     hal gridworld fig2b [--quick]      Figure 2(b): HAL vs. flat AL over training examples
     hal gridworld fig2c [--quick]      Figure 2(c): HAL vs. single-level constraints over MDPs
+                                       (both: --learners hal,flat,maxent,projection,bc, --rooms-per-side, --room-size)
     hal quadruped advice               collect the expert's training advice into advice/quadruped/
     hal quadruped table1 [--quick]     Table 1 + Figure 5: four conditions crossing boards in MuJoCo
     hal leaderboard NAME               rebuild leaderboards/NAME.{json,md,png} from its rows
@@ -56,6 +57,9 @@ def _add_sweep_args(p: argparse.ArgumentParser) -> None:
         help="HAL's room path: optimal in the room MDP (default, Section 3.2) or the rooms of the expert's trajectory",
     )
     p.add_argument("--sign-free", action="store_true", help="learn w of either sign (default: w <= 0, rewards are costs)")
+    p.add_argument("--learners", default=None, help="comma-separated learners: hal,flat,maxent,projection,bc (2c also high,low); default: the paper's")
+    p.add_argument("--rooms-per-side", type=int, default=None, help="rooms per side of the grid (paper: 10)")
+    p.add_argument("--room-size", type=int, default=None, help="cells per side of a room (paper: 10)")
 
 
 def _positive(name: str, value: int | None) -> None:
@@ -75,19 +79,27 @@ def _run_fig2(name: str, args: argparse.Namespace) -> int:
     _positive("workers", args.workers)
     base = {"gridworld-fig2b": (gw.FIG2B_QUICK, gw.FIG2B_FULL), "gridworld-fig2c": (gw.FIG2C_QUICK, gw.FIG2C_FULL)}[name]
     proto = base[0] if args.quick else base[1]
-    proto = replace(
-        proto,
-        runs=args.runs or proto.runs,
-        holdout=args.holdout or proto.holdout,
-        seed=args.seed,
-        room_advice=args.room_advice,
-        nonpositive=not args.sign_free,
-    )
+    try:
+        proto = replace(
+            proto,
+            runs=args.runs or proto.runs,
+            holdout=args.holdout or proto.holdout,
+            seed=args.seed,
+            room_advice=args.room_advice,
+            nonpositive=not args.sign_free,
+            rooms_per_side=args.rooms_per_side or proto.rooms_per_side,
+            room_size=args.room_size or proto.room_size,
+        )
+        learners = None if args.learners is None else [m.strip() for m in args.learners.split(",") if m.strip()]
+        jobs = gw.fig2b_jobs(proto, learners) if "fig2b" in name else gw.fig2c_jobs(proto, learners)
+    except ValueError as e:
+        raise SystemExit(f"hal: error: {e}")
     if args.room_advice != "optimal":
         name = f"{name}-{args.room_advice}-advice"
     if args.sign_free:
         name = f"{name}-signfree"
-    jobs = gw.fig2b_jobs(proto) if "fig2b" in name else gw.fig2c_jobs(proto)
+    if proto.grid:
+        name = f"{name}-grid{proto.rooms_per_side}x{proto.room_size}"
     out = args.out if args.out is not None else (DEFAULT_OUT / "quick" if args.quick else DEFAULT_OUT)
     out.mkdir(parents=True, exist_ok=True)
     path = rows_path(out, name)

@@ -8,26 +8,50 @@ with margin scaling (Ratliff, Bagnell & Zinkevich 2006, "Maximum margin planning
 same constraint generation as HAL: the most violated pi of each demonstration is the optimal
 plan of its full MDP under the loss-augmented reward, found exactly (the fixed point of full
 value iteration, computed by the deterministic shortest-path solver).
+
+A second flavour, ``method="projection"``, is Abbeel & Ng's (2004) projection algorithm
+("Apprenticeship learning via inverse reinforcement learning", Section 3.1): with mu_E the
+expert's feature counts summed over the demonstrations and mu(w) those of the optimal plans
+under w in the same MDPs (same endpoints),
+
+    mu_bar^(0) = mu(w^(0))                                      (w^(0) = 0: fewest steps)
+    w^(i)      = mu_E - mu_bar^(i-1)
+    mu^(i)     = mu(w^(i))
+    mu_bar^(i) = mu_bar^(i-1) + [(mu^(i) - mu_bar^(i-1)) . (mu_E - mu_bar^(i-1))
+                 / ||mu^(i) - mu_bar^(i-1)||^2] (mu^(i) - mu_bar^(i-1)),
+
+stopping when t^(i) = ||mu_E - mu_bar^(i)|| <= tol (1 + ||mu_E||) or stops decreasing. The
+paper returns a mixture of the plans; as a reward learner this flavour returns the last w^(i),
+the direction whose optimal plans close the gap (its scale is irrelevant to planning). With
+the suite's w <= 0 prior each w^(i) is clipped to the nonpositive orthant before planning (a
+heuristic: the convergence argument of the paper assumes no constraint on w).
 """
 
 from __future__ import annotations
 
-from typing import Sequence
+import time
+from typing import Iterable, Literal
 
 import numpy as np
 
-from hal_learn.advice import MarginPlanner, PathDemo
-from hal_learn.hal import HAL, FitResult
+from hal_learn.advice import GreedyAdvice, MarginPlanner, PathDemo
+from hal_learn.hal import HAL, FitResult, IterationRecord
+from hal_learn.learner import reward_from, split_advice
 from hal_learn.qp import DEFAULT_SOLVER
+from hal_learn.rewards import LinearReward
 
-__all__ = ["FlatApprenticeship"]
+METHODS = ("mmp", "projection")
+
+__all__ = ["FlatApprenticeship", "projection", "METHODS"]
 
 
 class FlatApprenticeship:
-    """Max-margin planning (Ratliff et al. 2006) on full low-level demonstrations.
+    """Max-margin planning (Ratliff et al. 2006) or Abbeel & Ng's projection method (2004)
+    on full low-level demonstrations.
 
     Args:
-        c: the slack penalty C.
+        method: ``"mmp"`` (default, max-margin planning) or ``"projection"``.
+        c: the slack penalty C (mmp).
         nonpositive: constrain w <= 0 (rewards are costs for non-negative features).
         solver: cvxpy solver name.
         tol: violation tolerance of constraint generation.
@@ -39,6 +63,7 @@ class FlatApprenticeship:
     def __init__(
         self,
         *,
+        method: Literal["mmp", "projection"] = "mmp",
         c: float = 1.0,
         nonpositive: bool = True,
         solver: str = DEFAULT_SOLVER,
@@ -47,13 +72,19 @@ class FlatApprenticeship:
         loss_scale: float = 1.0,
         planner: MarginPlanner | None = None,
     ) -> None:
+        if method not in METHODS:
+            raise ValueError(f"method must be one of {METHODS}, got {method!r}")
         from hal_learn.hal import MAX_PENALTY
 
         if isinstance(c, bool) or not isinstance(c, (int, float, np.integer, np.floating)) or not np.isfinite(c) or c <= 0:
             raise ValueError(f"c must be a positive number, got {c!r}")
         if c > MAX_PENALTY:
             raise ValueError(f"c must be at most {MAX_PENALTY:g} (larger slack penalties make the QP numerically unsolvable), got {c:g}")
+        self.method = method
         self.c = float(c)
+        self.nonpositive = bool(nonpositive)
+        self.tol = tol
+        self.max_iter = max_iter
         # Max-margin planning is eq. 3's path half on its own with margin scaling: HAL's
         # high-level mode, given low-level MDPs and full trajectories.
         self._learner = HAL(
@@ -69,16 +100,80 @@ class FlatApprenticeship:
         )
         self.result_: FitResult | None = None
 
-    def fit(self, demos: Sequence[PathDemo]) -> FitResult:
-        """Learn w from full (low-level) demonstrations."""
-        demos = list(demos)
+    def fit(self, advice: Iterable[PathDemo | GreedyAdvice]) -> LinearReward:
+        """Learn w from full (low-level) demonstrations; the record is kept in ``result_``."""
+        demos, greedy = split_advice(advice)
+        if greedy:
+            raise ValueError("FlatApprenticeship learns from PathDemo trajectories only; got GreedyAdvice (use HAL)")
         if not demos:
             raise ValueError("FlatApprenticeship needs at least one demonstration (got an empty set)")
-        self.result_ = self._learner.fit(demos)
-        return self.result_
+        if self.method == "projection":
+            self.result_ = projection(demos, nonpositive=self.nonpositive, tol=self.tol, max_iter=self.max_iter)
+        else:
+            self._learner.fit(demos)
+            self.result_ = self._learner.result_
+        return reward_from(self.result_.w, demos)
 
     @property
     def w_(self) -> np.ndarray:
         if self.result_ is None:
             raise RuntimeError("call fit() first")
         return self.result_.w
+
+
+def _plan_counts(demos: list[PathDemo], w: np.ndarray) -> tuple[np.ndarray, bytes]:
+    """Summed feature counts of the optimal plans under w between each demo's endpoints."""
+    mus, keys = [], []
+    for d in demos:
+        mu, _, pi = d.most_violated(w, loss_scale=0.0)
+        mus.append(mu)
+        keys.append(np.asarray(pi, dtype=np.int64).tobytes())
+    return np.sum(mus, axis=0), b"|".join(keys)
+
+
+def projection(demos: list[PathDemo], *, nonpositive: bool, tol: float, max_iter: int) -> FitResult:
+    """Abbeel & Ng's (2004) projection algorithm (module docstring), reported as a FitResult:
+    ``final_violation`` is the last margin t = ||mu_E - mu_bar||, ``objective`` the same."""
+    t0 = time.perf_counter()
+    n = demos[0].n_features
+    mu_e = np.sum([d.expert_features for d in demos], axis=0)
+    clip = (lambda v: np.minimum(v, 0.0)) if nonpositive else (lambda v: v)
+    w = np.zeros(n)
+    mu_bar, key = _plan_counts(demos, w)
+    seen = {key}
+    history: list[IterationRecord] = []
+    gap = float(np.linalg.norm(mu_e - mu_bar))
+    stop = tol * (1.0 + float(np.linalg.norm(mu_e)))
+    converged = gap <= stop
+    for it in range(1, max_iter + 1):
+        if converged:
+            break
+        w = clip(mu_e - mu_bar)
+        tp = time.perf_counter()
+        mu, key = _plan_counts(demos, w)
+        plan_s = time.perf_counter() - tp
+        step = mu - mu_bar
+        denom = float(step @ step)
+        new_plan = key not in seen
+        seen.add(key)
+        if denom > 0:
+            # The point of the segment [mu_bar, mu] closest to mu_E (clamped to the segment).
+            mu_bar = mu_bar + min(1.0, max(0.0, float(step @ (mu_e - mu_bar)) / denom)) * step
+        prev, gap = gap, float(np.linalg.norm(mu_e - mu_bar))
+        history.append(IterationRecord(it, gap, gap, int(new_plan), 0.0, plan_s))
+        converged = gap <= stop
+        if prev - gap <= 1e-12 * (1.0 + prev):
+            break  # no progress: the optimal plans under w no longer move mu_bar towards mu_E
+    if history:
+        w = clip(mu_e - mu_bar)
+    return FitResult(
+        w=w,
+        iterations=len(history),
+        converged=bool(converged),
+        final_violation=gap,
+        n_low_constraints=0,
+        n_high_constraints=len(seen),
+        objective=gap,
+        seconds=time.perf_counter() - t0,
+        history=tuple(history),
+    )

@@ -20,12 +20,14 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Literal, Sequence
+from typing import Iterable, Literal, Sequence
 
 import numpy as np
 
 from hal_learn.advice import GreedyAdvice, MarginPlanner, PathDemo
 from hal_learn.qp import DEFAULT_SOLVER, ConstraintBlock, check_solver, solve_margin_qp
+from hal_learn.learner import reward_from, split_advice
+from hal_learn.rewards import LinearReward
 
 __all__ = ["HAL", "FitResult", "IterationRecord", "constraint_generation", "greedy_block"]
 
@@ -298,16 +300,14 @@ class HAL:
             return 1.0
         return float(sum(d.low_level_steps for d in known) / max(1, sum(d.n_actions for d in known)))
 
-    def fit(self, demos: Sequence[PathDemo] = (), advice: Sequence[GreedyAdvice] = ()) -> FitResult:
-        """Learn w from path demonstrations and/or greedy advice, according to the mode."""
-        demos = list(demos)
-        advice = list(advice)
-        for d in demos:
-            if not isinstance(d, PathDemo):
-                raise ValueError(f"demos must be PathDemo objects, got {type(d).__name__}")
-        for a in advice:
-            if not isinstance(a, GreedyAdvice):
-                raise ValueError(f"advice must be GreedyAdvice objects, got {type(a).__name__}")
+    def fit(self, advice: Iterable[PathDemo | GreedyAdvice] = (), greedy: Iterable[GreedyAdvice] = ()) -> LinearReward:
+        """Learn w from path demonstrations and/or greedy advice, according to the mode.
+
+        ``advice`` mixes PathDemo and GreedyAdvice (the learner protocol of
+        :mod:`hal_learn.learner`); the older form ``fit(demos, greedy_advice)`` reads the same.
+        Returns the reward; the constraint-generation record is ``result_`` (a FitResult).
+        """
+        demos, advice = split_advice(advice, greedy)
         use_demos = demos if self.mode in ("both", "high") else []
         use_advice = advice if self.mode in ("both", "low") else []
         if self.mode == "high" and not use_demos:
@@ -334,7 +334,7 @@ class HAL:
             planner=self.planner,
             margin=self.margin_used,
         )
-        return self.result_
+        return reward_from(self.result_.w, demos)
 
     @property
     def w_(self) -> np.ndarray:

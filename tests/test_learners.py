@@ -91,6 +91,13 @@ def _small_data(n_mdps: int, seed: int = 0):
     return demos, advice, flat
 
 
+def _fit(learner, *advice):
+    """Fit through the learner protocol and return the convergence record (result_)."""
+    reward = learner.fit(*advice)
+    np.testing.assert_array_equal(reward.w, learner.result_.w)
+    return learner.result_
+
+
 @pytest.fixture(scope="module")
 def small_data():
     return _small_data(8)
@@ -98,7 +105,7 @@ def small_data():
 
 def test_hal_recovers_planted_direction(small_data):
     demos, advice, _ = small_data
-    res = HAL(mode="both").fit(demos, advice)
+    res = _fit(HAL(mode="both"), demos, advice)
     assert res.converged
     assert _cos(res.w, W_PLANTED) >= 0.95
 
@@ -107,7 +114,7 @@ def test_constraint_generation_ends_with_nothing_violated(small_data):
     demos, advice, _ = small_data
     for mode in ("both", "high"):
         learner = HAL(mode=mode, tol=1e-4)
-        res = learner.fit(demos, advice)
+        res = _fit(learner, demos, advice)
         assert res.converged and res.final_violation <= 1e-4
         assert res.iterations == len(res.history) and res.history[-1].added == 0
         # Recompute every demonstration's most violated constraint independently.
@@ -123,17 +130,17 @@ def test_constraint_generation_ends_with_nothing_violated(small_data):
 
 def test_single_level_modes_use_only_their_constraints(small_data):
     demos, advice, _ = small_data
-    low = HAL(mode="low").fit(demos, advice)
+    low = _fit(HAL(mode="low"), demos, advice)
     assert low.n_high_constraints == 0 and low.n_low_constraints == greedy_block(advice).n_rows
     assert low.iterations == 1
-    high = HAL(mode="high").fit(demos, advice)
+    high = _fit(HAL(mode="high"), demos, advice)
     assert high.n_low_constraints == 0 and high.n_high_constraints > 0
     # Changing the other level's advice changes nothing.
-    low2 = HAL(mode="low").fit(demos[:1], advice)
+    low2 = _fit(HAL(mode="low"), demos[:1], advice)
     np.testing.assert_allclose(low.w, low2.w, atol=1e-9)
-    high2 = HAL(mode="high").fit(demos, advice[:3])
+    high2 = _fit(HAL(mode="high"), demos, advice[:3])
     np.testing.assert_allclose(high.w, high2.w, atol=1e-9)
-    both = HAL(mode="both").fit(demos, advice)
+    both = _fit(HAL(mode="both"), demos, advice)
     assert both.n_low_constraints > 0 and both.n_high_constraints > 0
 
 
@@ -150,7 +157,7 @@ def test_flat_learns_a_reward_whose_plans_match_the_expert():
     MDPs are nearly as good as the expert's under the true reward, and every demonstration's
     slack covers its most violated constraint."""
     _, _, flat = _small_data(3)
-    res = FlatApprenticeship(tol=1e-6).fit(flat)
+    res = _fit(FlatApprenticeship(tol=1e-6), flat)
     assert res.converged
     for i, d in enumerate(flat):
         learned = d.mdp.features @ res.w
@@ -165,7 +172,7 @@ def test_flat_learns_a_reward_whose_plans_match_the_expert():
 
 def test_hierarchical_controller_with_learned_w_is_near_expert(small_data):
     demos, advice, _ = small_data
-    res = HAL().fit(demos, advice)
+    res = _fit(HAL(), demos, advice)
     world = make_gridworld(5000, **SMALL)
     ex = Expert(world, W_PLANTED)
     v_star = path_return(world.mdp, ex.trajectory, ex.reward)
@@ -180,13 +187,13 @@ def test_bad_input_names_the_problem(small_data):
     demos, advice, _ = small_data
     wrong = GreedyAdvice(chosen=np.zeros(3), alternatives=np.ones((2, 3)))
     with pytest.raises(ValueError, match="mixed feature dimensions"):
-        HAL().fit(demos, advice + [wrong])
+        _fit(HAL(), demos, advice + [wrong])
     with pytest.raises(ValueError, match="empty demonstration set"):
-        HAL(mode="high").fit([], advice)
+        _fit(HAL(mode="high"), [], advice)
     with pytest.raises(ValueError, match="empty advice set"):
-        HAL(mode="low").fit(demos, [])
+        _fit(HAL(mode="low"), demos, [])
     with pytest.raises(ValueError, match="empty set"):
-        FlatApprenticeship().fit([])
+        _fit(FlatApprenticeship(), [])
     with pytest.raises(ValueError, match="c_low must be a positive"):
         HAL(c_low=0)
     with pytest.raises(ValueError, match="c_high must be a positive"):
@@ -258,7 +265,7 @@ def test_tabular_path_demo_on_hand_built_mdp():
     phi = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 0.0], [0.0, 1.0]])
     mdp = TabularMDP.from_next_states(nxt, phi, start=0, terminal=[2])
     demo = PathDemo(mdp, [0, 1, 2])
-    res = HAL(mode="high").fit([demo])
+    res = _fit(HAL(mode="high"), [demo])
     # Going through state 1 must be preferred: w . phi(1) > w . phi(3).
     assert res.w[0] > res.w[1]
     np.testing.assert_allclose(demo.expert_features, [1.0, 0.0])
@@ -269,7 +276,7 @@ def test_greedy_margins_rescale_the_low_level_constraints():
     adv = GreedyAdvice(chosen=np.array([0.0, 0.0]), alternatives=np.array([[1.0, 0.0], [0.0, 1.0]]), margins=np.array([0.5, 2.0]))
     blk = greedy_block([adv])
     np.testing.assert_array_equal(blk.b, [0.5, 2.0])
-    res = HAL(mode="low", c_low=1e3).fit([], [adv])
+    res = _fit(HAL(mode="low", c_low=1e3), [], [adv])
     np.testing.assert_allclose(res.w, [-0.5, -2.0], atol=1e-5)
     with pytest.raises(ValueError, match="margins must be"):
         GreedyAdvice(chosen=np.zeros(2), alternatives=np.ones((2, 2)), margins=np.array([1.0]))

@@ -21,7 +21,10 @@ from functools import lru_cache
 import numpy as np
 
 from hal_envs.gridworld.layout import GridLayout, GridWorld
-from hal_envs.tabular import TabularMDP, best_path, check_weights, shortest_path
+# HORIZON_FACTOR: with positive rewards a plan may take up to this many times the fewest steps
+# to its goal (the finite horizon H of Section 2, tabular.planning_horizon); with rewards <= 0
+# plans are exact.
+from hal_envs.tabular import HORIZON_FACTOR, TabularMDP, best_path, check_weights, planning_horizon
 
 __all__ = [
     "aggregate_features",
@@ -124,17 +127,6 @@ class HierarchicalPlan:
     """The low-level state path it produced, start cell to goal cell."""
 
 
-#: With positive rewards a plan may take up to this many times the fewest steps to its goal
-#: (the finite horizon H of the paper's Section 2); with rewards <= 0 plans are exact.
-HORIZON_FACTOR = 2
-
-
-def _horizon(mdp: TabularMDP, start: int, goals: np.ndarray | None = None) -> int:
-    """HORIZON_FACTOR times the fewest steps from start to a goal."""
-    hops = shortest_path(mdp, -np.ones(mdp.n_states), goals=goals).values[start]
-    return int(HORIZON_FACTOR * (-hops - 1)) + 1
-
-
 def hierarchical_plan(world: GridWorld, w: np.ndarray, *, high: TabularMDP | None = None) -> HierarchicalPlan:
     """Section 4.1's controller: rooms first with the averaged reward, then a path in each room.
 
@@ -148,7 +140,7 @@ def hierarchical_plan(world: GridWorld, w: np.ndarray, *, high: TabularMDP | Non
     costs = bool(np.all(reward <= 0))
     high = room_mdp(world) if high is None else high
     high_r = high.features @ w
-    rooms_seq = best_path(high, high_r, horizon=None if np.all(high_r <= 0) else _horizon(high, high.start_state))
+    rooms_seq = best_path(high, high_r, horizon=None if np.all(high_r <= 0) else planning_horizon(high, high.start_state))
     # With positive room rewards the room plan may "stay" (bump a border to collect a room's
     # reward again); staying has no room-to-room route below it, so repeats are merged.
     rooms_seq = rooms_seq[np.concatenate([[True], rooms_seq[1:] != rooms_seq[:-1]])]
@@ -163,7 +155,7 @@ def hierarchical_plan(world: GridWorld, w: np.ndarray, *, high: TabularMDP | Non
         else:
             goals = np.array([int(np.searchsorted(room.cells[: room.n_inside], world.goal_state))])
         local_r = reward[room.cells]
-        h = None if costs else _horizon(room.mdp, start_local, goals)
+        h = None if costs else planning_horizon(room.mdp, start_local, goals)
         local_path = best_path(room.mdp, local_r, start_local, goals=goals, horizon=h)
         cells = room.cells[local_path]
         # The cell entered in the next room starts that room's piece.
@@ -177,5 +169,5 @@ def flat_plan(world: GridWorld, w: np.ndarray) -> np.ndarray:
     (exact for rewards <= 0; within HORIZON_FACTOR times the fewest steps otherwise)."""
     w = check_weights(w, world.mdp.n_features)
     r = world.features @ w
-    h = None if np.all(r <= 0) else _horizon(world.mdp, world.start_state)
+    h = None if np.all(r <= 0) else planning_horizon(world.mdp, world.start_state)
     return best_path(world.mdp, r, horizon=h)

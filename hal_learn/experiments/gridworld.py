@@ -34,7 +34,7 @@ from functools import lru_cache
 import numpy as np
 
 from hal_envs.gridworld import Expert, flat_plan, hierarchical_plan, make_gridworld, true_weights
-from hal_envs.tabular import path_return
+from hal_envs.tabular import path_return, planning_horizon
 from hal_learn.advice import GreedyAdvice, PathDemo
 from hal_learn.evaluate import suboptimality
 from hal_learn.flat import FlatApprenticeship
@@ -42,6 +42,7 @@ from hal_learn.hal import HAL
 from hal_learn.runner import Job
 
 __all__ = [
+    "LEARNERS",
     "Protocol",
     "FIG2B_FULL",
     "FIG2B_QUICK",
@@ -58,8 +59,18 @@ ROOM_ADVICE = ("optimal", "trajectory")
 #: trajectories, and room-level paths.
 CELL_DOMAIN = "gridworld"
 ROOM_DOMAIN = "gridworld-rooms"
+#: The learners each panel runs by default (their rows are the committed leaderboards').
 METHODS_2B = ("hal", "flat")
 METHODS_2C = ("hal", "high", "low")
+#: Every learner the harness can put in a panel: HAL and its single-level modes (hierarchical
+#: controller, room path + greedy advice), and the flat learners on full trajectories (flat
+#: controller): max-margin planning, maximum causal entropy IRL, Abbeel & Ng's projection
+#: method and behaviour cloning.
+LEARNERS = ("hal", "high", "low", "flat", "maxent", "projection", "bc")
+FLAT_LEARNERS = ("flat", "maxent", "projection", "bc")
+#: The paper's grid (footnote 6): 10 x 10 rooms of 10 x 10 cells, 111 x 111.
+ROOMS_PER_SIDE = 10
+ROOM_SIZE = 10
 _MODE = {"hal": "both", "high": "high", "low": "low"}
 # Held-out and training seeds live in disjoint blocks of one run's seed range.
 _SEED_BLOCK = 100_000
@@ -82,6 +93,10 @@ class Protocol:
     """HAL's room path: "optimal" in the room MDP, or "trajectory" (psi of the expert's path)."""
     nonpositive: bool = True
     """Learners constrain w <= 0 (costs); False learns w of either sign, planned with a horizon."""
+    rooms_per_side: int = ROOMS_PER_SIDE
+    """Rooms per side of the grid (paper: 10)."""
+    room_size: int = ROOM_SIZE
+    """Cells per side of a room (paper: 10); the grid is rooms_per_side x (room_size + 1) + 1 wide."""
 
     def __post_init__(self) -> None:
         if self.room_advice not in ROOM_ADVICE:
@@ -90,6 +105,18 @@ class Protocol:
             raise ValueError(f"runs and holdout must be >= 1, got runs={self.runs}, holdout={self.holdout}")
         if not self.xs or any(int(x) != x or x < 1 for x in self.xs):
             raise ValueError(f"xs must be positive integers, got {self.xs}")
+        if self.rooms_per_side < 2 or self.room_size < 2:
+            raise ValueError(
+                f"rooms_per_side and room_size must be >= 2 (doors of width 2 need rooms of 2 cells), "
+                f"got rooms_per_side={self.rooms_per_side}, room_size={self.room_size}"
+            )
+
+    @property
+    def grid(self) -> dict:
+        """The grid-size kwargs of the jobs: empty for the paper's grid, so its ids stay."""
+        if (self.rooms_per_side, self.room_size) == (ROOMS_PER_SIDE, ROOM_SIZE):
+            return {}
+        return {"rooms_per_side": int(self.rooms_per_side), "room_size": int(self.room_size)}
 
 
 FIG2B_FULL = Protocol(runs=10, holdout=25, xs=(25, 50, 100, 200, 400, 800, 1600))
@@ -106,34 +133,42 @@ def _reward_seed(seed: int, run: int) -> int:
     return int(seed) * 1000 + int(run)
 
 
-@lru_cache(maxsize=512)
-def _world(mdp_seed: int):
-    return make_gridworld(mdp_seed)
+Grid = tuple[int, int]
+_PAPER_GRID: Grid = (ROOMS_PER_SIDE, ROOM_SIZE)
 
 
 @lru_cache(maxsize=512)
-def _expert(mdp_seed: int, reward_seed: int) -> Expert:
-    return Expert(_world(mdp_seed), true_weights(reward_seed))
+def _world(mdp_seed: int, grid: Grid = _PAPER_GRID):
+    return make_gridworld(mdp_seed, rooms_per_side=grid[0], room_size=grid[1])
+
+
+@lru_cache(maxsize=512)
+def _expert(mdp_seed: int, reward_seed: int, grid: Grid = _PAPER_GRID) -> Expert:
+    return Expert(_world(mdp_seed, grid), true_weights(reward_seed))
 
 
 @lru_cache(maxsize=64)
-def _holdout_optima(seed: int, run: int, holdout: int) -> tuple[float, ...]:
+def _holdout_optima(seed: int, run: int, holdout: int, grid: Grid = _PAPER_GRID) -> tuple[float, ...]:
     rs = _reward_seed(seed, run)
     base = _run_base(seed, run) + _HOLDOUT_OFFSET
     out = []
     for k in range(holdout):
-        ex = _expert(base + k, rs)
+        ex = _expert(base + k, rs, grid)
         out.append(path_return(ex.world.mdp, ex.trajectory, ex.reward))
     return tuple(out)
 
 
-def _evaluate(w: np.ndarray, controller: str, seed: int, run: int, holdout: int) -> list[float]:
+def _grid(rooms_per_side: int, room_size: int) -> Grid:
+    return (int(rooms_per_side), int(room_size))
+
+
+def _evaluate(w: np.ndarray, controller: str, seed: int, run: int, holdout: int, grid: Grid = _PAPER_GRID) -> list[float]:
     rs = _reward_seed(seed, run)
     base = _run_base(seed, run) + _HOLDOUT_OFFSET
-    optima = _holdout_optima(seed, run, holdout)
+    optima = _holdout_optima(seed, run, holdout, grid)
     subs = []
     for k in range(holdout):
-        ex = _expert(base + k, rs)
+        ex = _expert(base + k, rs, grid)
         if controller == "flat":
             path = flat_plan(ex.world, w)
         else:
@@ -143,10 +178,10 @@ def _evaluate(w: np.ndarray, controller: str, seed: int, run: int, holdout: int)
 
 
 def _hal_data(
-    seed: int, run: int, mdp_index: int, room_advice: str, n_high: int | None = None
+    seed: int, run: int, mdp_index: int, room_advice: str, n_high: int | None = None, grid: Grid = _PAPER_GRID
 ) -> tuple[PathDemo, list[GreedyAdvice]]:
     """HAL's advice from training MDP mdp_index: room path (or its prefix) + as many greedy actions."""
-    ex = _expert(_run_base(seed, run) + mdp_index, _reward_seed(seed, run))
+    ex = _expert(_run_base(seed, run) + mdp_index, _reward_seed(seed, run), grid)
     rooms = ex.optimal_room_path if room_advice == "optimal" else ex.room_path
     demo = PathDemo(ex.high_mdp, rooms, low_level_steps=int(ex.trajectory.size - 1), name=f"mdp{mdp_index}", domain=ROOM_DOMAIN)
     if n_high is not None and n_high < demo.n_actions:
@@ -160,6 +195,9 @@ def _hal_data(
 def _flat_demo(seed: int, run: int, mdp_index: int) -> PathDemo:
     ex = _expert(_run_base(seed, run) + mdp_index, _reward_seed(seed, run))
     return PathDemo(ex.world.mdp, ex.trajectory, name=f"mdp{mdp_index}", domain=CELL_DOMAIN)
+def _flat_demo(seed: int, run: int, mdp_index: int, grid: Grid = _PAPER_GRID) -> PathDemo:
+    ex = _expert(_run_base(seed, run) + mdp_index, _reward_seed(seed, run), grid)
+    return PathDemo(ex.world.mdp, ex.trajectory, name=f"mdp{mdp_index}")
 
 
 def _fit_summary(res) -> dict:
@@ -174,14 +212,16 @@ def _fit_summary(res) -> dict:
     }
 
 
-def _hal_budget(seed: int, run: int, budget: int, room_advice: str) -> tuple[list[PathDemo], list[GreedyAdvice], int]:
+def _hal_budget(
+    seed: int, run: int, budget: int, room_advice: str, grid: Grid = _PAPER_GRID
+) -> tuple[list[PathDemo], list[GreedyAdvice], int]:
     demos, advice, used, i = [], [], 0, 0
     while used < budget:
-        demo, adv = _hal_data(seed, run, i, room_advice)
+        demo, adv = _hal_data(seed, run, i, room_advice, grid=grid)
         per = 2 * demo.n_actions
         if used + per > budget:
             n_high = (budget - used + 1) // 2
-            demo, adv = _hal_data(seed, run, i, room_advice, n_high=n_high)
+            demo, adv = _hal_data(seed, run, i, room_advice, n_high=n_high, grid=grid)
             adv = adv[: budget - used - demo.n_actions]
         demos.append(demo)
         advice.extend(adv)
@@ -190,10 +230,10 @@ def _hal_budget(seed: int, run: int, budget: int, room_advice: str) -> tuple[lis
     return demos, advice, i
 
 
-def _flat_budget(seed: int, run: int, budget: int) -> tuple[list[PathDemo], int]:
+def _flat_budget(seed: int, run: int, budget: int, grid: Grid = _PAPER_GRID) -> tuple[list[PathDemo], int]:
     demos, used, i = [], 0, 0
     while used < budget:
-        demo = _flat_demo(seed, run, i)
+        demo = _flat_demo(seed, run, i, grid)
         if used + demo.n_actions > budget:
             demo = demo.prefix(budget - used)
         demos.append(demo)
@@ -202,59 +242,140 @@ def _flat_budget(seed: int, run: int, budget: int) -> tuple[list[PathDemo], int]
     return demos, i
 
 
+def _flat_learner(method: str, nonpositive: bool):
+    """The flat learners of the harness, each with the protocol's sign prior."""
+    from hal_learn.bc import BehaviourCloning
+    from hal_learn.maxent import MaxEntIRL
+
+    if method == "flat":
+        return FlatApprenticeship(nonpositive=nonpositive)
+    if method == "projection":
+        return FlatApprenticeship(method="projection", nonpositive=nonpositive)
+    if method == "maxent":
+        return MaxEntIRL(nonpositive=nonpositive)
+    if method == "bc":
+        return BehaviourCloning(nonpositive=nonpositive)
+    raise ValueError(f"method must be one of {FLAT_LEARNERS}, got {method!r}")
+
+
+def _result_summary(res) -> dict:
+    if hasattr(res, "n_low_constraints"):
+        return _fit_summary(res)
+    return res.summary()
+
+
+def _bc_policy_reach(w: np.ndarray, seed: int, run: int, holdout: int, grid: Grid) -> float:
+    """Share of held-out MDPs on which the cloned policy itself (no planner) reaches the goal
+    within the planning horizon (twice the fewest steps)."""
+    from hal_learn.bc import greedy_rollout
+
+    base = _run_base(seed, run) + _HOLDOUT_OFFSET
+    hits = 0
+    for k in range(holdout):
+        mdp = _world(base + k, grid).mdp
+        path = greedy_rollout(mdp, w, max_steps=planning_horizon(mdp))
+        hits += bool(mdp.terminal[path[-1]])
+    return hits / holdout
+
+
+def _flat_row(method: str, demos: list[PathDemo], n_mdps: int, *, seed: int, run: int, holdout: int, nonpositive: bool, grid: Grid) -> dict:
+    learner = _flat_learner(method, nonpositive)
+    reward = learner.fit(demos)
+    res = learner.result_
+    subs = _evaluate(reward.w, "flat", seed, run, holdout, grid)
+    row = {
+        "examples": int(sum(d.n_actions for d in demos)),
+        "training_mdps": int(n_mdps),
+        "suboptimality": float(np.mean(subs)),
+        "per_mdp": [round(s, 9) for s in subs],
+        "w": [round(float(v), 9) for v in reward.w],
+        **_result_summary(res),
+    }
+    if method == "bc":
+        row["policy_reached_goal"] = round(_bc_policy_reach(reward.w, seed, run, holdout, grid), 6)
+    return row
+
+
 def fig2b_job(
-    *, seed: int, run: int, budget: int, method: str, holdout: int, room_advice: str = "optimal", nonpositive: bool = True
+    *,
+    seed: int,
+    run: int,
+    budget: int,
+    method: str,
+    holdout: int,
+    room_advice: str = "optimal",
+    nonpositive: bool = True,
+    rooms_per_side: int = ROOMS_PER_SIDE,
+    room_size: int = ROOM_SIZE,
 ) -> dict:
     """One point of Figure 2(b): a learner trained on ``budget`` expert actions, evaluated."""
+    grid = _grid(rooms_per_side, room_size)
     if method == "hal":
-        demos, advice, n_mdps = _hal_budget(seed, run, budget, room_advice)
-        res = HAL(mode="both", nonpositive=nonpositive).fit(demos, advice)
+        demos, advice, n_mdps = _hal_budget(seed, run, budget, room_advice, grid)
+        learner = HAL(mode="both", nonpositive=nonpositive)
+        w = learner.fit(demos, advice).w
+        res = learner.result_
         examples = sum(d.n_actions for d in demos) + len(advice)
         controller = "hierarchical"
-    elif method == "flat":
-        demos, n_mdps = _flat_budget(seed, run, budget)
-        res = FlatApprenticeship(nonpositive=nonpositive).fit(demos)
-        examples = sum(d.n_actions for d in demos)
-        controller = "flat"
+    elif method in FLAT_LEARNERS:
+        demos, n_mdps = _flat_budget(seed, run, budget, grid)
+        return _flat_row(method, demos, n_mdps, seed=seed, run=run, holdout=holdout, nonpositive=nonpositive, grid=grid)
     else:
-        raise ValueError(f"method must be one of {METHODS_2B}, got {method!r}")
-    subs = _evaluate(res.w, controller, seed, run, holdout)
+        raise ValueError(f"method must be one of {('hal',) + FLAT_LEARNERS}, got {method!r}")
+    subs = _evaluate(w, controller, seed, run, holdout, grid)
     return {
         "examples": int(examples),
         "training_mdps": int(n_mdps),
         "suboptimality": float(np.mean(subs)),
         "per_mdp": [round(s, 9) for s in subs],
-        "w": [round(float(v), 9) for v in res.w],
+        "w": [round(float(v), 9) for v in w],
         **_fit_summary(res),
     }
 
 
 def fig2c_job(
-    *, seed: int, run: int, n_mdps: int, method: str, holdout: int, room_advice: str = "optimal", nonpositive: bool = True
+    *,
+    seed: int,
+    run: int,
+    n_mdps: int,
+    method: str,
+    holdout: int,
+    room_advice: str = "optimal",
+    nonpositive: bool = True,
+    rooms_per_side: int = ROOMS_PER_SIDE,
+    room_size: int = ROOM_SIZE,
 ) -> dict:
-    """One point of Figure 2(c): HAL or a single-level variant on n_mdps training MDPs."""
+    """One point of Figure 2(c): HAL or a single-level variant on n_mdps training MDPs (or a
+    flat learner on the same MDPs' full trajectories, planned flat)."""
+    grid = _grid(rooms_per_side, room_size)
+    if method in FLAT_LEARNERS:
+        demos = [_flat_demo(seed, run, i, grid) for i in range(n_mdps)]
+        return _flat_row(method, demos, n_mdps, seed=seed, run=run, holdout=holdout, nonpositive=nonpositive, grid=grid)
     if method not in METHODS_2C:
-        raise ValueError(f"method must be one of {METHODS_2C}, got {method!r}")
+        raise ValueError(f"method must be one of {METHODS_2C + FLAT_LEARNERS}, got {method!r}")
     demos, advice = [], []
     for i in range(n_mdps):
-        d, a = _hal_data(seed, run, i, room_advice)
+        d, a = _hal_data(seed, run, i, room_advice, grid=grid)
         demos.append(d)
         advice.extend(a)
-    res = HAL(mode=_MODE[method], nonpositive=nonpositive).fit(demos, advice)
-    subs = _evaluate(res.w, "hierarchical", seed, run, holdout)
+    learner = HAL(mode=_MODE[method], nonpositive=nonpositive)
+    w = learner.fit(demos, advice).w
+    res = learner.result_
+    subs = _evaluate(w, "hierarchical", seed, run, holdout, grid)
     return {
         "examples": int(sum(d.n_actions for d in demos) + len(advice)),
         "training_mdps": int(n_mdps),
         "suboptimality": float(np.mean(subs)),
         "per_mdp": [round(s, 9) for s in subs],
-        "w": [round(float(v), 9) for v in res.w],
+        "w": [round(float(v), 9) for v in w],
         **_fit_summary(res),
     }
 
 
 def _advice_tag(p: Protocol) -> str:
     tag = "" if p.room_advice == "optimal" else f"/advice={p.room_advice}"
-    return tag + ("" if p.nonpositive else "/signfree")
+    tag += "" if p.nonpositive else "/signfree"
+    return tag + ("" if not p.grid else f"/grid={p.rooms_per_side}x{p.room_size}")
 
 
 def _variant_kwargs(p: Protocol) -> dict:
@@ -262,14 +383,16 @@ def _variant_kwargs(p: Protocol) -> dict:
     kw = {"room_advice": p.room_advice}
     if not p.nonpositive:
         kw["nonpositive"] = False
-    return kw
+    return {**kw, **p.grid}
 
 
 REFERENCE_WEIGHTS = ("true", "uniform", "zero")
 CONTROLLERS = ("flat", "hierarchical")
 
 
-def reference_job(*, seed: int, run: int, weights: str, controller: str, holdout: int) -> dict:
+def reference_job(
+    *, seed: int, run: int, weights: str, controller: str, holdout: int, rooms_per_side: int = ROOMS_PER_SIDE, room_size: int = ROOM_SIZE
+) -> dict:
     """Suboptimality of fixed, unlearned weights: the true w* (each controller's floor), the
     uniform cost w = -1 (every active feature costs 1) and w = 0 (fewest steps)."""
     if weights not in REFERENCE_WEIGHTS:
@@ -278,16 +401,16 @@ def reference_job(*, seed: int, run: int, weights: str, controller: str, holdout
         raise ValueError(f"controller must be one of {CONTROLLERS}, got {controller!r}")
     n = int(true_weights(0).size)
     w = {"true": true_weights(_reward_seed(seed, run)), "uniform": -np.ones(n), "zero": np.zeros(n)}[weights]
-    subs = _evaluate(w, controller, seed, run, holdout)
+    subs = _evaluate(w, controller, seed, run, holdout, _grid(rooms_per_side, room_size))
     return {"suboptimality": float(np.mean(subs)), "per_mdp": [round(v, 9) for v in subs]}
 
 
 def reference_jobs(p: Protocol) -> list[Job]:
     return [
         Job(
-            id=f"reference/seed={p.seed}/run={r}/weights={wt}/controller={c}",
+            id=f"reference/seed={p.seed}/run={r}/weights={wt}/controller={c}" + ("" if not p.grid else f"/grid={p.rooms_per_side}x{p.room_size}"),
             fn="hal_learn.experiments.gridworld:reference_job",
-            kwargs={"seed": p.seed, "run": r, "weights": wt, "controller": c, "holdout": p.holdout},
+            kwargs={"seed": p.seed, "run": r, "weights": wt, "controller": c, "holdout": p.holdout, **p.grid},
         )
         for r in range(p.runs)
         for wt in REFERENCE_WEIGHTS
@@ -309,9 +432,27 @@ def _figure_jobs(p: Protocol, figure: str, x_kwarg: str, x_tag: str, methods: tu
     ]
 
 
-def fig2b_jobs(p: Protocol) -> list[Job]:
-    return _figure_jobs(p, "fig2b", "budget", "budget", METHODS_2B)
+def _check_learners(methods: Sequence[str] | None, default: tuple[str, ...]) -> tuple[str, ...]:
+    if methods is None:
+        return default
+    methods = tuple(methods)
+    bad = [m for m in methods if m not in LEARNERS]
+    if bad or not methods or len(set(methods)) != len(methods):
+        raise ValueError(f"learners must be distinct names from {LEARNERS}, got {list(methods)}")
+    return methods
 
 
-def fig2c_jobs(p: Protocol) -> list[Job]:
-    return _figure_jobs(p, "fig2c", "n_mdps", "mdps", METHODS_2C)
+def fig2b_jobs(p: Protocol, methods: Sequence[str] | None = None) -> list[Job]:
+    """Figure 2(b)'s jobs for the given learners (default: HAL and flat AL, the committed rows).
+
+    ``high`` and ``low`` belong to Figure 2(c) (they need a number of MDPs, not a budget)."""
+    ms = _check_learners(methods, METHODS_2B)
+    if set(ms) & {"high", "low"}:
+        raise ValueError("Figure 2(b) has no 'high'/'low' learners (they are Figure 2(c)'s single-level HAL modes)")
+    return _figure_jobs(p, "fig2b", "budget", "budget", ms)
+
+
+def fig2c_jobs(p: Protocol, methods: Sequence[str] | None = None) -> list[Job]:
+    """Figure 2(c)'s jobs (default: HAL, high-level only, low-level only)."""
+    return _figure_jobs(p, "fig2c", "n_mdps", "mdps", _check_learners(methods, METHODS_2C))
+

@@ -21,12 +21,35 @@ from hal_learn.runner import latest_rows
 __all__ = ["FIGURES", "OTHER_BENCHMARKS", "build_fig2", "check_benchmark_name", "dump_json", "figure_spec", "rows_path", "rebuild"]
 
 #: benchmark name -> (x key in job kwargs, x label, methods in plotting order, title)
+#: (the series a board has are the methods its rows hold, in this order)
 FIGURES = {
-    "gridworld-fig2b": ("budget", "training examples (expert actions)", ("hal", "flat"), "Figure 2(b): HAL vs. flat apprenticeship learning"),
-    "gridworld-fig2c": ("n_mdps", "training MDPs", ("hal", "high", "low"), "Figure 2(c): HAL vs. single-level constraints"),
+    "gridworld-fig2b": (
+        "budget", "training examples (expert actions)", ("hal", "flat", "maxent", "projection", "bc"),
+        "Figure 2(b): HAL vs. flat apprenticeship learning",
+    ),
+    "gridworld-fig2c": (
+        "n_mdps", "training MDPs", ("hal", "high", "low", "flat", "maxent", "projection", "bc"),
+        "Figure 2(c): HAL vs. single-level constraints",
+    ),
 }
-LABELS = {"hal": "HAL", "flat": "Flat AL", "high": "High-level only", "low": "Low-level only"}
-COLORS = {"hal": "tab:green", "flat": "tab:red", "high": "tab:blue", "low": "tab:orange"}
+LABELS = {
+    "hal": "HAL",
+    "flat": "Flat AL",
+    "high": "High-level only",
+    "low": "Low-level only",
+    "maxent": "MaxEnt IRL",
+    "projection": "Projection (Abbeel-Ng)",
+    "bc": "Behaviour cloning",
+}
+COLORS = {
+    "hal": "tab:green",
+    "flat": "tab:red",
+    "high": "tab:blue",
+    "low": "tab:orange",
+    "maxent": "tab:purple",
+    "projection": "tab:brown",
+    "bc": "tab:gray",
+}
 
 
 #: The variants the CLI names a figure's leaderboard by, in the order it appends them:
@@ -121,6 +144,9 @@ def build_fig2(name: str, rows: dict[str, dict], out_dir: Path, *, command: str 
                     "per_run": [round(r["result"]["suboptimality"], 6) for r in g],
                 }
             )
+            if all("policy_reached_goal" in r["result"] for r in g):
+                # Behaviour cloning: how often the cloned policy itself (no planner) reached the goal.
+                points[-1]["policy_reached_goal_mean"] = round(float(np.mean([r["result"]["policy_reached_goal"] for r in g])), 6)
     ref_groups: dict[tuple[str, str], list[float]] = defaultdict(list)
     for r in sorted(refs, key=lambda r: r["kwargs"]["run"]):
         ref_groups[(r["kwargs"]["weights"], r["kwargs"]["controller"])].append(r["result"]["suboptimality"])
@@ -179,6 +205,15 @@ def _markdown(doc: dict, methods: tuple[str, ...]) -> str:
             extra = f" ({p['examples_mean']:.0f} ex.)" if doc["x"] == "n_mdps" else f" ({p['training_mdps_mean']:.1f} MDPs)"
             cells.append(f"{p['suboptimality_mean']:.4f} ± {p['suboptimality_se']:.4f}{extra}")
         lines.append(f"| {x} | " + " | ".join(cells) + " |")
+    reach = [p for p in doc["points"] if "policy_reached_goal_mean" in p]
+    if reach:
+        lines += [
+            "",
+            "Behaviour cloning is scored like every learner, by planning with its weights (the logits of a",
+            "policy linear in successor features). Run as a policy, without a planner, for twice the fewest",
+            "steps, it reached the goal on this share of the held-out MDPs: "
+            + ", ".join(f"{p['x']}: {100 * p['policy_reached_goal_mean']:.0f}%" for p in reach) + ".",
+        ]
     if doc.get("references"):
         lines += [
             "",

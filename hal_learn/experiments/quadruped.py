@@ -55,17 +55,28 @@ __all__ = [
 #: Table 1's columns, in the paper's order: condition -> (HAL mode, margin rule); mode None is
 #: no learning. "hal-loss" is not in the paper: HAL with margin scaling on the body level
 #: instead of footnote 3's unit margin, reported beside it because the unit-margin solution can
-#: collapse to w = 0 when the greedy advice is far from separable (see the README).
+#: collapse to w = 0 when the greedy advice is far from separable (see the README). "maxent" is
+#: not in the paper either: maximum causal entropy IRL (:class:`~hal_learn.MaxEntIRL`) on the
+#: body-path demonstration alone (the same advice as "Path only"), with the w <= 0 prior the
+#: HAL columns use (the body-path planner wants costs).
 CONDITIONS: dict[str, tuple[str | None, str]] = {
     "hal": ("both", "auto"),
     "feet": ("low", "auto"),
     "path": ("high", "auto"),
     "none": (None, "auto"),
     "hal-loss": ("both", "loss"),
+    "maxent": ("maxent", "-"),
 }
-LABELS = {"hal": "HAL", "feet": "Feet only", "path": "Path only", "none": "No learning", "hal-loss": "HAL (margin scaling)"}
+LABELS = {
+    "hal": "HAL",
+    "feet": "Feet only",
+    "path": "Path only",
+    "none": "No learning",
+    "hal-loss": "HAL (margin scaling)",
+    "maxent": "MaxEnt (path)",
+}
 #: Figure 5's colours: (Red) No Learning, (Green) HAL, (Blue) Path Only, (Yellow) Footstep Only.
-COLORS = {"none": "red", "hal": "limegreen", "path": "royalblue", "feet": "gold", "hal-loss": "darkgreen"}
+COLORS = {"none": "red", "hal": "limegreen", "path": "royalblue", "feet": "gold", "hal-loss": "darkgreen", "maxent": "purple"}
 #: The conditions Figure 5 draws (the paper's four).
 FIGURE5 = ("none", "hal", "path", "feet")
 #: Seeds of the held-out procedural boards (never used while developing planner or controller).
@@ -190,9 +201,16 @@ def learn_condition(condition: str, data: TrainingData):
     mode, margin = CONDITIONS[condition]
     if mode is None:
         return np.asarray(DEFAULT_WEIGHTS, dtype=np.float64), None
+    if mode == "maxent":
+        from hal_learn.maxent import MaxEntIRL
+
+        learner = MaxEntIRL(nonpositive=True)
+        reward = learner.fit([data.body_demo])
+        return reward.w, learner.result_
     # Each condition sees only its own kind of advice (HAL's modes ignore the other kind).
-    res = HAL(mode=mode, margin=margin).fit([data.body_demo], list(data.corrections))
-    return res.w, res
+    learner = HAL(mode=mode, margin=margin)
+    reward = learner.fit([data.body_demo], list(data.corrections))
+    return reward.w, learner.result_
 
 
 def learn_all(data: TrainingData) -> dict[str, dict]:
@@ -203,8 +221,8 @@ def learn_all(data: TrainingData) -> dict[str, dict]:
             "w": [round(float(v), 9) for v in w],
             "iterations": None if res is None else res.iterations,
             "converged": None if res is None else bool(res.converged),
-            "n_low_constraints": None if res is None else res.n_low_constraints,
-            "n_high_constraints": None if res is None else res.n_high_constraints,
+            "n_low_constraints": getattr(res, "n_low_constraints", None),
+            "n_high_constraints": getattr(res, "n_high_constraints", None),
         }
     return out
 
