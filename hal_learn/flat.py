@@ -14,17 +14,19 @@ A second flavour, ``method="projection"``, is Abbeel & Ng's (2004) projection al
 expert's feature counts summed over the demonstrations and mu(w) those of the optimal plans
 under w in the same MDPs (same endpoints),
 
-    mu_bar^(0) = mu(w^(0))                                      (w^(0) = 0: fewest steps)
+    mu_bar^(0) = mu(w^(0))                     (w^(0) = 0: fewest steps; -1 with w <= 0)
     w^(i)      = mu_E - mu_bar^(i-1)
     mu^(i)     = mu(w^(i))
     mu_bar^(i) = mu_bar^(i-1) + [(mu^(i) - mu_bar^(i-1)) . (mu_E - mu_bar^(i-1))
                  / ||mu^(i) - mu_bar^(i-1)||^2] (mu^(i) - mu_bar^(i-1)),
 
 stopping when t^(i) = ||mu_E - mu_bar^(i)|| <= tol (1 + ||mu_E||) or stops decreasing. The
-paper returns a mixture of the plans; as a reward learner this flavour returns the last w^(i),
-the direction whose optimal plans close the gap (its scale is irrelevant to planning). With
-the suite's w <= 0 prior each w^(i) is clipped to the nonpositive orthant before planning (a
-heuristic: the convergence argument of the paper assumes no constraint on w).
+paper returns a mixture of the plans and lets one pick among them; as a reward learner this
+flavour returns the w^(i) whose own plans come closest to mu_E (its scale is irrelevant to
+planning). With the suite's w <= 0 prior the margin a cost vector can achieve against x is
+||min(mu_E - x, 0)|| (max of w . (mu_E - x) over w <= 0, ||w|| <= 1), so w^(i) is the
+negative part of mu_E - mu_bar and mu_bar moves to the point of the segment nearest mu_E in
+that distance; the start is w^(0) = -1.
 """
 
 from __future__ import annotations
@@ -131,43 +133,70 @@ def _plan_counts(demos: list[PathDemo], w: np.ndarray) -> tuple[np.ndarray, byte
     return np.sum(mus, axis=0), b"|".join(keys)
 
 
+def _gap(v: np.ndarray, nonpositive: bool) -> np.ndarray:
+    """The part of mu_E - mu a reward can act on: all of it, or with w <= 0 its negative part
+    (max over w <= 0, ||w|| <= 1 of w . v is ||min(v, 0)||)."""
+    return np.minimum(v, 0.0) if nonpositive else v
+
+
+def _closest_on_segment(mu_e: np.ndarray, a: np.ndarray, b: np.ndarray, nonpositive: bool) -> np.ndarray:
+    """The point of [a, b] nearest mu_E in the algorithm's distance ||gap(mu_E - x)||."""
+    step = b - a
+    denom = float(step @ step)
+    if denom == 0.0:
+        return a
+    if not nonpositive:
+        return a + min(1.0, max(0.0, float(step @ (mu_e - a)) / denom)) * step
+    from scipy.optimize import minimize_scalar
+
+    # ||min(mu_E - a - lam * step, 0)||^2 is convex and piecewise quadratic in lam.
+    res = minimize_scalar(lambda lam: float(np.sum(_gap(mu_e - a - lam * step, True) ** 2)), bounds=(0.0, 1.0), method="bounded", options={"xatol": 1e-10})
+    return a + float(res.x) * step
+
+
 def projection(demos: list[PathDemo], *, nonpositive: bool, tol: float, max_iter: int) -> FitResult:
     """Abbeel & Ng's (2004) projection algorithm (module docstring), reported as a FitResult:
-    ``final_violation`` is the last margin t = ||mu_E - mu_bar||, ``objective`` the same."""
+    ``final_violation`` and ``objective`` are the last gap t = ||mu_E - mu_bar||.
+
+    Returns the w^(j) whose own optimal plans come closest to mu_E: the paper's final step picks
+    among the policies found, and a reward learner must return one reward. With the w <= 0
+    prior the start is w^(0) = -1 (every feature costs), each w^(i) = min(mu_E - mu_bar, 0), and
+    distances count only the negative part of mu_E - mu (what a cost can act on).
+    """
     t0 = time.perf_counter()
     n = demos[0].n_features
     mu_e = np.sum([d.expert_features for d in demos], axis=0)
-    clip = (lambda v: np.minimum(v, 0.0)) if nonpositive else (lambda v: v)
-    w = np.zeros(n)
-    mu_bar, key = _plan_counts(demos, w)
+    w = -np.ones(n) if nonpositive else np.zeros(n)
+    mu, key = _plan_counts(demos, w)
+    mu_bar = mu
     seen = {key}
+    best_w, best_d = w, float(np.linalg.norm(_gap(mu_e - mu, nonpositive)))
     history: list[IterationRecord] = []
-    gap = float(np.linalg.norm(mu_e - mu_bar))
+    gap = best_d
     stop = tol * (1.0 + float(np.linalg.norm(mu_e)))
     converged = gap <= stop
     for it in range(1, max_iter + 1):
         if converged:
             break
-        w = clip(mu_e - mu_bar)
+        w = _gap(mu_e - mu_bar, nonpositive)
+        if not np.any(w):
+            break  # no reward direction separates mu_E from mu_bar any further
         tp = time.perf_counter()
         mu, key = _plan_counts(demos, w)
         plan_s = time.perf_counter() - tp
-        step = mu - mu_bar
-        denom = float(step @ step)
         new_plan = key not in seen
         seen.add(key)
-        if denom > 0:
-            # The point of the segment [mu_bar, mu] closest to mu_E (clamped to the segment).
-            mu_bar = mu_bar + min(1.0, max(0.0, float(step @ (mu_e - mu_bar)) / denom)) * step
-        prev, gap = gap, float(np.linalg.norm(mu_e - mu_bar))
+        d = float(np.linalg.norm(_gap(mu_e - mu, nonpositive)))
+        if d < best_d:
+            best_w, best_d = w, d
+        mu_bar = _closest_on_segment(mu_e, mu_bar, mu, nonpositive)
+        prev, gap = gap, float(np.linalg.norm(_gap(mu_e - mu_bar, nonpositive)))
         history.append(IterationRecord(it, gap, gap, int(new_plan), 0.0, plan_s))
         converged = gap <= stop
         if prev - gap <= 1e-12 * (1.0 + prev):
             break  # no progress: the optimal plans under w no longer move mu_bar towards mu_E
-    if history:
-        w = clip(mu_e - mu_bar)
     return FitResult(
-        w=w,
+        w=np.asarray(best_w, dtype=np.float64),
         iterations=len(history),
         converged=bool(converged),
         final_violation=gap,

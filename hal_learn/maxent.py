@@ -118,8 +118,9 @@ def _terminal_mask(mdp: TabularMDP, goals: Sequence[int] | np.ndarray | None) ->
 def _logsumexp_rows(q: np.ndarray, out: np.ndarray, scratch: np.ndarray) -> np.ndarray:
     """log sum_a exp q[a, s] over the first axis of an (A, S) array, stable for -inf entries."""
     np.max(q, axis=0, out=out)
-    # A state whose every action leads to -inf keeps -inf; shift such columns by 0, not -inf.
-    out[~np.isfinite(out)] = 0.0
+    # A state whose every action leads to -inf keeps -inf: shift its column by a finite number
+    # (exp(-inf) = 0, log 0 = -inf) instead of by -inf, which would give -inf - -inf = nan.
+    np.maximum(out, -1e300, out=out)
     np.subtract(q, out, out=scratch)
     np.exp(scratch, out=scratch)
     s = scratch.sum(axis=0)
@@ -293,13 +294,22 @@ def mce_occupancy(
         rows[0] = d
     flat = table.ravel() if table is not None else None
     weight = 1.0
+    shift = np.empty(mdp.n_states)
     for t in range(h):
-        pi = _policy_at(mdp, soft, t, table, succ)
-        pi *= np.where(live, d, 0.0)
+        # D_t(s) pi_t(a|s) = exp(gamma E[V_{t+1}] + R(s) - V_t(s) + log D_t(s)): one exp per
+        # (s, a), and states without mass (D_t = 0, terminal ones included) give exp(-inf) = 0.
+        mass = live & (d > 0)
+        shift.fill(-np.inf)
+        shift[mass] = soft.reward[mass] - soft.values[t][mass] + np.log(d[mass])
+        q = _successor_values(mdp, soft.values[t + 1], table, succ)
+        if soft.discount != 1.0:
+            q *= soft.discount
+        q += shift
+        np.exp(q, out=q)
         if flat is not None:
-            d = np.bincount(flat, weights=pi.ravel(), minlength=mdp.n_states)
+            d = np.bincount(flat, weights=q.ravel(), minlength=mdp.n_states)
         else:
-            d = sum(m.T @ pi[a] for a, m in enumerate(mdp.transitions))
+            d = sum(m.T @ q[a] for a, m in enumerate(mdp.transitions))
         weight *= soft.discount
         visits += weight * d
         if rows is not None:
@@ -336,6 +346,8 @@ class DemoProblem:
     discount: float
     expert_features: np.ndarray
     """mu_E = sum_t gamma^t phi(s_t) along the path."""
+    band: "_Band | None" = None
+    """The renumbered problem for the fast passes (deterministic MDPs with a horizon)."""
 
 
 def demo_problem(
@@ -352,24 +364,135 @@ def demo_problem(
         h = max(demo.n_actions, planning_horizon(demo.mdp, int(path[0]), goals, factor=horizon_factor))
     weights = gamma ** np.arange(path.size)
     mu = weights @ demo.mdp.features[path]
-    return DemoProblem(demo.mdp, start, goals, h, gamma, mu)
+    band = _band(demo.mdp, int(path[0]), goals, h) if (h is not None and demo.mdp.is_deterministic) else None
+    return DemoProblem(demo.mdp, start, goals, h, gamma, mu, band)
+
+
+@dataclass(frozen=True, eq=False)
+class _Band:
+    """A deterministic finite-horizon problem renumbered by distance from its start.
+
+    Ordering states by d0(s), the fewest steps from the start, makes {s : d0(s) <= t}, the only
+    states a path from the start can occupy at time t, a prefix [0, n_t) of the new numbering.
+    The passes then touch V_t and D_t on that prefix only: exact (no path uses the rest) and,
+    for a demonstration whose goal is near its start, far less work than S x H.
+    """
+
+    order: np.ndarray
+    """New index -> original state, for the n_H states reachable within H."""
+    table: np.ndarray
+    """(n_H, A) successors in the new numbering (state-major, so a prefix is one block)."""
+    counts: np.ndarray
+    """n_t for t = 0..H."""
+    features: np.ndarray
+    """(n_H, n) Phi in the new numbering."""
+    goal: np.ndarray
+    """(n_H,) goal mask in the new numbering."""
+    start: int
+    """The start state's new index (0)."""
+
+
+def _band(mdp: TabularMDP, start: int, goals: np.ndarray, horizon: int) -> _Band:
+    from scipy.sparse import csgraph
+
+    n = mdp.n_states
+    src = np.repeat(np.arange(n), mdp.n_actions)
+    graph = sp.csr_array((np.ones(src.size), (src, mdp.next_states.ravel())), shape=(n, n))
+    d0 = csgraph.dijkstra(graph, directed=True, indices=start, unweighted=True)
+    order = np.argsort(d0, kind="stable")
+    dist = d0[order]
+    keep = int(np.searchsorted(dist, horizon, side="right"))
+    order = order[:keep]
+    inv = np.full(n, -1, dtype=np.int64)
+    inv[order] = np.arange(keep)
+    table = np.ascontiguousarray(inv[mdp.next_states[order]])
+    counts = np.searchsorted(dist[:keep], np.arange(horizon + 1), side="right")
+    goal = np.zeros(keep, dtype=bool)
+    goal[inv[goals][inv[goals] >= 0]] = True
+    return _Band(order, table, counts, mdp.features[order], goal, int(inv[start]))
+
+
+def _banded_passes(band: _Band, r: np.ndarray, horizon: int, discount: float, reach_goal: bool) -> tuple[float, np.ndarray]:
+    """(log Z, expected feature counts) by the two passes of the module docstring on a band.
+
+    The successor table is state-major, (n_H, A), so the states of time t are one contiguous
+    block: one gather and one scatter (bincount) per step, reductions over the A columns.
+    """
+    h = horizon
+    table = band.table
+    n_actions = table.shape[1]
+    n_h = band.counts[h]
+    goal = band.goal
+    values = np.full((h + 1, n_h), -np.inf)
+    values[h] = np.where(goal, r, -np.inf) if reach_goal else r
+    goal_ids = np.flatnonzero(goal)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for t in range(h - 1, -1, -1):
+            n = band.counts[t]
+            q = values[t + 1][table[:n]]
+            if discount != 1.0:
+                q *= discount
+            top = q[:, 0].copy()
+            for a in range(1, n_actions):
+                np.maximum(top, q[:, a], out=top)
+            # Columns whose every entry is -inf keep -inf (shift by a finite number, see above).
+            np.maximum(top, -1e300, out=top)
+            q -= top[:, None]
+            np.exp(q, out=q)
+            total = q[:, 0].copy()
+            for a in range(1, n_actions):
+                total += q[:, a]
+            np.log(total, out=total)
+            total += top
+            total += r[:n]
+            g = goal_ids[goal_ids < n]
+            total[g] = r[g]
+            values[t, :n] = total
+        log_z = float(values[0, band.start])
+        if not np.isfinite(log_z):
+            return log_z, np.full(band.features.shape[1], np.nan)
+        d = np.ones(1)
+        visits = np.zeros(n_h)
+        visits[0] = 1.0
+        weight = 1.0
+        for t in range(h):
+            n, n1 = band.counts[t], band.counts[t + 1]
+            shift = np.where((d > 0) & ~goal[:n], r[:n] - values[t, :n] + np.log(d), -np.inf)
+            q = values[t + 1][table[:n]]
+            if discount != 1.0:
+                q *= discount
+            q += shift[:, None]
+            np.exp(q, out=q)
+            d = np.bincount(table[:n].ravel(), weights=q.ravel(), minlength=n1)
+            weight *= discount
+            visits[:n1] += weight * d
+    return log_z, visits @ band.features
 
 
 def maxent_objective(
     w: np.ndarray, problems: Sequence[DemoProblem], *, l2: float = 0.0, reach_goal: bool = True
 ) -> tuple[float, np.ndarray]:
-    """f(w) and grad f(w) of the dual (module docstring) summed over the demonstrations."""
+    """f(w) and grad f(w) of the dual (module docstring) summed over the demonstrations.
+
+    Deterministic finite-horizon problems take the banded passes (:class:`_Band`, exact);
+    the others :func:`soft_value_iteration` and :func:`mce_occupancy` on the whole MDP.
+    """
     w = np.asarray(w, dtype=np.float64)
     f = 0.5 * l2 * float(w @ w)
     g = l2 * w.copy()
     for p in problems:
-        soft = soft_value_iteration(p.mdp, p.mdp.features @ w, horizon=p.horizon, discount=p.discount, goals=p.goals, reach_goal=reach_goal)
-        log_z = soft.log_partition(p.start)
-        if not np.isfinite(log_z) or (p.horizon is None and not soft.converged):
-            return np.inf, np.full_like(w, np.nan)
-        occ = mce_occupancy(p.mdp, soft, start=p.start)
+        if p.band is not None:
+            log_z, mu = _banded_passes(p.band, p.band.features @ w, p.horizon, p.discount, reach_goal)
+            if not np.isfinite(log_z):
+                return np.inf, np.full_like(w, np.nan)
+        else:
+            soft = soft_value_iteration(p.mdp, p.mdp.features @ w, horizon=p.horizon, discount=p.discount, goals=p.goals, reach_goal=reach_goal)
+            log_z = soft.log_partition(p.start)
+            if not np.isfinite(log_z) or (p.horizon is None and not soft.converged):
+                return np.inf, np.full_like(w, np.nan)
+            mu = mce_occupancy(p.mdp, soft, start=p.start).visits @ p.mdp.features
         f += log_z - float(w @ p.expert_features)
-        g += occ.visits @ p.mdp.features - p.expert_features
+        g += mu - p.expert_features
     return f, g
 
 
