@@ -12,8 +12,11 @@ BIN    := $(VENV)/bin
 export MUJOCO_GL ?= egl
 # Worker processes for sweeps and tests (CI has 2 cores).
 WORKERS ?= 2
+# The learners of the full Figure 2 leaderboards (the paper's plus the IRL baselines).
+LEARNERS_2B ?= hal,flat,maxent,projection,bc
+LEARNERS_2C ?= hal,high,low,flat,maxent,projection,bc
 
-.PHONY: install install-test browser reproduce test test-slow census full bench studio-screenshots clean
+.PHONY: install install-test browser reproduce test test-slow census full bench studio-screenshots check-imitation clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -56,10 +59,10 @@ census: install
 	$(BIN)/python tests/doors/census.py
 
 full: install
-	$(BIN)/hal gridworld fig2b --workers $(WORKERS)
-	$(BIN)/hal gridworld fig2c --workers $(WORKERS)
-	$(BIN)/hal gridworld fig2b --sign-free --workers $(WORKERS)
-	$(BIN)/hal gridworld fig2c --sign-free --workers $(WORKERS)
+	$(BIN)/hal gridworld fig2b --learners $(LEARNERS_2B) --workers $(WORKERS)
+	$(BIN)/hal gridworld fig2c --learners $(LEARNERS_2C) --workers $(WORKERS)
+	$(BIN)/hal gridworld fig2b --sign-free --learners $(LEARNERS_2B) --workers $(WORKERS)
+	$(BIN)/hal gridworld fig2c --sign-free --learners $(LEARNERS_2C) --workers $(WORKERS)
 	$(BIN)/hal gridworld fig2b --room-advice trajectory --workers $(WORKERS)
 	$(BIN)/hal gridworld fig2c --room-advice trajectory --workers $(WORKERS)
 	$(BIN)/hal quadruped table1 --workers $(WORKERS)
@@ -71,11 +74,26 @@ bench: install
 	$(BIN)/python benchmarks/bench_littledog.py
 	$(BIN)/python benchmarks/bench_imports.py
 	$(BIN)/python benchmarks/bench_studio.py
+	$(BIN)/python benchmarks/bench_maxent.py --series
 	$(BIN)/python benchmarks/make_perf.py
 
 # The README's studio screenshots (leaderboards/studio-*.png), taken in headless Chromium.
 studio-screenshots: install
 	$(BIN)/python tests/_studio_browser.py --screenshots leaderboards
+
+# imitation 1.0.1 pins gymnasium 0.29 (this project needs >= 1.0), so its MCE-IRL runs in a
+# venv of its own, .venv-imitation/, which only the agreement checks use (they exchange .npz
+# files of dense arrays with it): tests/test_interop.py and benchmarks/bench_maxent.py.
+IMITATION_VENV ?= .venv-imitation
+$(IMITATION_VENV)/.installed:
+	$(PYTHON) -m venv $(IMITATION_VENV)
+	$(IMITATION_VENV)/bin/python -m pip install --quiet torch==2.13.0
+	$(IMITATION_VENV)/bin/python -m pip install --quiet imitation==1.0.1
+	touch $@
+
+check-imitation: install $(IMITATION_VENV)/.installed
+	HAL_IMITATION_PYTHON=$(IMITATION_VENV)/bin/python $(BIN)/python -m pytest -p no:xdist -q -rs tests/test_interop.py
+	HAL_IMITATION_PYTHON=$(IMITATION_VENV)/bin/python $(BIN)/python benchmarks/compare_imitation.py
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache .hypothesis

@@ -11,7 +11,7 @@ from pathlib import Path
 
 from hal_envs._io import atomic_write_bytes
 
-ORDER = ("gridworld", "learners", "quadruped", "littledog", "table1", "sb3", "imports")
+ORDER = ("gridworld", "learners", "maxent", "imitation", "quadruped", "littledog", "table1", "sb3", "imports")
 
 
 def main(folder: Path = Path("leaderboards")) -> int:

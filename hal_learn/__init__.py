@@ -1,6 +1,6 @@
 """Learners for hierarchical apprenticeship learning (Kolter, Abbeel & Ng, NIPS 2007).
 
-The core (``advice``, ``qp``, ``hal``, ``flat``) knows no domain: it sees feature vectors,
+The core (``advice``, ``qp``, ``hal``, ``flat``, ``maxent``, ``bc``, ``learner``) knows no domain: it sees feature vectors,
 reachable alternatives and demonstrations in tabular MDPs. ``experiments`` and ``cli`` tie the
 domains of :mod:`hal_envs` to the learners.
 
@@ -25,6 +25,9 @@ _EXPORTS: dict[str, str] = {
     "solve_margin_qp": "qp",
     "LearnedRewardWrapper": "rewards",
     "LinearReward": "rewards",
+    "MaxEntIRL": "maxent",
+    "BehaviourCloning": "bc",
+    "RewardLearner": "learner",
 }
 
 __all__ = sorted(_EXPORTS)
@@ -45,7 +48,10 @@ def __dir__() -> list[str]:
 
 if TYPE_CHECKING:  # what type checkers and IDEs see
     from hal_learn.advice import GreedyAdvice, PathDemo, load_greedy_advice, save_greedy_advice
+    from hal_learn.bc import BehaviourCloning
     from hal_learn.flat import FlatApprenticeship
+    from hal_learn.learner import RewardLearner
+    from hal_learn.maxent import MaxEntIRL
     from hal_learn.hal import HAL, FitResult
     from hal_learn.qp import solve_margin_qp
     from hal_learn.rewards import LearnedRewardWrapper, LinearReward

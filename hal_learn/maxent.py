@@ -298,7 +298,8 @@ def mce_occupancy(
     for t in range(h):
         # D_t(s) pi_t(a|s) = exp(gamma E[V_{t+1}] + R(s) - V_t(s) + log D_t(s)): one exp per
         # (s, a), and states without mass (D_t = 0, terminal ones included) give exp(-inf) = 0.
-        mass = live & (d > 0)
+        # (A state with mass but V_t = -inf cannot reach a goal in time: it has no policy.)
+        mass = live & (d > 0) & np.isfinite(soft.values[t])
         shift.fill(-np.inf)
         shift[mass] = soft.reward[mass] - soft.values[t][mass] + np.log(d[mass])
         q = _successor_values(mdp, soft.values[t + 1], table, succ)

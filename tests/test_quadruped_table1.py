@@ -61,11 +61,20 @@ def test_each_condition_uses_only_its_own_advice(data):
 def test_learned_weights_differ_from_the_defaults(data):
     from hal_envs.quadruped.features import DEFAULT_WEIGHTS
 
-    for c in ("hal", "feet", "path", "hal-loss"):
-        w, _ = q.learn_condition(c, data)
+    for c in ("hal", "feet", "path", "hal-loss", "maxent"):
+        w, res = q.learn_condition(c, data)
         assert w.shape == DEFAULT_WEIGHTS.shape
         assert np.all(w <= 0)
         assert not np.allclose(w, DEFAULT_WEIGHTS)
+        assert res.converged, c
+
+
+def test_maxent_column_learns_from_the_body_path_alone(data):
+    """MaxEnt reads the body-path demonstration only: the corrections change nothing."""
+    w, res = q.learn_condition("maxent", data)
+    fewer = q.TrainingData(body_demo=data.body_demo, corrections=data.corrections[:2])
+    np.testing.assert_allclose(q.learn_condition("maxent", fewer)[0], w, atol=1e-9)
+    assert res.gradient_norm <= res.tolerance and res.evaluations >= res.iterations
 
 
 def test_wrong_feature_dimension_is_refused(tmp_path, data):

@@ -1,0 +1,208 @@
+"""Benchmark MaxEnt IRL against imitation's dense MCE-IRL; write leaderboards/perf-maxent.md.
+
+Targets (issue 18), each computed and marked met / missed here:
+
+1. MaxEnt per iteration on the paper's 111 x 111 grid >= 500x faster than imitation's dense
+   MCE-IRL per iteration. One iteration of either is one objective + gradient: a backward
+   (soft values) and a forward (occupancy) pass over a demonstration's MDP at the planning
+   horizon. imitation's dense code cannot run there (a 3.4 GB tensor; the issue measured 118 s
+   per iteration on a quiet machine), so it is timed on grids it can hold, in its own venv
+   (``make check-imitation``), and extrapolated: its work is one dense (S, A, S) x (S,)
+   product per step and pass, so time ~ H x S^2; the constant is fitted on the largest grid
+   measured. Both the extrapolation and the issue's 118 s are compared with our measured time.
+2. Peak memory of a MaxEntIRL fit on the 111 x 111 grid (tracemalloc: numpy's allocations)
+   < 100 MB.
+3. A full Figure 2(b) MaxEnt series within 2x the wall time of flat AL's: the same jobs
+   (10 runs x 7 budgets, evaluation included) timed one after the other in this process
+   (``--series``), or read from a sweep's rows file where both learners ran interleaved under
+   the same load (``--rows leaderboards/gridworld-fig2b.rows.jsonl``).
+
+    python benchmarks/bench_maxent.py [--series | --rows FILE] [--out leaderboards/perf-maxent.md]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+import tracemalloc
+from pathlib import Path
+
+import numpy as np
+
+from hal_envs.gridworld import Expert, make_gridworld, true_weights
+from hal_envs.tabular import to_dense
+from hal_learn.advice import PathDemo
+from hal_learn.maxent import MaxEntIRL, demo_problem, maxent_objective
+
+ROOT = Path(__file__).resolve().parents[1]
+PEER = ROOT / "benchmarks" / "_imitation_peer.py"
+#: imitation's per-iteration time on the 111 x 111 grid, quiet machine (issue 18).
+ISSUE_IMITATION_S = 118.0
+SPEED_TARGET = 500.0
+MEMORY_TARGET_MB = 100.0
+SERIES_TARGET = 2.0
+#: Grids imitation's dense code is timed on: (rooms per side, room size); the largest holds a
+#: 0.2 GB tensor (5 x 5 rooms, 2 581 dense states).
+PEER_GRIDS = ((3, 10), (4, 10), (5, 10))
+
+
+def _demo(rooms: int = 10, size: int = 10, seed: int = 0) -> PathDemo:
+    world = make_gridworld(seed, rooms_per_side=rooms, room_size=size)
+    ex = Expert(world, true_weights(0))
+    return PathDemo(world.mdp, ex.trajectory, name=f"{rooms}x{size}")
+
+
+def _our_iteration(demo: PathDemo, repeats: int) -> tuple[float, int, int]:
+    """Median CPU and wall seconds of one objective + gradient evaluation, and H, S."""
+    p = demo_problem(demo)
+    w = 0.3 * true_weights(0)
+    cpu, wall = [], []
+    maxent_objective(w, [p])
+    for _ in range(repeats):
+        c0, t0 = time.process_time(), time.perf_counter()
+        maxent_objective(w, [p])
+        cpu.append(time.process_time() - c0)
+        wall.append(time.perf_counter() - t0)
+    return statistics.median(cpu), statistics.median(wall), p.horizon, demo.mdp.n_states
+
+
+def _imitation_python() -> str | None:
+    env = os.environ.get("HAL_IMITATION_PYTHON")
+    cand = ROOT / ".venv-imitation" / "bin" / "python"
+    return env or (str(cand) if cand.exists() else None)
+
+
+def _peer_times(grids) -> list[tuple[int, int, int, float]] | None:
+    """(rooms, S, H, CPU seconds) of imitation's mce_occupancy_measures, or None without its venv."""
+    py = _imitation_python()
+    if py is None:
+        return None
+    arrays, meta = {}, []
+    for k, (rooms, size) in enumerate(grids):
+        demo = _demo(rooms, size)
+        p = demo_problem(demo)
+        dense = to_dense(demo.mdp, max_bytes=2**31)
+        # The horizon imitation needs for the same paths: ours plus its extra last decision.
+        arrays[f"T{k}"], arrays[f"init{k}"] = dense.transition, dense.initial
+        arrays[f"r{k}"], arrays[f"h{k}"] = dense.reward(0.3 * true_weights(0)), np.array(p.horizon + 1)
+        meta.append((rooms, dense.n_states, p.horizon))
+    with tempfile.TemporaryDirectory() as tmp:
+        src, dst = Path(tmp) / "in.npz", Path(tmp) / "out.npz"
+        np.savez(src, n=np.array(len(grids)), repeats=np.array(3), **arrays)
+        subprocess.run([py, str(PEER), "time", str(src), str(dst)], check=True, timeout=3600)
+        z = np.load(dst)
+        return [(r, s, h, float(z[f"seconds{k}"])) for k, (r, s, h) in enumerate(meta)]
+
+
+def _fit_memory() -> tuple[float, float, int, float]:
+    """Peak traced MB, seconds, evaluations and seconds per evaluation of a MaxEntIRL fit on
+    the 111 x 111 grid (one full demonstration)."""
+    demo = _demo()
+    learner = MaxEntIRL()
+    tracemalloc.start()
+    learner.fit([demo])
+    peak = tracemalloc.get_traced_memory()[1] / 2**20
+    tracemalloc.stop()
+    res = learner.result_
+    return peak, res.seconds, res.evaluations, res.seconds_per_evaluation
+
+
+def _series_from_rows(path: Path) -> tuple[float, float, int, int]:
+    """Summed job seconds of flat AL's and MaxEnt's Figure 2(b) rows (same sweep, same load)."""
+    totals = {"flat": 0.0, "maxent": 0.0}
+    counts = {"flat": 0, "maxent": 0}
+    for line in path.read_text().splitlines():
+        row = json.loads(line)
+        m = row.get("kwargs", {}).get("method")
+        if row.get("status") == "ok" and m in totals and row["id"].startswith("fig2b/"):
+            totals[m] += float(row["seconds"])
+            counts[m] += 1
+    return totals["flat"], totals["maxent"], counts["flat"], counts["maxent"]
+
+
+def _series_timed() -> tuple[float, float, int, int]:
+    from hal_learn.experiments import gridworld as gw
+
+    out = {}
+    for method in ("flat", "maxent"):
+        jobs = [j for j in gw.fig2b_jobs(gw.FIG2B_FULL, ["flat", "maxent"]) if j.kwargs.get("method") == method]
+        t0 = time.perf_counter()
+        for j in jobs:
+            gw.fig2b_job(**j.kwargs)
+        out[method] = (time.perf_counter() - t0, len(jobs))
+    return out["flat"][0], out["maxent"][0], out["flat"][1], out["maxent"][1]
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--series", action="store_true", help="time both full Figure 2(b) series here (tens of minutes)")
+    ap.add_argument("--rows", type=Path, default=None, help="read the series times from a sweep's rows file instead")
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--out", type=Path, default=Path("leaderboards/perf-maxent.md"))
+    args = ap.parse_args()
+    load0 = os.getloadavg()[0]
+    rows: list[tuple[str, str, str, str]] = []
+    cpu, wall, h, s = _our_iteration(_demo(), args.repeats)
+    rows.append((f"MaxEnt iteration (objective + gradient), 111 x 111 grid, {s} states, H = {h}", f"{cpu:.3f} s CPU ({wall:.3f} s wall)", "-", "-"))
+    ratio = ISSUE_IMITATION_S / cpu
+    rows.append(("imitation dense MCE-IRL iteration, 111 x 111 (issue 18, quiet machine)", f"{ISSUE_IMITATION_S:.0f} s", "-", "-"))
+    rows.append(("speed-up against the issue's 118 s", f"{ratio:.0f}x", f">= {SPEED_TARGET:.0f}x", "met" if ratio >= SPEED_TARGET else "MISSED"))
+    peer = _peer_times(PEER_GRIDS)
+    if peer is None:
+        rows.append(("imitation dense MCE-IRL, measured", "skipped", "-", "run `make check-imitation` to build its venv"))
+    else:
+        for rooms, n, hh, sec in peer:
+            ours = _our_iteration(_demo(rooms, 10), 3)[0]
+            rows.append((f"imitation mce_occupancy_measures, {rooms} x {rooms} rooms ({n} dense states, H = {hh + 1}); ours {ours * 1e3:.1f} ms", f"{sec:.3f} s CPU", "-", f"{sec / ours:.0f}x ours"))
+        rooms, n, hh, sec = peer[-1]
+        extrap = sec * (h / hh) * ((s + 1) / n) ** 2
+        rows.append((f"imitation extrapolated to 111 x 111 (x H ratio x S^2 ratio from {rooms} x {rooms} rooms)", f"{extrap:.0f} s", "-", "-"))
+        r2 = extrap / cpu
+        rows.append(("speed-up against the extrapolation", f"{r2:.0f}x", f">= {SPEED_TARGET:.0f}x", "met" if r2 >= SPEED_TARGET else "MISSED"))
+    peak, secs, evals, per = _fit_memory()
+    rows.append((f"MaxEntIRL.fit, 111 x 111, one demonstration ({evals} evaluations, {per:.3f} s each)", f"{secs:.2f} s", "-", "-"))
+    rows.append(("peak memory of that fit (tracemalloc)", f"{peak:.1f} MB", f"< {MEMORY_TARGET_MB:.0f} MB", "met" if peak < MEMORY_TARGET_MB else "MISSED"))
+    rows.append(("dense S x A x S tensor of the same grid (imitation's input)", f"{(s + 1) ** 2 * 4 * 8 / 2**20:.0f} MB", "-", "-"))
+    series = None
+    if args.rows is not None:
+        series = _series_from_rows(args.rows) + (f"summed job times in {args.rows.name} (same sweep, interleaved)",)
+    elif args.series:
+        series = _series_timed() + ("timed one after the other in this process",)
+    if series is not None:
+        t_flat, t_me, n_flat, n_me, how = series
+        r3 = t_me / t_flat if t_flat else float("inf")
+        rows.append((f"Figure 2(b) full series, flat AL ({n_flat} jobs; {how})", f"{t_flat:.1f} s", "-", "-"))
+        rows.append((f"Figure 2(b) full series, MaxEnt IRL ({n_me} jobs)", f"{t_me:.1f} s", "-", "-"))
+        rows.append(("MaxEnt series / flat AL series", f"{r3:.2f}x", f"<= {SERIES_TARGET:.0f}x", "met" if r3 <= SERIES_TARGET else "MISSED"))
+    lines = [
+        "## MaxEnt IRL performance (`benchmarks/bench_maxent.py" + (" --series" if args.series else "") + (f" --rows {args.rows}" if args.rows else "") + "`)",
+        "",
+        "One iteration = one objective and gradient: a soft value (backward) and occupancy (forward)",
+        "pass per demonstration at the planning horizon. CPU seconds (time.process_time) are quoted",
+        "where the machine is shared, since wall time then mostly measures the other processes.",
+        "",
+        "| benchmark | median | target | status |",
+        "|---|---:|---|---|",
+        *[f"| {a} | {b} | {c} | {d} |" for a, b, c, d in rows],
+        "",
+        f"Machine: {platform.processor() or platform.machine()}; {os.cpu_count()} logical cores; Python {platform.python_version()}; "
+        f"numpy {np.__version__}. Run {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}. Load average (1 min) {load0:.2f} before, "
+        f"{os.getloadavg()[0]:.2f} after.",
+        "",
+    ]
+    text = "\n".join(lines)
+    print(text)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
