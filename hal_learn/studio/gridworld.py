@@ -221,7 +221,9 @@ class GridSession:
             raise StudioError("there is no advice yet: draw a room path or pick a greedy cell first")
         mode = "both" if demos and self.greedy else ("high" if demos else "low")
         t0 = time.perf_counter()
-        res = HAL(mode=mode).fit(demos, list(self.greedy))
+        learner = HAL(mode=mode)
+        learner.fit(demos, list(self.greedy))
+        res = learner.result_
         fit_s = time.perf_counter() - t0
         before = self.evaluate(self.weights)
         self.weights = np.asarray(res.w, dtype=np.float64)

@@ -407,7 +407,9 @@ class TerrainSession:
         mode = "both" if demos and self.corrections else ("high" if demos else "low")
         before = self.plan
         t0 = time.perf_counter()
-        res = HAL(mode=mode).fit(demos, list(self.corrections))
+        learner = HAL(mode=mode)
+        learner.fit(demos, list(self.corrections))
+        res = learner.result_
         fit_s = time.perf_counter() - t0
         from hal_envs.quadruped.features import FOOTSTEP_FEATURE_NAMES
 
