@@ -297,3 +297,86 @@ def test_candidate_features_properties(testing_plan, frac):
     np.testing.assert_allclose(phi[:, FOOTSTEP_FEATURE_NAMES.index("home_distance")], np.linalg.norm(CANDIDATE_OFFSETS, axis=1) * 100)
     # Default rewards are never positive, so the exact shortest-path solver applies.
     assert np.all(phi @ DEFAULT_WEIGHTS < 0)
+
+
+# --- the fast planner against the implementation from before issue 14 ----------------------
+# ``plan_crossing(..., reference=True)`` (hal_envs.quadruped._reference and the reference=True
+# builders) computes every quantity the straightforward way; the fast planner must give the
+# same plans bit for bit. One board here, three in tests/test_slow.py.
+
+
+def _assert_same_plan(fast, ref):
+    for name in ("legs", "actions", "footholds", "features", "stances", "rewards", "stuck"):
+        np.testing.assert_array_equal(getattr(fast.footstep_plan, name), getattr(ref.footstep_plan, name), err_msg=name)
+    np.testing.assert_array_equal(fast.body_states, ref.body_states)
+    np.testing.assert_array_equal(fast.poses, ref.poses)
+
+
+def test_fast_planner_gives_the_reference_plan_on_the_testing_board(testing_plan):
+    _assert_same_plan(testing_plan, plan_crossing(hard_board(), reference=True))
+
+
+def test_fast_planner_breaks_exact_ties_as_the_reference():
+    """With w = 0 every foothold sequence ties: the fast search must fall back to the
+    reference's np.argpartition order and pick the very same footholds."""
+    from hal_envs.quadruped._reference import plan_footsteps_reference
+    from hal_envs.quadruped.footstep import plan_footsteps
+
+    board = hard_board()
+    xy = body_path_model(board).path_xy(plan_body_path(board))[:40]
+    w = np.zeros(N_FEATURES)
+    fast = plan_footsteps(make_problem(board, xy), w)
+    ref = plan_footsteps_reference(make_problem(board, xy), w)
+    np.testing.assert_array_equal(fast.footholds, ref.footholds)
+    np.testing.assert_array_equal(fast.actions, ref.actions)
+
+
+def test_stance_check_and_features_match_the_reference(testing_plan):
+    """The per-pair stance check and the stance features equal the reference's grid versions
+    on the plan's stances and on perturbed ones (feet moved by a few cm), for every feasible
+    candidate of every third step."""
+    from hal_envs.quadruped import footstep as fs
+    from hal_envs.quadruped._reference import stance_checks, support_reference
+
+    problem = testing_plan.problem
+    rng = np.random.default_rng(7)
+    n_pairs = n_feasible = 0
+    for k in range(0, problem.n_steps, 3):
+        ctx = fs._step_context(problem, k)
+        base = testing_plan.footstep_plan.stances[k]
+        noise = [np.concatenate([rng.normal(0, 0.03, (4, 2)), rng.normal(0, 0.01, (4, 1))], axis=1) for _ in range(4)]
+        feet = np.stack([base] + [base + e for e in noise])
+        spacing, own, nxt = stance_checks(problem, k, feet, ctx.cand)
+        np.testing.assert_array_equal(stance_feasibility(problem, k, feet, ctx.cand), spacing & own & nxt)
+        np.testing.assert_array_equal(
+            fs._support(problem, k, feet, ctx.cand_xy, ctx.cand[:, 2], ctx.cand_xy_key), support_reference(problem, k, feet, ctx.cand_xy)
+        )
+        n_pairs += spacing.size
+        n_feasible += int((spacing & own & nxt).sum())
+    assert 0.2 * n_pairs < n_feasible < 0.95 * n_pairs  # both answers are exercised
+
+
+def test_block_candidates_match_per_step_candidates(testing_plan):
+    from hal_envs.quadruped.footstep import _step_candidates
+
+    problem = make_problem(hard_board(), testing_plan.body_path)
+    for k in range(problem.n_steps):
+        got, want = problem.candidates(k), _step_candidates(problem, k)
+        assert got.leg == want.leg
+        for name in ("home", "positions", "terrain", "home_distance", "feasible"):
+            np.testing.assert_array_equal(getattr(got, name), getattr(want, name), err_msg=f"step {k}: {name}")
+
+
+@pytest.mark.parametrize("board", [hard_board(), flat_board()], ids=["testing", "flat"])
+def test_body_path_model_and_terrain_features_match_the_reference(board):
+    from hal_envs.quadruped.bodypath import build_body_path_model
+    from hal_envs.quadruped.features import compute_terrain_features
+
+    np.testing.assert_array_equal(
+        compute_terrain_features(board.heights, board.resolution),
+        compute_terrain_features(board.heights, board.resolution, reference=True),
+    )
+    fast, ref = build_body_path_model(board), build_body_path_model(board, reference=True)
+    np.testing.assert_array_equal(fast.positions, ref.positions)
+    np.testing.assert_array_equal(fast.mdp.features, ref.mdp.features)
+    np.testing.assert_array_equal(fast.mdp.next_states, ref.mdp.next_states)

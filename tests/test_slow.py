@@ -30,3 +30,49 @@ def test_figure2_quick_profiles_on_the_process_backend(tmp_path):
     for fig in ("fig2b", "fig2c"):
         assert main(["gridworld", fig, "--quick", "--workers", "2", "--no-progress", "--out", str(tmp_path)]) == 0
         assert (tmp_path / f"gridworld-{fig}.png").stat().st_size > 1000
+
+
+@pytest.mark.parametrize("board_name", ["training", "testing", "procedural-1000"])
+def test_fast_planner_gives_the_reference_footholds_on_three_boards(board_name):
+    """The planner of issue 14 against the implementation from before it (reference=True) on
+    the committed training and testing boards and a held-out procedural board: the same body
+    path, footholds and features, bit for bit, under the default weights, w = 0 (every
+    sequence ties), a seeded random cost vector and the five weight vectors the committed
+    Table 1 learned; and the same expert crossing."""
+    import json
+    from pathlib import Path
+
+    import numpy as np
+
+    from hal_envs.quadruped.boards import get_board
+    from hal_envs.quadruped.expert import expert_crossing
+    from hal_envs.quadruped.features import DEFAULT_WEIGHTS, N_FEATURES
+    from hal_envs.quadruped.planner import plan_crossing
+
+    table1 = json.loads((Path(__file__).resolve().parents[1] / "leaderboards" / "littledog-table1.json").read_text())
+    weights = {"default": DEFAULT_WEIGHTS, "zero": np.zeros(N_FEATURES), "random": -np.abs(np.random.default_rng(0).normal(size=N_FEATURES))}
+    weights.update({f"table1-{k}": np.asarray(v, dtype=float) for k, v in table1["weights"].items()})
+    board = get_board(board_name)
+    for name, w in weights.items():
+        fast, ref = plan_crossing(board, w), plan_crossing(board, w, reference=True)
+        np.testing.assert_array_equal(fast.body_states, ref.body_states, err_msg=name)
+        for field in ("actions", "footholds", "features", "stuck"):
+            np.testing.assert_array_equal(getattr(fast.footstep_plan, field), getattr(ref.footstep_plan, field), err_msg=f"{name}: {field}")
+    # The expert and the advice read candidate_features (stance features and mask of every
+    # candidate): along the expert's crossing they must be the reference's.
+    from hal_envs.quadruped._reference import stance_feasibility_reference, support_reference
+    from hal_envs.quadruped.features import assemble_features
+    from hal_envs.quadruped.footstep import candidate_features
+
+    plan = expert_crossing(board)
+    problem = plan.problem
+    for k in range(0, plan.n_steps, 4):
+        feet = plan.footstep_plan.stances[k]
+        phi, pos, mask = candidate_features(problem, feet, k)
+        sc = problem.candidates(k)
+        want = assemble_features(sc.terrain, sc.home_distance, support_reference(problem, k, feet[None], sc.positions[:, :2])[0])
+        np.testing.assert_array_equal(phi, want)
+        idx = np.flatnonzero(sc.feasible)
+        ref_mask = np.zeros(len(mask), dtype=bool)
+        ref_mask[idx] = stance_feasibility_reference(problem, k, feet[None], sc.positions[idx])[0]
+        np.testing.assert_array_equal(mask.astype(bool), ref_mask)

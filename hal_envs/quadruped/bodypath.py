@@ -30,7 +30,7 @@ from ..cache import per_object
 from . import kinematics as kin
 from . import robot
 from .features import BARRIER_TOLERANCE_CM, CM, STABILITY_REF_CM, TRUNK_CLEARANCE_REF_CM, TRUNK_TILT_REF, DEFAULT_WEIGHTS, FOOTSTEP_FEATURE_NAMES, N_FEATURES, assemble_features, support_features, terrain_features
-from .footstep import CANDIDATE_EDGE_MARGIN, CANDIDATE_OFFSETS, HOME_XY, STEP_ADVANCE, swing_ground, triangle_margins, SUPPORT_AREA_REF, SUPPORT_INRADIUS_REF, body_attitude, body_rotation, foot_ground
+from .footstep import _SWING_T, CANDIDATE_EDGE_MARGIN, CANDIDATE_OFFSETS, HOME_XY, STEP_ADVANCE, _ground_maps, swing_ground, triangle_margins, SUPPORT_AREA_REF, SUPPORT_INRADIUS_REF, body_attitude, body_rotation, foot_ground
 from .terrain import Board
 
 __all__ = [
@@ -41,6 +41,7 @@ __all__ = [
     "body_path_model",
     "build_body_path_model",
     "plan_body_path",
+    "reference_body_path_model",
     "trunk_lowest",
     "trunk_max_map",
 ]
@@ -68,6 +69,9 @@ class BodyAction(IntEnum):
 
 #: Candidate offsets checked for reachability: every other candidate of the footstep grid.
 FEASIBILITY_OFFSETS = CANDIDATE_OFFSETS.reshape(7, 7, 2)[::2, ::2].reshape(-1, 2)
+# The four of them nearest to home (reachable from almost every cell), and the rest.
+_INNER_FEASIBILITY = np.flatnonzero(np.abs(FEASIBILITY_OFFSETS).max(axis=1) < 0.03)
+_OUTER_FEASIBILITY = np.flatnonzero(np.abs(FEASIBILITY_OFFSETS).max(axis=1) >= 0.03)
 
 _MOVES = np.array([[1, 0], [0, 1], [0, -1], [-1, 0]])
 
@@ -114,8 +118,12 @@ def trunk_max_map(board: Board) -> np.ndarray:
     return ndimage.maximum_filter(board.heights, size=(kx, ky), mode="nearest")
 
 
-def build_body_path_model(board: Board) -> BodyPathModel:
-    """Build the body-path MDP of a board (vectorised over all cells)."""
+def build_body_path_model(board: Board, *, reference: bool = False) -> BodyPathModel:
+    """Build the body-path MDP of a board (vectorised over all cells).
+
+    ``reference=True`` computes the swing-obstacle feature by sampling every swing line
+    (footstep.swing_ground), as before issue 14, instead of by _swing_ground_along_x; the two
+    give the same model bit for bit (the benchmark times both)."""
     nx = int(np.floor(board.length / BODY_GRID + 1e-9)) + 1
     ny = int(np.floor(board.width / BODY_GRID + 1e-9)) + 1
     gx = np.arange(nx) * BODY_GRID
@@ -146,10 +154,25 @@ def build_body_path_model(board: Board) -> BodyPathModel:
         fx = Xc[:, None] + HOME_XY[leg, 0] + FEASIBILITY_OFFSETS[None, :, 0]
         fy = Yc[:, None] + HOME_XY[leg, 1] + FEASIBILITY_OFFSETS[None, :, 1]
         on = board.contains(fx, fy, margin=CANDIDATE_EDGE_MARGIN)
-        foot = np.stack([fx, fy, foot_ground(board, fx, fy) + kin.FOOT_RADIUS], axis=-1)
-        # World to body: R^T (p - position), batched over cells.
-        body = np.einsum("nji,nkj->nki", rot, foot - pose_pos[:, None, :])
-        feasible &= np.any(on & kin.is_reachable(leg, body), axis=1)
+        if reference:
+            foot = np.stack([fx, fy, foot_ground(board, fx, fy) + kin.FOOT_RADIUS], axis=-1)
+            # World to body: R^T (p - position), batched over cells.
+            body = np.einsum("nji,nkj->nki", rot, foot - pose_pos[:, None, :])
+            feasible &= np.any(on & kin.is_reachable(leg, body), axis=1)
+            continue
+        # "Some candidate is reachable", asked only of cells still feasible, the inner
+        # candidates first and the outer ones only where no inner one reaches: the same answer
+        # (an "or" does not depend on the order it is evaluated in), the same body-frame points
+        # (the same products and sums, for the pairs asked only).
+        found = np.zeros(len(Xc), dtype=bool)
+        for group in (_INNER_FEASIBILITY, _OUTER_FEASIBILITY):
+            n_, k_ = np.nonzero(on[:, group] & (feasible & ~found)[:, None])
+            k_ = group[k_]
+            px, py = fx[n_, k_], fy[n_, k_]
+            d = np.stack([px, py, foot_ground(board, px, py) + kin.FOOT_RADIUS], axis=-1) - pose_pos[n_]
+            body = np.einsum("mji,mj->mi", rot[n_], d)
+            found[n_[kin.is_reachable(leg, body)]] = True
+        feasible &= found
     keep = np.flatnonzero(ok.ravel())[feasible]
     state_index = np.full(nx * ny, -1, dtype=np.int64)
     state_index[keep] = np.arange(keep.size)
@@ -163,7 +186,17 @@ def build_body_path_model(board: Board) -> BodyPathModel:
     tf = terrain_features(board)
     fx = positions[:, None, None, 0] + HOME_XY[None, :, None, 0] + AGGREGATE_OFFSETS[None, None, :, 0]
     fy = positions[:, None, None, 1] + HOME_XY[None, :, None, 1] + AGGREGATE_OFFSETS[None, None, :, 1]
-    terrain = tf.at(fx, fy).mean(axis=(1, 2))
+    if reference:
+        terrain = tf.at(fx, fy).mean(axis=(1, 2))
+    else:
+        # The same mean (np.mean over these two axes adds the 4 x A values in order, then
+        # divides), without the (S, 4, A, N_TERRAIN) array of every lookup.
+        # The cells TerrainFeatures.at looks up, by its arithmetic.
+        mx, my = tf.maps.shape[:2]
+        ix = np.clip(np.rint(fx / tf.resolution).astype(np.int64), 0, mx - 1)
+        iy = np.clip(np.rint((fy + tf.width / 2) / tf.resolution).astype(np.int64), 0, my - 1)
+        terrain = _sum_lookups(tf.maps, ix.reshape(len(positions), -1), iy.reshape(len(positions), -1), cells, board.resolution)
+        terrain = terrain / (ix.size // len(positions))
     dist = np.linalg.norm(AGGREGATE_OFFSETS, axis=1).mean()
     # Support triangles of the all-feet-at-home stance, averaged over the four swing legs.
     sup = np.mean(
@@ -179,9 +212,12 @@ def build_body_path_model(board: Board) -> BodyPathModel:
     stability = np.mean(np.maximum(0.0, 1.0 - margin / STABILITY_REF_CM))
     ez = foot_ground(board, fx, fy)
     sx = fx - 4 * STEP_ADVANCE
-    start = np.stack([sx, fy, foot_ground(board, sx, fy)], axis=-1)
-    end = np.stack([fx, fy, ez], axis=-1)
-    swing = (np.maximum(0.0, swing_ground(board, start, end) - np.maximum(start[..., 2], ez)) * CM).mean(axis=(1, 2))
+    if reference:
+        start = np.stack([sx, fy, foot_ground(board, sx, fy)], axis=-1)
+        high = swing_ground(board, start, np.stack([fx, fy, ez], axis=-1))
+    else:
+        high = _swing_ground_along_x(board, positions[:, 0], fy)
+    swing = (np.maximum(0.0, high - np.maximum(foot_ground(board, sx, fy), ez)) * CM).mean(axis=(1, 2))
     stance = np.column_stack([np.broadcast_to(sup, (len(positions), 2)), np.full(len(positions), stability), swing, np.zeros(len(positions))])
     # Trunk features of the body pose (features.BODY_FEATURE_NAMES).
     zb, pb, rb = body_attitude(board, positions[:, 0], positions[:, 1])
@@ -212,6 +248,79 @@ def build_body_path_model(board: Board) -> BodyPathModel:
     return BodyPathModel(board=board, mdp=mdp, positions=positions, cells=cells, grid_shape=(nx, ny), state_index=state_index)
 
 
+def _swing_ground_along_x(board: Board, x: np.ndarray, fy: np.ndarray) -> np.ndarray:
+    """footstep.swing_ground of the one-cycle swings of build_body_path_model, (S, 4, A).
+
+    Each swing runs along +x, from sx = fx - 4 STEP_ADVANCE to fx = x + HOME_XY[leg, 0] +
+    AGGREGATE_OFFSETS[c, 0], at the fixed y fy (S, 4, A). swing_ground samples the line at
+    _SWING_T and takes the highest foot-ground cell hit, so its value is the maximum of the
+    foot-ground map over the cells ix_t of one row. Those cells depend only on the state's x
+    (a few hundred distinct values, not S x 4 x A lines), and along a row they form one of a
+    few offset patterns ix_t = base + o_t; so the maximum is a lookup in the map max-filtered
+    with that pattern (a grey dilation along x by the pattern's offsets: the exact same cells,
+    so the exact same value, at a small fraction of the 10 x S x 4 x A lookups)."""
+    res = board.resolution
+    foot = _ground_maps(board)[0]
+    nx = foot.shape[0]
+    xu, inv = np.unique(x, return_inverse=True)
+    # The same arithmetic as footstep.swing_ground on the same values, once per distinct x.
+    ex = xu[:, None, None] + HOME_XY[None, :, None, 0] + AGGREGATE_OFFSETS[None, None, :, 0]
+    sx = ex - 4 * STEP_ADVANCE
+    line = sx[..., None] + _SWING_T * (ex - sx)[..., None]  # (U, 4, A, T) x of the samples
+    ix = np.clip(np.rint(line / res).astype(np.int64), 0, nx - 1)
+    base = ix[..., -1]
+    offsets = (ix - base[..., None]).reshape(-1, ix.shape[-1])
+    patterns, pid = _unique_rows(offsets)
+    # Grey dilation along x by each pattern's offsets (footprint centred on offset 0; mode
+    # "nearest" repeats the edge row, as the lookup's index clipping does).
+    dilated = np.empty((len(patterns),) + foot.shape)
+    for i, p in enumerate(patterns):
+        r = int(np.abs(p).max())
+        footprint = np.zeros((2 * r + 1, 1), dtype=bool)
+        footprint[p + r, 0] = True
+        ndimage.maximum_filter(foot, footprint=footprint, mode="nearest", output=dilated[i])
+    iy = np.clip(np.rint((fy + board.width / 2) / res).astype(np.int64), 0, foot.shape[1] - 1)
+    return dilated[pid.reshape(base.shape)[inv], base[inv], iy]
+
+
+def _sum_lookups(maps: np.ndarray, ix: np.ndarray, iy: np.ndarray, cells: np.ndarray, resolution: float) -> np.ndarray:
+    """sum_j maps[ix[:, j], iy[:, j]] (S, F), added in the order of j: the numerator of the
+    body-path terrain mean. The states lie on the BODY_GRID lattice, so where BODY_GRID is a
+    whole number m of board cells and each lookup j is the same shift (dx_j, dy_j) from
+    m * cells for every state (checked), the j-th terms of all states form one strided slice of
+    the maps: the sum is taken slice by slice over the states' bounding box (the same elements
+    added in the same order) instead of by S x J row gathers."""
+    m = int(round(BODY_GRID / resolution))
+    dx = ix - m * cells[:, :1]
+    dy = iy - m * cells[:, 1:]
+    if abs(m * resolution - BODY_GRID) > 1e-12 or np.any(dx != dx[:1]) or np.any(dy != dy[:1]):
+        flat = maps.reshape(-1, maps.shape[-1])
+        cell = ix * maps.shape[1] + iy
+        total = flat[cell[:, 0]]
+        for j in range(1, cell.shape[1]):
+            total = total + flat[cell[:, j]]
+        return total
+    lo, hi = cells.min(axis=0), cells.max(axis=0)
+    total = None
+    for j in range(ix.shape[1]):
+        x0, y0 = m * lo[0] + dx[0, j], m * lo[1] + dy[0, j]
+        part = maps[x0 : x0 + m * (hi[0] - lo[0]) + 1 : m, y0 : y0 + m * (hi[1] - lo[1]) + 1 : m]
+        total = part.copy() if total is None else total + part
+    return total[cells[:, 0] - lo[0], cells[:, 1] - lo[1]]
+
+
+def _unique_rows(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """np.unique(rows, axis=0, return_inverse=True) for a few distinct int64 rows among
+    many, by a hash of each row checked against the rows themselves (the slow lexicographic
+    sort is the fallback, used only if two different rows share a hash)."""
+    mix = np.random.default_rng(0x5EED).integers(1, 2**61, size=rows.shape[1], dtype=np.int64) | 1
+    keys = (rows * mix).sum(axis=1)
+    _, first, inv = np.unique(keys, return_index=True, return_inverse=True)
+    if np.array_equal(rows[first][inv], rows):
+        return rows[first], inv
+    return np.unique(rows, axis=0, return_inverse=True)
+
+
 def _lookup_map(board: Board, grid: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
     ix = np.clip(np.rint(x / board.resolution).astype(np.int64), 0, grid.shape[0] - 1)
     iy = np.clip(np.rint((y + board.width / 2) / board.resolution).astype(np.int64), 0, grid.shape[1] - 1)
@@ -224,7 +333,15 @@ def body_path_model(board: Board) -> BodyPathModel:
     return build_body_path_model(board)
 
 
-def plan_body_path(board: Board, weights: np.ndarray | None = None, *, reward: np.ndarray | None = None) -> np.ndarray:
+@per_object
+def reference_body_path_model(board: Board) -> BodyPathModel:
+    """The board's body-path model as built before issue 14 (``reference=True``), cached apart."""
+    return build_body_path_model(board, reference=True)
+
+
+def plan_body_path(
+    board: Board, weights: np.ndarray | None = None, *, reward: np.ndarray | None = None, model: BodyPathModel | None = None
+) -> np.ndarray:
     """Optimal state path from the start to the goal line under R(s) = w . phi(s) (or a given
     per-state ``reward``), by the tabular core: exact Dijkstra when R <= 0, else finite-horizon
     value iteration. Ties go to the shorter path (a TIE_BREAK_COST per state). Where some

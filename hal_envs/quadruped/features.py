@@ -173,7 +173,7 @@ def _window_cells(size_cm: int, resolution: float) -> int:
     return max(3, k + (k % 2 == 0))
 
 
-def compute_terrain_features(heights: np.ndarray, resolution: float) -> np.ndarray:
+def compute_terrain_features(heights: np.ndarray, resolution: float, *, reference: bool = False) -> np.ndarray:
     """Terrain feature maps (nx, ny, N_TERRAIN) of a height map, vectorised.
 
     In a k x k window with centred offsets u (along x) and v (along y), the least-squares plane
@@ -182,6 +182,8 @@ def compute_terrain_features(heights: np.ndarray, resolution: float) -> np.ndarr
     variance of that fit, var(h) - b^2 mean(u^2) - c^2 mean(v^2), is the roughness. Heights
     beyond the board edge repeat the edge ("nearest"). Slopes are |dh/dx|, |dh/dy| (m/m);
     max_above = max(h) - h(centre) and max_below = h(centre) - min(h), std and roughness in cm.
+    ``reference=True`` computes the foot-scale disk counts as before issue 14 (the same maps,
+    slower; the planning benchmark times it).
     """
     h = np.asarray(heights, dtype=np.float64)
     out = np.empty(h.shape + (N_TERRAIN,))
@@ -207,7 +209,7 @@ def compute_terrain_features(heights: np.ndarray, resolution: float) -> np.ndarr
             # Round-off of the running sums leaves ~1e-9 noise on exactly flat ground.
             out[..., col] = np.where(np.abs(f) < 1e-9, 0.0, f)
             col += 1
-    for f in _small_scale_features(h, resolution):
+    for f in _small_scale_features(h, resolution, reference):
         out[..., col] = np.where(np.abs(f) < 1e-9, 0.0, f)
         col += 1
     assert col == N_TERRAIN
@@ -227,8 +229,23 @@ def _shifted(a: np.ndarray, i: int, j: int) -> np.ndarray:
     return a[np.ix_(ix, iy)]
 
 
-def _small_scale_features(h: np.ndarray, resolution: float) -> tuple[np.ndarray, ...]:
-    """The SMALL_SCALE_FEATURE_NAMES maps of a height map (m), in that order."""
+def _disk_count(a: np.ndarray, offs: list[tuple[int, int]], test=None) -> np.ndarray:
+    """Per cell, how many offsets (i, j) of ``offs`` have a[x + i, y + j] true (or, with
+    ``test``, test(a[x, y], a[x + i, y + j]) true), with edge repetition as _shifted: as a
+    float64 count, the same number as summing the shifted 0/1 maps one by one."""
+    r = max(max(abs(i), abs(j)) for i, j in offs)
+    nx, ny = a.shape
+    padded = np.pad(a, r, mode="edge")
+    count = np.zeros(a.shape, dtype=np.int64)
+    for i, j in offs:
+        other = padded[r + i : r + i + nx, r + j : r + j + ny]
+        count += other if test is None else test(a, other)
+    return count.astype(np.float64)
+
+
+def _small_scale_features(h: np.ndarray, resolution: float, reference: bool = False) -> tuple[np.ndarray, ...]:
+    """The SMALL_SCALE_FEATURE_NAMES maps of a height map (m), in that order (``reference``:
+    the disk counts by one shifted copy per offset, as before issue 14; the same maps)."""
     hc = h * CM
     c1 = 2 * int(round(1.0 / (resolution * CM))) + 1
     c3 = 2 * int(round(3.0 / (resolution * CM))) + 1
@@ -237,15 +254,23 @@ def _small_scale_features(h: np.ndarray, resolution: float) -> tuple[np.ndarray,
     edges = spread1 > EDGE_THRESHOLD_CM
     fr = []
     for radius in (2.0, 4.0):
+        # Fraction of edge cells in the disk: a count, so the order of the sum does not
+        # matter; padded views instead of one shifted copy per offset.
         offs = _disk_offsets(radius, resolution)
-        fr.append(sum(_shifted(edges.astype(np.float64), i, j) for i, j in offs) / len(offs))
+        if reference:
+            fr.append(sum(_shifted(edges.astype(np.float64), i, j) for i, j in offs) / len(offs))
+        else:
+            fr.append(_disk_count(edges, offs) / len(offs))
     if edges.any():
         d_edge = ndimage.distance_transform_edt(~edges) * resolution * CM
     else:
         d_edge = np.full(h.shape, np.inf)
     proximity = np.maximum(0.0, 1.0 - d_edge / EDGE_RANGE_CM)
     offs = _disk_offsets(5.0, resolution)
-    drop = sum((hc - _shifted(hc, i, j) > DROP_THRESHOLD_CM).astype(np.float64) for i, j in offs) / len(offs)
+    if reference:
+        drop = sum((hc - _shifted(hc, i, j) > DROP_THRESHOLD_CM).astype(np.float64) for i, j in offs) / len(offs)
+    else:
+        drop = _disk_count(hc, offs, lambda centre, other: centre - other > DROP_THRESHOLD_CM) / len(offs)
     return spread1, spread3, fr[0], fr[1], proximity, drop
 
 

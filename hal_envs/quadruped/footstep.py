@@ -21,10 +21,22 @@ its stance-independent part. The reward of a step is
 w . phi(s'), phi the footstep features of :mod:`.features`. The planner is the paper's
 "five-step lookahead receding horizon search": a beam search over the next ``LOOKAHEAD``
 footholds maximising the summed reward, of which the first is committed, then repeated.
+
+Speed (issue 14). The search ranks every (partial plan, candidate) pair of a depth by its
+reward but needs the costly stance check only for the pairs that can still enter the beam, so
+it asks feasibility down the ranking until the beam is full (:func:`_beam_select`); what
+depends only on the step is computed once per step (:class:`_StepContext`, candidates a block
+of steps at a time), what depends on the stance once per (step, stance) (:class:`_StanceTable`),
+and every reach question of a batch of pairs goes through one vectorised IK pass
+(:func:`_pair_feasible`). Every quantity is computed with the same floating-point operations as
+the straightforward implementation kept in :mod:`._reference`, so both give the same plans bit
+for bit (exact ties included: :func:`_lookahead`); ``planner.plan_crossing(...,
+reference=True)`` runs that one, and ``benchmarks/bench_quadruped.py`` times the two.
 """
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -46,7 +58,6 @@ from .features import (
     N_TERRAIN,
     TerrainFeatures,
     assemble_features,
-    support_features,
     terrain_features,
     triangle_area,
     triangle_inradius,
@@ -76,7 +87,6 @@ __all__ = [
     "body_attitude",
     "body_rotation",
     "stance_feasibility",
-    "stance_checks",
     "triangle_margins",
     "STANCE_MARGIN",
     "MIN_FOOT_SPACING",
@@ -202,11 +212,16 @@ class FootstepProblem:
         return terrain_features(self.board)
 
     def candidates(self, k: int) -> StepCandidates:
-        """The candidates of step k (cached)."""
+        """The candidates of step k (cached; computed a block of steps at a time)."""
         sc = self._cache.get(k)
         if sc is None:
-            sc = _step_candidates(self, k)
-            self._cache[k] = sc
+            if 0 <= k < self.n_steps:
+                k0 = k - k % CANDIDATE_BLOCK
+                for i, c in enumerate(_candidates_block(self, k0)):
+                    self._cache.setdefault(k0 + i, c)
+                sc = self._cache[k]
+            else:
+                sc = self._cache[k] = _step_candidates(self, k)
         return sc
 
 
@@ -358,6 +373,51 @@ def _step_candidates(problem: FootstepProblem, k: int) -> StepCandidates:
     return StepCandidates(leg=leg, home=home, positions=pos, terrain=terrain, home_distance=dist, feasible=feasible)
 
 
+# Candidates are computed for this many steps at a time: one vectorised pass per block instead
+# of one per step (the search asks for steps in order; an env asks for one step at a time).
+CANDIDATE_BLOCK = 32
+
+
+def _candidates_block(problem: FootstepProblem, k0: int) -> list[StepCandidates]:
+    """_step_candidates of steps k0 .. k0 + CANDIDATE_BLOCK - 1 (below n_steps) in one pass,
+    by the same operations per step (the matrix products row by row as numpy/BLAS does them
+    for one step; tests/test_quadruped_planning.py checks them against _step_candidates)."""
+    board = problem.board
+    n = problem.n_steps
+    ks = np.arange(k0, min(k0 + CANDIDATE_BLOCK, n))
+    legs = np.array([problem.leg(int(k)) for k in ks])
+    home_xy = problem.poses[ks, :2] + HOME_XY[legs] + FOOT_LEAD * problem.tangents[ks]  # (K, 2)
+    xy = home_xy[:, None, :] + CANDIDATE_OFFSETS  # (K, N_CANDIDATES, 2)
+    z = foot_ground(board, xy[..., 0], xy[..., 1])
+    pos = np.concatenate([xy, z[..., None]], axis=-1)
+    feasible = board.contains(xy[..., 0], xy[..., 1], margin=CANDIDATE_EDGE_MARGIN)
+    centre = pos + np.array([0.0, 0.0, kin.FOOT_RADIUS])
+    # The leg must not hit the terrain where the foot lands (see _step_candidates).
+    poses = [problem.pose(int(k)) for k in ks]
+    rot = np.stack([p.rotation() for p in poses])  # (K, 3, 3) body to world
+    origin = np.stack([p.position for p in poses])  # (K, 3)
+    body = (centre - origin[:, None, :]) @ rot  # world_to_body, (K, N_CANDIDATES, 3)
+    for leg in np.unique(legs):
+        m = legs == leg
+        reach = kin.is_reachable(int(leg), body[m])
+        hit = kin.leg_terrain_collision_body(board, rot[m], origin[m], int(leg), body[m]) & reach
+        feasible[m] &= ~hit
+    terrain = problem.features.at(xy[..., 0], xy[..., 1])
+    dist = np.linalg.norm(CANDIDATE_OFFSETS, axis=1)
+    home_z = foot_ground(board, home_xy[:, 0], home_xy[:, 1])
+    return [
+        StepCandidates(
+            leg=int(legs[i]),
+            home=np.array([home_xy[i, 0], home_xy[i, 1], float(home_z[i])]),
+            positions=pos[i],
+            terrain=terrain[i],
+            home_distance=dist,
+            feasible=feasible[i],
+        )
+        for i in range(len(ks))
+    ]
+
+
 def stance_partners(problem: FootstepProblem, k: int) -> tuple[int, int]:
     """The two feet that, with the one placed at step k, support the swing of step k + 1."""
     leg, nxt = problem.leg(k), problem.leg(k + 1)
@@ -417,24 +477,6 @@ def swing_ground(board: Board, start: np.ndarray, end: np.ndarray) -> np.ndarray
     return foot_ground(board, line[..., 0], line[..., 1]).max(axis=-1)
 
 
-def stance_feasibility(problem: FootstepProblem, k: int, feet: np.ndarray, cand: np.ndarray) -> np.ndarray:
-    """(B, C) bool: whether the static gait can put step k's leg on each candidate ground point
-    cand (C, 3) from each stance feet (B, 4, 3): a stable, reachable trunk position exists for the
-    swing of step k (raised to clear the swing path) and for the swing of step k + 1, and the
-    foot keeps MIN_FOOT_SPACING from its same-side partner."""
-    # Cached per (step, stance, candidates): the receding-horizon search revisits the same
-    # stances from one committed step to the next.
-    cache = problem._cache.setdefault("stance", {})
-    ckey = cand.tobytes()
-    keys = [(k, f.tobytes(), ckey) for f in feet]
-    todo = [i for i, key in enumerate(keys) if key not in cache]
-    if todo:
-        spacing, own, nxt = stance_checks(problem, k, feet[todo], cand)
-        for j, i in enumerate(todo):
-            cache[keys[i]] = spacing[j] & own[j] & nxt[j]
-    return np.stack([cache[key] for key in keys])
-
-
 def _limits(joint_margin: float) -> tuple[np.ndarray, np.ndarray]:
     """Per-leg joint limits (4, 3) shrunk by ``joint_margin``, as kinematics.is_reachable (no
     margin at the straight-knee stop, which the reach margin guards)."""
@@ -481,126 +523,6 @@ def _reach_from(legs, foot, tx, ty, z, pitch) -> np.ndarray:
     dx, dy, dz = foot[..., 0] - tx, foot[..., 1] - ty, foot[..., 2] - z
     cp, sp_ = np.cos(pitch), np.sin(pitch)
     return _reach_legs(legs, cp * dx - sp_ * dz, dy, sp_ * dx + cp * dz)
-
-
-def _exists_reachable(legs, check, stable, z_ok, z, pitch, point) -> np.ndarray:
-    """(B, C) whether some trunk drop d and stable trunk point t reach every foot of ``check``.
-
-    ``stable`` is (B, C or 1, T), ``z_ok`` and ``z`` are (D, B, C), ``point(b, c, t)`` gives the
-    trunk x, y of flat index arrays. Drops are tried in order and a pair is dropped from later
-    tries once one works, which gives the same answer as trying all of them at once.
-    """
-    D, B, C = z.shape
-    found = np.zeros((B, C), dtype=bool)
-    stable = np.broadcast_to(stable, (B, C, stable.shape[-1]))
-    for d in range(D):
-        b_, c_, t_ = np.nonzero(stable & (z_ok[d] & ~found)[..., None])
-        if b_.size == 0:
-            continue
-        tx, ty = point(b_, c_, t_)
-        r = _reach_from(legs, check[b_, c_], tx[:, None], ty[:, None], z[d, b_, c_, None], pitch[b_, c_, None]).all(axis=1)
-        found[b_[r], c_[r]] = True
-    return found
-
-
-def stance_checks(problem: FootstepProblem, k: int, feet: np.ndarray, cand: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The three parts of :func:`stance_feasibility`, each (B, C) bool: foot spacing, a stable
-    reachable trunk for the swing of step k (and the foot still in reach at poses k + 2 and
-    k + 3), and a stable reachable trunk for the swing of step k + 1."""
-    leg = problem.leg(k)
-    a, b = stance_partners(problem, k)
-    others = [l for l in range(4) if l != leg]
-    B, C = feet.shape[0], cand.shape[0]
-    after = np.broadcast_to(feet[:, None], (B, C, 4, 3)).copy()
-    after[:, :, leg] = cand[None]
-    z, pitch = _gait_attitude(after)  # (B, C)
-    centre = np.array([0.0, 0.0, kin.FOOT_RADIUS])
-    fc = feet + centre  # (B, 4, 3)
-    cc = cand + centre  # (C, 3)
-    spacing = np.linalg.norm(cand[None, :, :2] - feet[:, None, leg ^ 2, :2], axis=-1) >= MIN_FOOT_SPACING
-    # The controller lowers the trunk (GAIT.body_drops) when the feet do not reach, as long as
-    # its centre stays GAIT.lowered_clearance above the terrain under it.
-    board = problem.board
-    n = problem.n_steps
-    p_k, p_k1 = problem.poses[min(k, n), :2], problem.poses[min(k + 1, n), :2]
-    tmap = _trunk_map(board)
-    floor = max(float(_lookup(board, tmap, p_k[0], p_k[1])), float(_lookup(board, tmap, p_k1[0], p_k1[1])))
-    drops = np.asarray(GAIT.body_drops)[:, None, None]  # (D, 1, 1)
-    # (1) the swing of step k: trunk in the triangle of the other three feet, raised so that the
-    # foot clears the terrain under its path, reaching the three stance feet and the candidate.
-    top = swing_ground(board, feet[:, None, leg], cand[None]) + kin.FOOT_RADIUS + GAIT.min_swing_clearance
-    z1 = np.maximum(z[None] - drops, (top - GAIT.max_leg_lift)[None])  # (D, B, C)
-    z1_ok = (z1 >= floor + GAIT.lowered_clearance) | (drops == 0.0)
-    tri = feet[:, others, :2]  # (B, 3, 2)
-    pts = _trunk_points(tri, p_k)  # (B, T, 2)
-    stable = triangle_margins(tri, pts) >= STANCE_MARGIN  # (B, T)
-    check = np.concatenate([np.broadcast_to(fc[:, None, others], (B, C, 3, 3)), np.broadcast_to(cc[None, :, None], (B, C, 1, 3))], axis=2)
-    # Reach is asked only where the trunk point is stable and the height allowed (the costly
-    # part), one trunk drop at a time and only for (stance, candidate) pairs no earlier drop
-    # has already shown feasible: the check is "some drop and some trunk point work".
-    own = _exists_reachable(
-        np.array(others + [leg]), check, stable[:, None, :], z1_ok, z1, pitch,
-        lambda b_, c_, t_: (pts[b_, t_, 0], pts[b_, t_, 1]),
-    )
-    # (3) the foot stays in reach while the trunk moves on over it (poses k + 2 and k + 3).
-    later = problem.poses[[min(k + 2, n), min(k + 3, n)], :2]  # (2, 2)
-    stay = _reach_from(leg, cc[None, None, None], later[None, :, None, None, 0], later[None, :, None, None, 1],
-                       (z[None] - drops)[:, None], pitch[None, None])  # (D, 2, B, C)
-    own &= stay.any(axis=0).all(axis=0)
-    nxt_ok = np.ones((B, C), dtype=bool)
-    # (2) the swing of step k + 1: trunk in the triangle (candidate, a, b), the three in reach
-    # (the foot of leg k + 1 lifts off: its reach was checked when it was placed).
-    if k + 1 < n:
-        tri2 = np.empty((B, C, 3, 2))
-        tri2[:, :, 0] = cand[None, :, :2]
-        tri2[:, :, 1] = feet[:, None, a, :2]
-        tri2[:, :, 2] = feet[:, None, b, :2]
-        pts2 = _trunk_points(tri2, p_k1)  # (B, C, T, 2)
-        stable2 = triangle_margins(tri2, pts2) >= STANCE_MARGIN  # (B, C, T)
-        z2 = z[None] - drops  # (D, B, C)
-        z2_ok = (z2 >= floor + GAIT.lowered_clearance) | (drops == 0.0)
-        check2 = np.concatenate([np.broadcast_to(fc[:, None, [a, b]], (B, C, 2, 3)), np.broadcast_to(cc[None, :, None], (B, C, 1, 3))], axis=2)
-        nxt_ok = _exists_reachable(
-            np.array([a, b, leg]), check2, stable2, z2_ok, z2, pitch,
-            lambda b_, c_, t_: (pts2[b_, c_, t_, 0], pts2[b_, c_, t_, 1]),
-        )
-    return spacing, own, nxt_ok
-
-
-def _support(problem: FootstepProblem, k: int, feet: np.ndarray, cand_xy: np.ndarray) -> np.ndarray:
-    """Stance-dependent features (B, C, N_SUPPORT) for stances feet (B, 4, 3) and candidate
-    points (C, 2): support-triangle deficits, then features.STANCE_FEATURE_NAMES."""
-    a, b = stance_partners(problem, k)
-    sup = support_features(
-        cand_xy[None, :, :], feet[:, None, a, :2], feet[:, None, b, :2], SUPPORT_AREA_REF, SUPPORT_INRADIUS_REF
-    )
-    B, C = feet.shape[0], cand_xy.shape[0]
-    n = problem.n_steps
-    # Stability: the next pose's centre of mass inside the triangle the next swing stands on.
-    tri = np.stack(np.broadcast_arrays(cand_xy[None, :, :], feet[:, None, a, :2], feet[:, None, b, :2]), axis=2)
-    com = np.broadcast_to(problem.poses[min(k + 1, n), :2], (B, C, 1, 2))
-    margin = triangle_margins(tri, com)[..., 0] * CM
-    stability = np.maximum(0.0, 1.0 - margin / STABILITY_REF_CM)
-    # Swing obstacle: terrain under the straight swing line above its higher end (cm).
-    leg = problem.leg(k)
-    cz = foot_ground(problem.board, cand_xy[:, 0], cand_xy[:, 1])
-    end = np.broadcast_to(np.column_stack([cand_xy, cz])[None], (B, C, 3))
-    start = np.broadcast_to(feet[:, None, leg, :], (B, C, 3))
-    swing = np.maximum(0.0, swing_ground(problem.board, start, end) - np.maximum(start[..., 2], end[..., 2])) * CM
-    # Leg stretch at landing and at the last pose the foot supports (stance-independent, cached).
-    skey = ("stretch", k, cand_xy.tobytes())
-    stretch = problem._cache.get(skey)
-    if stretch is None:
-        centre = np.column_stack([cand_xy, cz + kin.FOOT_RADIUS])
-        joint = kin.HIP_POSITIONS[leg] + np.array([0.0, kin.LATERAL_SIGN[leg] * kin.HIP_LATERAL_OFFSET, 0.0])
-        stretch = np.zeros(C)
-        for kk in (k, min(k + 3, n)):
-            body = kin.world_to_body(problem.pose(kk), centre)
-            stretch = np.maximum(stretch, np.linalg.norm(body - joint, axis=1) / (kin.UPPER_LEG_LENGTH + kin.LOWER_LEG_LENGTH))
-        stretch = 10.0 * np.maximum(0.0, stretch - STRETCH_REF)
-        problem._cache[skey] = stretch
-    reach = np.broadcast_to(stretch, (B, C))
-    return np.concatenate([sup, stability[..., None], swing[..., None], reach[..., None]], axis=-1)
 
 
 def _check_feet(feet: np.ndarray) -> np.ndarray:
@@ -690,38 +612,555 @@ def _terrain_reward(sc: StepCandidates, w: np.ndarray) -> np.ndarray:
     return sc.terrain @ w[:N_TERRAIN] + sc.home_distance * 100.0 * w[IDX["home_distance"]] + w[IDX["bias"]]
 
 
-def _lookahead(problem: FootstepProblem, w: np.ndarray, k0: int, feet0: np.ndarray, depth: int, beam: int) -> int:
+# --- the fast planner: per-step context, stance features, per-pair stance check -------------
+# The receding-horizon search asks the same questions over and over: every (partial plan,
+# candidate) pair of every depth needs its stance features (to rank it) but only the pairs that
+# can still enter the beam need the costly stance check. The helpers below compute, with the
+# same floating-point operations as _reference.py (so bit for bit the same values), (1) what
+# depends only on the step once per step (_StepContext), (2) the swing-line ground once per
+# (step, old foot position), (3) the stance features and feasibility once per (step, stance)
+# row, feasibility only for the pairs asked (_pair_feasible).
+
+
+@dataclass(frozen=True, eq=False)
+class _StepContext:
+    """Stance-independent quantities of step k's feasible candidates (cached per step)."""
+
+    leg: int
+    """The swinging leg."""
+    partner: int
+    """The same-side foot (leg ^ 2) that must stay MIN_FOOT_SPACING away."""
+    a: int
+    """First of the two feet that support the next swing with the placed foot."""
+    b: int
+    """Second of them."""
+    own_legs: np.ndarray
+    """(4,) the three stance legs, then the swinging leg (the step's own swing)."""
+    next_legs: np.ndarray
+    """(3,) a, b, then the swinging leg (the next swing's support)."""
+    p_k: np.ndarray
+    """(2,) planned trunk point of this swing (pose k)."""
+    p_k1: np.ndarray
+    """(2,) planned trunk point of the next swing (pose k + 1)."""
+    later: np.ndarray
+    """(2, 2) trunk points of poses k + 2, k + 3 (the foot must stay in reach)."""
+    lowered_floor: float
+    """Lowest trunk centre a lowered trunk may take (terrain under the box + clearance)."""
+    has_next: bool
+    """Whether a next swing exists (k + 1 < K)."""
+    idx: np.ndarray
+    """(Cf,) indices of the stance-independently feasible candidates."""
+    cand: np.ndarray
+    """(Cf, 3) their ground points."""
+    cand_xy: np.ndarray
+    """(Cf, 2) their xy (contiguous)."""
+    cand_xy_key: bytes
+    """cand_xy.tobytes(), the key of per-candidate caches."""
+    queries: tuple
+    """(qf, qleg, qt, qz): the layout of the reach questions (_reach_queries)."""
+    query_legs: "_LegConstants"
+    """The leg constants of those questions."""
+    table: "_StanceTable"
+    """What the search has learnt of the stances met at this step."""
+
+
+_DROPS = np.asarray(GAIT.body_drops, dtype=np.float64)
+_FOOT_CENTRE = np.array([0.0, 0.0, kin.FOOT_RADIUS])
+
+
+def _step_context(problem: FootstepProblem, k: int) -> _StepContext:
+    key = ("context", k)
+    ctx = problem._cache.get(key)
+    if ctx is not None:
+        return ctx
+    sc = problem.candidates(k)
+    leg = sc.leg
+    a, b = stance_partners(problem, k)
+    n = problem.n_steps
+    board = problem.board
+    p_k, p_k1 = problem.poses[min(k, n), :2], problem.poses[min(k + 1, n), :2]
+    tmap = _trunk_map(board)
+    floor = max(float(_lookup(board, tmap, p_k[0], p_k[1])), float(_lookup(board, tmap, p_k1[0], p_k1[1])))
+    idx = np.flatnonzero(sc.feasible)
+    cand_xy = np.ascontiguousarray(sc.positions[idx, :2])
+    own_legs = np.array([l for l in range(4) if l != leg] + [leg])
+    next_legs = np.array([a, b, leg])
+    queries, query_legs = _query_layout(leg, tuple(own_legs.tolist()), tuple(next_legs.tolist()))
+    ctx = _StepContext(
+        leg=leg,
+        partner=leg ^ 2,
+        a=a,
+        b=b,
+        own_legs=own_legs,
+        next_legs=next_legs,
+        p_k=p_k,
+        p_k1=p_k1,
+        later=problem.poses[[min(k + 2, n), min(k + 3, n)], :2],
+        lowered_floor=floor + GAIT.lowered_clearance,
+        has_next=k + 1 < n,
+        idx=idx,
+        cand=sc.positions[idx],
+        cand_xy=cand_xy,
+        cand_xy_key=cand_xy.tobytes(),
+        queries=queries,
+        query_legs=query_legs,
+        table=_StanceTable(len(idx)),
+    )
+    problem._cache[key] = ctx
+    return ctx
+
+
+def _swing_line_ground(board: Board, start_xy: np.ndarray, end_xy: np.ndarray) -> np.ndarray:
+    """(U, C) swing_ground from each start (U, 2) to each end (C, 2), by its arithmetic."""
+    t = _SWING_T
+    sx, sy = start_xy[:, None, None, 0], start_xy[:, None, None, 1]
+    x = sx + t * (end_xy[None, :, None, 0] - sx)
+    y = sy + t * (end_xy[None, :, None, 1] - sy)
+    return _lookup(board, _ground_maps(board)[0], x, y).max(axis=-1)
+
+
+def _swing_rows(problem: FootstepProblem, k: int, starts: np.ndarray, cand_xy: np.ndarray, cand_key: bytes) -> np.ndarray:
+    """(B, C) highest foot ground on the swing lines from each old foot position ``starts``
+    (B, 3) to each candidate, cached per (step, old foot, candidate set): in a beam the swinging
+    foot is the same in most partial plans."""
+    cache = problem._cache.setdefault(("swing", k, cand_key), {})
+    keys = [s.tobytes() for s in starts]
+    todo = {key: i for i, key in enumerate(keys) if key not in cache}
+    if todo:
+        rows = _swing_line_ground(problem.board, starts[list(todo.values()), :2], cand_xy)
+        for row, key in zip(rows, todo):
+            cache[key] = row
+    return np.stack([cache[key] for key in keys])
+
+
+def _stretch(problem: FootstepProblem, k: int, cand_xy: np.ndarray, cand_z: np.ndarray, cand_key: bytes) -> np.ndarray:
+    """(C,) leg-stretch feature of the candidates at landing and at the last pose the foot
+    supports (stance-independent, cached per step and candidate set)."""
+    skey = ("stretch", k, cand_key)
+    stretch = problem._cache.get(skey)
+    if stretch is None:
+        leg = problem.leg(k)
+        n = problem.n_steps
+        centre = np.column_stack([cand_xy, cand_z + kin.FOOT_RADIUS])
+        joint = kin.HIP_POSITIONS[leg] + np.array([0.0, kin.LATERAL_SIGN[leg] * kin.HIP_LATERAL_OFFSET, 0.0])
+        stretch = np.zeros(len(cand_xy))
+        for kk in (k, min(k + 3, n)):
+            body = kin.world_to_body(problem.pose(kk), centre)
+            stretch = np.maximum(stretch, np.linalg.norm(body - joint, axis=1) / (kin.UPPER_LEG_LENGTH + kin.LOWER_LEG_LENGTH))
+        stretch = 10.0 * np.maximum(0.0, stretch - STRETCH_REF)
+        problem._cache[skey] = stretch
+    return stretch
+
+
+def _support(
+    problem: FootstepProblem,
+    k: int,
+    feet: np.ndarray,
+    cand_xy: np.ndarray,
+    cand_z: np.ndarray | None = None,
+    cand_key: bytes | None = None,
+    sg: np.ndarray | None = None,
+) -> np.ndarray:
+    """Stance-dependent features (B, C, N_SUPPORT) for stances feet (B, 4, 3) and candidate
+    points (C, 2) (ground heights ``cand_z``, key ``cand_xy.tobytes()`` and swing-line ground
+    ``sg`` (B, C) if known): support-triangle deficits, then features.STANCE_FEATURE_NAMES.
+    The same values, by the same operations, as ``_reference.support_reference``."""
+    a, b = stance_partners(problem, k)
+    leg = problem.leg(k)
+    n = problem.n_steps
+    if cand_z is None:
+        cand_z = foot_ground(problem.board, cand_xy[:, 0], cand_xy[:, 1])
+    if cand_key is None:
+        cand_key = cand_xy.tobytes()
+    B, C = feet.shape[0], cand_xy.shape[0]
+    # Vertices: the candidate (1, C) and the two partner feet (B, 1).
+    cx, cy = cand_xy[None, :, 0], cand_xy[None, :, 1]
+    ax, ay = feet[:, a, 0][:, None], feet[:, a, 1][:, None]
+    bx, by = feet[:, b, 0][:, None], feet[:, b, 1][:, None]
+    out = np.empty((B, C, 5))
+    # Support deficits (features.support_features of the triangle (candidate, a, b)).
+    abx, aby = ax - cx, ay - cy
+    acx, acy = bx - cx, by - cy
+    area = 0.5 * np.abs(abx * acy - aby * acx)
+    dx, dy = ax - bx, ay - by
+    la = np.sqrt(dx * dx + dy * dy)
+    dx, dy = cx - bx, cy - by
+    lb = np.sqrt(dx * dx + dy * dy)
+    dx, dy = cx - ax, cy - ay
+    lc = np.sqrt(dx * dx + dy * dy)
+    perim = la + lb + lc
+    r = np.where(perim > 0, 2.0 * area / np.maximum(perim, 1e-300), 0.0)
+    out[..., 0] = np.maximum(0.0, 1.0 - area / SUPPORT_AREA_REF)
+    out[..., 1] = np.maximum(0.0, 1.0 - r / SUPPORT_INRADIUS_REF)
+    # Stability: the next pose's centre of mass inside the triangle the next swing stands on.
+    tri = np.empty((B, C, 3, 2))
+    tri[:, :, 0] = cand_xy[None]
+    tri[:, :, 1] = feet[:, None, a, :2]
+    tri[:, :, 2] = feet[:, None, b, :2]
+    margin = _triangle_margins_fast(tri, problem.poses[min(k + 1, n), None, :2])[..., 0] * CM
+    out[..., 2] = np.maximum(0.0, 1.0 - margin / STABILITY_REF_CM)
+    # Swing obstacle: terrain under the straight swing line above its higher end (cm).
+    start = feet[:, leg, :]
+    if sg is None:
+        sg = _swing_rows(problem, k, start, cand_xy, cand_key)
+    out[..., 3] = np.maximum(0.0, sg - np.maximum(start[:, None, 2], cand_z[None, :])) * CM
+    # Leg stretch at landing and at the last pose the foot supports (stance-independent, cached).
+    out[..., 4] = _stretch(problem, k, cand_xy, cand_z, cand_key)[None, :]
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class _LegConstants:
+    """Per-question leg constants of _reach_legs (hip, signs, joint limits), gathered once."""
+
+    hx: np.ndarray
+    hy: np.ndarray
+    hz: np.ndarray
+    lateral: np.ndarray
+    """LATERAL_SIGN * HIP_LATERAL_OFFSET."""
+    knee: np.ndarray
+    """KNEE_SIGN."""
+    lower_knee: np.ndarray
+    """LOWER_LEG_LENGTH * KNEE_SIGN."""
+    lo: tuple
+    """Lower joint limits (roll, pitch, knee) with the stance margins."""
+    hi: tuple
+    """Upper joint limits."""
+
+    @classmethod
+    def of(cls, legs: np.ndarray) -> "_LegConstants":
+        hip = kin.HIP_POSITIONS[legs]
+        return cls(
+            hx=hip[..., 0].copy(),
+            hy=hip[..., 1].copy(),
+            hz=hip[..., 2].copy(),
+            lateral=kin.LATERAL_SIGN[legs] * kin.HIP_LATERAL_OFFSET,
+            knee=kin.KNEE_SIGN[legs],
+            lower_knee=kin.LOWER_LEG_LENGTH * kin.KNEE_SIGN[legs],
+            lo=tuple(_LO[legs][..., j].copy() for j in range(3)),
+            hi=tuple(_HI[legs][..., j].copy() for j in range(3)),
+        )
+
+
+def _reach_fast(c: _LegConstants, bx: np.ndarray, by: np.ndarray, bz: np.ndarray) -> np.ndarray:
+    """_reach_legs with the leg constants gathered beforehand (``c``), by the same operations
+    (np.clip written as minimum(maximum()), which is the same for finite values)."""
+    l1, l2, off = kin.UPPER_LEG_LENGTH, kin.LOWER_LEG_LENGTH, kin.HIP_LATERAL_OFFSET
+    vx, vy, vz = bx - c.hx, by - c.hy, bz - c.hz
+    r = np.hypot(vy, vz)
+    ok = r > off
+    q1 = np.arctan2(vz, vy) + np.arccos(np.minimum(np.maximum(c.lateral / np.maximum(r, 1e-12), -1.0), 1.0))
+    q1 = (q1 + np.pi) % (2.0 * np.pi) - np.pi
+    zp = -np.sqrt(np.maximum(r * r - off * off, 0.0))
+    dist2 = vx * vx + zp * zp
+    dist = np.sqrt(dist2)
+    ok &= (dist <= l1 + l2 - STANCE_REACH_MARGIN) & (dist >= abs(l1 - l2) + STANCE_REACH_MARGIN)
+    cos_knee = np.minimum(np.maximum((dist2 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2), -1.0), 1.0)
+    q3 = c.knee * np.arccos(cos_knee)
+    q2 = np.arctan2(-vx, -zp) - np.arctan2(c.lower_knee * np.sqrt(1.0 - cos_knee * cos_knee), l1 + l2 * cos_knee)
+    for q, lo, hi in zip((q1, q2, q3), c.lo, c.hi):
+        ok &= (q >= lo) & (q <= hi)
+    return ok
+
+
+def _gait_attitude_fast(feet: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """_gait_attitude (robot.GAIT's trunk_height + FOOT_RADIUS and trunk_pitch) of stances
+    (P, 4, 3), by the same operations without numpy's Python-level wrappers."""
+    fz = feet[..., 2]
+    z = np.minimum(np.add.reduce(fz, axis=-1) / 4 + GAIT.body_height, np.minimum.reduce(fz, axis=-1) + GAIT.max_drop) + kin.FOOT_RADIUS
+    front = 0.5 * (feet[..., 0, :] + feet[..., 1, :])
+    hind = 0.5 * (feet[..., 2, :] + feet[..., 3, :])
+    dx, dy = front[..., 0] - hind[..., 0], front[..., 1] - hind[..., 1]
+    run = np.maximum(np.sqrt(dx * dx + dy * dy), 1e-3)
+    pitch = np.minimum(np.maximum(-GAIT.pitch_gain * np.arctan2(front[..., 2] - hind[..., 2], run), -GAIT.max_pitch), GAIT.max_pitch)
+    return z, pitch
+
+
+_EDGE_P, _EDGE_Q, _EDGE_R = np.array([0, 1, 2]), np.array([1, 2, 0]), np.array([2, 0, 1])
+
+
+def _trunk_points_fast(tri: np.ndarray, p0: np.ndarray) -> np.ndarray:
+    """_trunk_points by the same operations, with the three side lengths in one pass."""
+    e = tri[..., _EDGE_Q, :] - tri[..., _EDGE_R, :]  # b - c, c - a, a - b
+    ex, ey = e[..., 0], e[..., 1]
+    lens = np.sqrt(ex * ex + ey * ey)  # (..., 3): la, lb, lc
+    la, lb, lc = lens[..., 0, None], lens[..., 1, None], lens[..., 2, None]
+    inc = (la * tri[..., 0, :] + lb * tri[..., 1, :] + lc * tri[..., 2, :]) / np.maximum(la + lb + lc, 1e-12)
+    return p0[..., None, :] + _TRUNK_T[:, None] * (inc - p0)[..., None, :]
+
+
+def _triangle_margins_fast(tri: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """triangle_margins by the same operations, the three edges in one pass."""
+    p, q, r = tri[..., _EDGE_P, :], tri[..., _EDGE_Q, :], tri[..., _EDGE_R, :]  # (..., 3, 2)
+    ex, ey = q[..., 0] - p[..., 0], q[..., 1] - p[..., 1]
+    norm = np.maximum(np.sqrt(ex * ex + ey * ey), 1e-12)
+    nx, ny = -ey / norm, ex / norm
+    flip = (r[..., 0] - p[..., 0]) * nx + (r[..., 1] - p[..., 1]) * ny < 0
+    nx, ny = np.where(flip, -nx, nx), np.where(flip, -ny, ny)
+    d = (pts[..., :, None, 0] - p[..., None, :, 0]) * nx[..., None, :] + (pts[..., :, None, 1] - p[..., None, :, 1]) * ny[..., None, :]
+    return np.minimum(np.minimum(d[..., 0], d[..., 1]), d[..., 2])
+
+
+@functools.lru_cache(maxsize=None)
+def _query_layout(leg: int, own_legs: tuple[int, ...], next_legs: tuple[int, ...]) -> tuple[tuple, "_LegConstants"]:
+    """_reach_queries and their leg constants, once per leg order."""
+    queries = _reach_queries(leg, own_legs, next_legs)
+    return queries, _LegConstants.of(queries[1])
+
+
+def _reach_queries(leg: int, own_legs: tuple[int, ...], next_legs: tuple[int, ...]) -> tuple[np.ndarray, ...]:
+    """The reach questions of one pair's stance check, laid out once per step (the leg order).
+
+    Each question q is "foot source qf[q] in reach of leg qleg[q] from trunk point qt[q] at
+    trunk height qz[q]"; foot sources are the four stance feet (0-3) and the candidate (4),
+    trunk points the two later poses (0, 1), the T trunk points of the own swing (2..) and of
+    the next swing (2 + T..), heights the D lowered trunks (0..D-1) and the D raised-for-swing
+    trunks of the own swing (D..2D-1). The questions come in three blocks: the candidate kept in
+    reach at poses k + 2 and k + 3 (2 x D), the own swing (T x D x 4) and the next one (T x D x 3).
+    """
+    T, D = len(_TRUNK_T), len(_DROPS)
+    qf, qleg, qt, qz = [], [], [], []
+    for j in range(2):
+        for d in range(D):
+            qf.append(4), qleg.append(leg), qt.append(j), qz.append(d)
+    for block, legs, z0 in ((2, own_legs, D), (2 + T, next_legs, 0)):
+        for t in range(T):
+            for d in range(D):
+                for l in legs:
+                    qf.append(4 if l == leg else int(l)), qleg.append(int(l)), qt.append(block + t), qz.append(z0 + d)
+    return tuple(np.array(v, dtype=np.int64) for v in (qf, qleg, qt, qz))
+
+
+def _pair_feasible(problem: FootstepProblem, k: int, ctx: _StepContext, feet: np.ndarray, cand: np.ndarray, sg: np.ndarray) -> np.ndarray:
+    """(P,) stance feasibility of the pairs (stance feet[p] (4, 3), candidate cand[p] (3,)):
+    the test of :func:`stance_feasibility` (``_reference.stance_checks`` on a grid), asked pair
+    by pair. ``sg`` (P,) is the swing-line ground from the old foot to the candidate.
+
+    The search asks a few pairs at a time, so numpy's per-call cost dominates: all reach
+    questions of all pairs (every drop, every trunk point, both swings and the later poses;
+    _reach_queries) go through one _reach_legs call, and the conjunction is taken after. Every
+    quantity is computed by the reference's operations on the same values, so the answer is
+    the reference's bit for bit (tests/test_quadruped_planning.py)."""
+    P = len(cand)
+    leg = ctx.leg
+    T, D = len(_TRUNK_T), len(_DROPS)
+    # Foot spacing to the same-side partner.
+    dx = cand[:, 0] - feet[:, ctx.partner, 0]
+    dy = cand[:, 1] - feet[:, ctx.partner, 1]
+    spacing = np.sqrt(dx * dx + dy * dy) >= MIN_FOOT_SPACING
+    after = feet.copy()
+    after[:, leg] = cand
+    z, pitch = _gait_attitude_fast(after)  # (P,)
+    zd = z[:, None] - _DROPS  # (P, D): the trunk lowered by each drop
+    # The own swing raises the trunk so that the foot clears the swing line.
+    top = sg + kin.FOOT_RADIUS + GAIT.min_swing_clearance
+    z1 = np.maximum(zd, (top - GAIT.max_leg_lift)[:, None])  # (P, D)
+    # Trunk points of both swings at once: the own swing's (triangle of the three stance feet,
+    # from pose k) and the next one's (candidate, a, b, from pose k + 1).
+    tri = np.empty((2, P, 3, 2))
+    tri[0] = feet[:, ctx.own_legs[:3], :2]
+    tri[1, :, 0] = cand[:, :2]
+    tri[1, :, 1] = feet[:, ctx.a, :2]
+    tri[1, :, 2] = feet[:, ctx.b, :2]
+    p0 = np.empty((2, P, 2))
+    p0[0] = ctx.p_k
+    p0[1] = ctx.p_k1
+    pts = _trunk_points_fast(tri, p0)  # (2, P, T, 2)
+    stable = _triangle_margins_fast(tri, pts) >= STANCE_MARGIN  # (2, P, T)
+    # Every reach question in one pass.
+    qf, qleg, qt, qz = ctx.queries
+    src_f = np.empty((P, 5, 3))
+    src_f[:, :4] = feet + _FOOT_CENTRE
+    src_f[:, 4] = cand + _FOOT_CENTRE
+    src_t = np.empty((P, 2 + 2 * T, 2))
+    src_t[:, :2] = ctx.later
+    src_t[:, 2 : 2 + T] = pts[0]
+    src_t[:, 2 + T :] = pts[1]
+    src_z = np.concatenate([zd, z1], axis=1)  # (P, 2D)
+    f = src_f[:, qf]  # (P, Q, 3)
+    t = src_t[:, qt]  # (P, Q, 2)
+    dx = f[..., 0] - t[..., 0]
+    dy = f[..., 1] - t[..., 1]
+    dz = f[..., 2] - src_z[:, qz]
+    c, s = np.cos(pitch)[:, None], np.sin(pitch)[:, None]
+    reach = _reach_fast(ctx.query_legs, c * dx - s * dz, dy, s * dx + c * dz)  # (P, Q)
+    # (3) the foot stays in reach while the trunk moves on over it: at poses k + 2 and k + 3
+    # some drop works.
+    n0, n1 = 2 * D, 2 * D + 4 * T * D
+    ok = spacing & reach[:, :n0].reshape(P, 2, D).any(axis=2).all(axis=1)
+    # (1) the own swing: some drop (allowed if it keeps the trunk clear) and stable trunk point
+    # reach all four feet.
+    z1_ok = (z1 >= ctx.lowered_floor) | (_DROPS == 0.0)
+    own = reach[:, n0:n1].reshape(P, T, D, 4).all(axis=3) & stable[0][:, :, None] & z1_ok[:, None, :]
+    ok &= own.any(axis=(1, 2))
+    if ctx.has_next:
+        # (2) the next swing: trunk in the triangle (candidate, a, b), the three in reach.
+        z2_ok = (zd >= ctx.lowered_floor) | (_DROPS == 0.0)
+        nxt = reach[:, n1:].reshape(P, T, D, 3).all(axis=3) & stable[1][:, :, None] & z2_ok[:, None, :]
+        ok &= nxt.any(axis=(1, 2))
+    return ok
+
+
+class _StanceTable:
+    """What the search knows of the stances met at one step: for every feasible candidate the
+    stance features, the swing-line ground and the feasibility asked so far (-1 not asked yet,
+    0 no, 1 yes), one row per stance, rows found by the stance's bytes."""
+
+    def __init__(self, n_candidates: int) -> None:
+        self.rows: dict[bytes, int] = {}
+        self.support = np.empty((16, n_candidates, 5))
+        self.swing = np.empty((16, n_candidates))
+        self.feasible = np.full((16, n_candidates), -1, dtype=np.int8)
+
+    def lookup(self, problem: FootstepProblem, k: int, ctx: "_StepContext", feet: np.ndarray) -> np.ndarray:
+        """(B,) row of each stance feet (B, 4, 3), adding the missing ones in one batch."""
+        keys = [f.tobytes() for f in feet]
+        rows = self.rows
+        new: dict[bytes, int] = {}
+        for i, key in enumerate(keys):
+            if key not in rows and key not in new:
+                new[key] = i
+        if new:
+            sel = list(new.values())
+            n0 = len(rows)
+            n1 = n0 + len(sel)
+            if n1 > len(self.support):
+                cap = max(2 * len(self.support), n1)
+                self.support = np.concatenate([self.support, np.empty((cap - len(self.support),) + self.support.shape[1:])])
+                self.swing = np.concatenate([self.swing, np.empty((cap - len(self.swing),) + self.swing.shape[1:])])
+                self.feasible = np.concatenate([self.feasible, np.full((cap - len(self.feasible),) + self.feasible.shape[1:], -1, dtype=np.int8)])
+            sg = _swing_rows(problem, k, feet[sel, ctx.leg], ctx.cand_xy, ctx.cand_xy_key)
+            self.swing[n0:n1] = sg
+            self.support[n0:n1] = _support(problem, k, feet[sel], ctx.cand_xy, ctx.cand[:, 2], ctx.cand_xy_key, sg)
+            for j, key in enumerate(new):
+                rows[key] = n0 + j
+        return np.array([rows[key] for key in keys], dtype=np.int64)
+
+
+def stance_feasibility(problem: FootstepProblem, k: int, feet: np.ndarray, cand: np.ndarray) -> np.ndarray:
+    """(B, C) bool: whether the static gait can put step k's leg on each candidate ground point
+    cand (C, 3) from each stance feet (B, 4, 3): a stable, reachable trunk position exists for the
+    swing of step k (raised to clear the swing path) and for the swing of step k + 1, and the
+    foot keeps MIN_FOOT_SPACING from its same-side partner."""
+    feet = np.asarray(feet, dtype=np.float64)
+    cand = np.asarray(cand, dtype=np.float64)
+    ctx = _step_context(problem, k)
+    B, C = feet.shape[0], cand.shape[0]
+    # Cached per (step, stance, candidates), like the reference.
+    cache = problem._cache.setdefault("stance", {})
+    ckey = cand.tobytes()
+    keys = [(k, f.tobytes(), ckey) for f in feet]
+    todo = [i for i, key in enumerate(keys) if key not in cache]
+    if todo:
+        fb = np.repeat(feet[todo], C, axis=0)
+        cb = np.tile(cand, (len(todo), 1))
+        sg = _swing_line_ground(problem.board, feet[todo][:, ctx.leg, :2], cand[:, :2]).ravel()
+        val = _pair_feasible(problem, k, ctx, fb, cb, sg).reshape(len(todo), C)
+        for j, i in enumerate(todo):
+            cache[keys[i]] = val[j]
+    return np.stack([cache[key] for key in keys]) if B else np.zeros((0, C), dtype=bool)
+
+
+def _ask(problem: FootstepProblem, k: int, ctx: _StepContext, feet: np.ndarray, rows: np.ndarray, feas: np.ndarray, pairs: np.ndarray) -> None:
+    """Fill feas[pairs] (flat (stance, candidate) indices of a beam) where not yet known, and
+    remember the answers in the step's table."""
+    todo = pairs[feas[pairs] < 0]
+    if todo.size:
+        bs, cs = np.divmod(todo, len(ctx.idx))
+        rb = rows[bs]
+        val = _pair_feasible(problem, k, ctx, feet[bs], ctx.cand[cs], ctx.table.swing[rb, cs])
+        feas[todo] = val
+        ctx.table.feasible[rb, cs] = val
+
+
+def _beam_select(problem: FootstepProblem, k: int, ctx: _StepContext, feet: np.ndarray, rows: np.ndarray, flat: np.ndarray, beam: int) -> tuple[np.ndarray, bool]:
+    """The flat (stance, candidate) indices of the ``beam`` best feasible pairs of ``flat``
+    (B * Cf,) totals, best first, and whether that set is ambiguous (the last one ties with
+    the next pair down the ranking). Feasibility is asked down the ranking, a growing chunk at
+    a time, until the beam is full: pairs ranked below it never need it."""
+    order = np.argsort(-flat, kind="stable")
+    feas = ctx.table.feasible[rows].ravel()  # a copy: written back by _ask
+    chosen: list[np.ndarray] = []
+    n_chosen = 0
+    pos, chunk = 0, max(2 * beam, 16)
+    while pos < order.size and n_chosen < beam:
+        part = order[pos : pos + chunk]
+        _ask(problem, k, ctx, feet, rows, feas, part)
+        good = part[feas[part] > 0][: beam - n_chosen]
+        chosen.append(good)
+        n_chosen += good.size
+        pos += chunk
+        chunk *= 2
+    keep = np.concatenate(chosen) if len(chosen) > 1 else chosen[0]
+    tied = False
+    if n_chosen == beam:
+        last = int(np.flatnonzero(order == keep[-1])[0])
+        tied = last + 1 < order.size and flat[order[last + 1]] == flat[keep[-1]]
+    return keep, tied
+
+
+def _lookahead(
+    problem: FootstepProblem, w: np.ndarray, k0: int, feet0: np.ndarray, depth: int, beam: int, terrain_reward: dict,
+    exact_ties: bool = False,
+) -> tuple[int, np.ndarray | None]:
     """First action of the best ``depth``-step foothold sequence from (feet0, k0) found by beam
-    search, or -1 if step k0 has no feasible candidate."""
+    search, or -1 if step k0 has no feasible candidate, and the stance features (Cf, N_SUPPORT)
+    of step k0's feasible candidates from feet0. At each depth the beam keeps the ``beam``
+    partial plans of highest summed reward among the feasible (plan, candidate) pairs.
+
+    Without exact ties that beam, and so the answer, does not depend on the order in which
+    pairs are ranked. Where the beam's last pair ties with the next one, or two different first
+    actions tie for the best sequence, the search is redone with ``exact_ties``: every pair's
+    feasibility is asked and the beam taken by ``np.argpartition`` over all (plan, candidate)
+    pairs in plan-major order, which is what ``_reference._lookahead`` does; so the same ties
+    are broken the same way (all weights 0, say, where every sequence ties)."""
     w_sup = w[SUPPORT_SLICE]
     feet = feet0[None]
     cum = np.zeros(1)
     first = np.full(1, -1, dtype=np.int64)
+    root = None
     for d in range(depth):
         k = k0 + d
         if k >= problem.n_steps:
             break
-        sc = problem.candidates(k)
-        idx = np.flatnonzero(sc.feasible)
-        if idx.size == 0:
+        ctx = _step_context(problem, k)
+        if ctx.idx.size == 0:
             break
-        sup = _support(problem, k, feet, sc.positions[idx, :2])  # (B, Cf, 2)
-        total = cum[:, None] + _terrain_reward(sc, w)[idx][None, :] + sup @ w_sup
-        total[~stance_feasibility(problem, k, feet, sc.positions[idx])] = -np.inf
+        tr = terrain_reward.get(k)
+        if tr is None:
+            tr = terrain_reward[k] = _terrain_reward(problem.candidates(k), w)[ctx.idx]
+        rows = ctx.table.lookup(problem, k, ctx, feet)
+        sup = ctx.table.support[rows]  # (B, Cf, N_SUPPORT)
+        if d == 0:
+            root = sup[0]
+        total = cum[:, None] + tr[None, :] + sup @ w_sup
         flat = total.ravel()
-        n_ok = int(np.isfinite(flat).sum())
-        if n_ok == 0:
-            break  # every partial plan is stuck here: keep the best one found so far
-        n_keep = min(beam, n_ok)
-        top = np.argpartition(-flat, n_keep - 1)[:n_keep] if flat.size > n_keep else np.flatnonzero(np.isfinite(flat))
-        bi, ci = np.divmod(top, idx.size)
+        if exact_ties:
+            feas = ctx.table.feasible[rows].ravel()
+            _ask(problem, k, ctx, feet, rows, feas, np.arange(flat.size))
+            flat[feas == 0] = -np.inf
+            n_ok = int(np.count_nonzero(feas))
+            if n_ok == 0:
+                break
+            n_keep = min(beam, n_ok)
+            keep = np.argpartition(-flat, n_keep - 1)[:n_keep] if flat.size > n_keep else np.flatnonzero(np.isfinite(flat))
+        else:
+            keep, tied = _beam_select(problem, k, ctx, feet, rows, flat, beam)
+            if tied:
+                return _lookahead(problem, w, k0, feet0, depth, beam, terrain_reward, exact_ties=True)
+            if keep.size == 0:
+                break  # every partial plan is stuck here: keep the best one found so far
+        bi, ci = np.divmod(keep, ctx.idx.size)
         feet = feet[bi].copy()
-        feet[:, sc.leg] = sc.positions[idx[ci]]
-        cum = flat[top]
-        first = idx[ci] if d == 0 else first[bi]
+        feet[:, ctx.leg] = ctx.cand[ci]
+        cum = flat[keep]
+        first = ctx.idx[ci] if d == 0 else first[bi]
     if first[0] < 0:
-        return -1
-    return int(first[np.argmax(cum)])
+        return -1, root
+    best = int(np.argmax(cum))
+    if not exact_ties and np.any(first[cum == cum[best]] != first[best]):
+        return _lookahead(problem, w, k0, feet0, depth, beam, terrain_reward, exact_ties=True)
+    return int(first[best]), root
 
 
 def plan_footsteps(
@@ -731,7 +1170,10 @@ def plan_footsteps(
     lookahead: int = LOOKAHEAD,
     beam: int = BEAM_WIDTH,
 ) -> FootstepPlan:
-    """Receding-horizon footstep planning along the problem's body path under R = w . phi."""
+    """Receding-horizon footstep planning along the problem's body path under R = w . phi.
+
+    Gives the footholds of ``_reference.plan_footsteps_reference`` (the same search written
+    without the caches and the lazy feasibility), several times faster."""
     w = check_weights(weights, N_FEATURES, "weights", default=DEFAULT_WEIGHTS)
     if lookahead < 1 or beam < 1:
         raise ValueError(f"lookahead and beam must be >= 1, got {lookahead}, {beam}")
@@ -743,17 +1185,20 @@ def plan_footsteps(
     feats = np.empty((K, N_FEATURES))
     stances = np.empty((K, 4, 3))
     stuck = np.zeros(K, dtype=bool)
+    terrain_reward: dict = {}
     for k in range(K):
         sc = problem.candidates(k)
         stances[k] = feet
-        a = _lookahead(problem, w, k, feet, lookahead, beam)
+        a, root = _lookahead(problem, w, k, feet, lookahead, beam, terrain_reward)
         if a < 0:
             stuck[k] = True
             pos = sc.positions[HOME_CANDIDATE]
             phi = assemble_features(sc.terrain[HOME_CANDIDATE], 0.0, _support(problem, k, feet[None], pos[None, :2])[0, 0])
         else:
+            # The chosen candidate's stance features, as the search computed them from this stance.
             pos = sc.positions[a]
-            phi = assemble_features(sc.terrain[a], sc.home_distance[a], _support(problem, k, feet[None], pos[None, :2])[0, 0])
+            sup = root[int(np.searchsorted(_step_context(problem, k).idx, a))]
+            phi = assemble_features(sc.terrain[a], sc.home_distance[a], sup)
         legs[k], actions[k], footholds[k], feats[k] = sc.leg, a, pos, phi
         feet = apply_footstep(feet, sc.leg, pos)
     return FootstepPlan(

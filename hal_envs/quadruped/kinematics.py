@@ -48,6 +48,7 @@ __all__ = [
     "body_to_world",
     "world_to_body",
     "leg_terrain_collision",
+    "leg_terrain_collision_body",
     "terrain_height",
 ]
 
@@ -404,9 +405,34 @@ def leg_terrain_collision(
     foot_world = np.asarray(foot_world, dtype=float)
     if foot_world.shape[-1] != 3:
         raise ValueError(f"foot positions must have a last axis of 3, got shape {foot_world.shape}")
-    q = inverse_kinematics(leg, world_to_body(pose, foot_world))
+    return leg_terrain_collision_body(terrain, pose.rotation(), pose.position, leg, world_to_body(pose, foot_world), clearance=clearance)
+
+
+def leg_terrain_collision_body(
+    terrain: HeightSource,
+    rotation: np.ndarray,
+    position: np.ndarray,
+    leg: int,
+    foot_body: np.ndarray,
+    *,
+    clearance: float = COLLISION_CLEARANCE,
+) -> np.ndarray:
+    """:func:`leg_terrain_collision` for foot centres already in the body frame, with the body
+    pose given as its rotation (body to world) and position: one pose ((3, 3) and (3,), foot
+    centres (..., 3)), or one per leading index (K, 3, 3) and (K, 3) for foot centres (K, M, 3),
+    so that one call checks the candidates of many poses (the footstep planner's candidates
+    of a whole block of steps)."""
+    leg = _check_leg(leg)
+    rotation = np.asarray(rotation, dtype=float)
+    position = np.asarray(position, dtype=float)
+    q = inverse_kinematics(leg, foot_body)
     reachable = np.all(np.isfinite(q), axis=-1)
-    pts = body_to_world(pose, leg_joint_positions(leg, np.nan_to_num(q)))  # (..., 4, 3)
+    # body_to_world of the joint positions (..., 4, 3): p @ R^T + position.
+    if rotation.ndim == 2:
+        r_t, offset = rotation.T, position
+    else:
+        r_t, offset = np.swapaxes(rotation, -1, -2)[..., None, :, :], position[..., None, None, :]
+    pts = leg_joint_positions(leg, np.nan_to_num(q)) @ r_t + offset
     hip, knee, foot = pts[..., 1, :], pts[..., 2, :], pts[..., 3, :]
     t = np.linspace(0.0, 1.0, COLLISION_SAMPLES)[:, None]
     thigh = hip[..., None, :] + t * (knee - hip)[..., None, :]

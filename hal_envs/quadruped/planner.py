@@ -14,7 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..tabular import check_weights
-from .bodypath import body_path_model, plan_body_path
+from ._reference import plan_footsteps_reference
+from .bodypath import body_path_model, plan_body_path, reference_body_path_model
 from .features import DEFAULT_WEIGHTS, N_FEATURES
 from .footstep import BEAM_WIDTH, LOOKAHEAD, FootstepPlan, FootstepProblem, make_problem, plan_footsteps
 from .terrain import Board
@@ -71,11 +72,14 @@ def plan_from_body_path(
     body_states: np.ndarray | None = None,
     lookahead: int = LOOKAHEAD,
     beam: int = BEAM_WIDTH,
+    reference: bool = False,
 ) -> CrossingPlan:
-    """Footsteps along a given body path ((T, 2) points) under w."""
+    """Footsteps along a given body path ((T, 2) points) under w (``reference``: see
+    :func:`plan_crossing`)."""
     w = check_weights(weights, N_FEATURES, "weights", default=DEFAULT_WEIGHTS)
     problem = make_problem(board, body_path)
-    fp = plan_footsteps(problem, w, lookahead=lookahead, beam=beam)
+    plan = plan_footsteps_reference if reference else plan_footsteps
+    fp = plan(problem, w, lookahead=lookahead, beam=beam)
     steps = [(int(l), float(x), float(y), float(z)) for l, (x, y, z) in zip(fp.legs, fp.footholds)]
     return CrossingPlan(
         board_name=board.name,
@@ -97,11 +101,18 @@ def plan_crossing(
     body_reward: np.ndarray | None = None,
     lookahead: int = LOOKAHEAD,
     beam: int = BEAM_WIDTH,
+    reference: bool = False,
 ) -> CrossingPlan:
     """Plan a crossing of ``board``: body path by value iteration on the body-path MDP under
     R = w . phi (or a given per-state ``body_reward``), then footsteps by the receding-horizon
-    search under the same w. ``weights=None`` uses DEFAULT_WEIGHTS."""
+    search under the same w. ``weights=None`` uses DEFAULT_WEIGHTS.
+
+    ``reference=True`` plans with the implementation from before the speed-up (issue 14): the
+    body-path MDP built by sampling every swing line (``build_body_path_model(...,
+    reference=True)``, cached apart) and ``_reference.plan_footsteps_reference``. It gives the
+    same plan, several times slower; tests and benchmarks compare against it."""
     w = check_weights(weights, N_FEATURES, "weights", default=DEFAULT_WEIGHTS)
-    states = plan_body_path(board, w, reward=body_reward)
-    xy = body_path_model(board).path_xy(states)
-    return plan_from_body_path(board, xy, w, body_states=states, lookahead=lookahead, beam=beam)
+    model = reference_body_path_model(board) if reference else body_path_model(board)
+    states = plan_body_path(board, w, reward=body_reward, model=model)
+    xy = model.path_xy(states)
+    return plan_from_body_path(board, xy, w, body_states=states, lookahead=lookahead, beam=beam, reference=reference)
