@@ -20,18 +20,14 @@ affordable budget several-fold.
 
 from __future__ import annotations
 
-import random
 import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
 import gymnasium as gym
-import numpy as np
-import torch
 from stable_baselines3 import PPO
 
-from hal_learn._io import atomic_save
 from hal_learn.evaluate import HeldOutProblem, evaluate
 from hal_learn.experiments import sb3 as harness
 
@@ -97,10 +93,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     args = harness.parse_args(Args, argv)
 
     # --- seeding: everything random below draws from these -------------------------------
-    torch.set_num_threads(args.threads)
-    random.seed(args.seed)
-    np.random.seed(args.seed)
-    torch.manual_seed(args.seed)
+    harness.seed_everything(args.seed, args.threads)
 
     t0 = time.perf_counter()
     tag = f"littledog_joints_ppo_{args.board}_seed{args.seed}"
@@ -127,7 +120,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     progress = harness.progress_callback(args.total_timesteps, args.progress, success=lambda info: crossed(True, False, info))
     model.learn(total_timesteps=args.total_timesteps, callback=progress)
     model_path = out / f"{tag}.zip"
-    atomic_save(model_path, model.save)  # a kill mid-save keeps the old model whole
+    harness.save_model(model, model_path)  # atomic: a kill mid-save keeps the old model whole
     train_seconds = time.perf_counter() - t0
 
     # --- score under the true reward -----------------------------------------------------

@@ -14,8 +14,9 @@ Transitions are stored sparsely, one CSR matrix per action, never as a dense S x
 
 The functions are pure: value iteration (finite horizon, discounted or undiscounted to
 convergence), an exact Dijkstra solver for deterministic shortest-path MDPs, policy
-evaluation, occupancy measures and feature expectations (eq. 1), and loss-augmented planning
-for margin scaling (Ratliff et al. 2006; paper footnote 3).
+evaluation, occupancy measures and feature expectations (eq. 1), and the per-state Hamming
+loss of margin scaling (Ratliff et al. 2006; paper footnote 3), which the learners' margin
+planner (``hal_learn.advice.tabular_margin_planner``) adds to the reward.
 """
 
 from __future__ import annotations

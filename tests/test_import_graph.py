@@ -6,7 +6,8 @@ Rules (DESIGN.md, "The house"): ``hal_envs`` is the ground floor and imports not
 Imports are read from the source with :mod:`ast`, so nothing runs: an import inside a function
 (a lazy one) counts as much as one at the top, and so do ``__import__("...")`` and
 ``importlib.import_module("...")`` with a literal name. A package importing its own children
-(``__init__`` re-exports) is not a circle. The last tests check, in a fresh interpreter, that the
+(``__init__`` re-exports) is not a circle. The baseline scripts are what users copy: they may
+import only public names of the packages. The last tests check, in a fresh interpreter, that the
 light imports stay light (PEP 562 lazy names in the package ``__init__``s).
 """
 
@@ -25,11 +26,6 @@ CORE = tuple(
     f"hal_learn.{m}" for m in ("advice", "qp", "hal", "flat", "evaluate", "rewards", "maxent", "bc", "runner", "_io")
 )
 TOP = ("hal_learn.experiments", "hal_learn.cli", "hal_learn.studio")
-# Circles that an open issue is removing; each entry names it. Delete the entry with the fix.
-KNOWN_CIRCLES = {
-    # issue 12 (a rollout module owns run_plan and crossing pictures) breaks this one.
-    frozenset({"hal_envs.quadruped.littledog.controller", "hal_envs.quadruped.littledog.render"}),
-}
 
 
 def module_files(root: Path = ROOT) -> dict[str, Path]:
@@ -152,13 +148,24 @@ def graph():
 
 
 def test_no_import_circle(graph):
-    found = [c for c in circles(graph) if frozenset(c) not in KNOWN_CIRCLES]
+    found = circles(graph)
     assert not found, "import circles: " + "; ".join(" <-> ".join(c) for c in found)
 
 
 def test_no_upward_import(graph):
     found = upward_imports(graph)
     assert not found, "upward imports: " + ", ".join(f"{u} -> {v}" for u, v in found)
+
+
+def test_baseline_scripts_import_only_public_names():
+    bad = []
+    for f in sorted((ROOT / "baselines").glob("*.py")):
+        for node in ast.walk(ast.parse(f.read_text())):
+            if isinstance(node, ast.ImportFrom) and (node.module or "").split(".")[0] in PACKAGES:
+                private = [a.name for a in node.names if a.name.startswith("_")]
+                private += [p for p in node.module.split(".") if p.startswith("_")]
+                bad += [f"{f.name}: from {node.module} import {p}" for p in private]
+    assert not bad, "baselines import private names: " + "; ".join(bad)
 
 
 # --- the checker itself must catch what it is for ------------------------------------------------
@@ -217,7 +224,7 @@ def test_quadruped_package_imports_its_parts_on_demand():
     assert not {"hal_envs.quadruped.planner", "hal_envs.quadruped.expert", "hal_envs.quadruped.footstep"} & mods
 
 
-@pytest.mark.parametrize("package", ["hal_learn", "hal_envs.quadruped"])
+@pytest.mark.parametrize("package", ["hal_learn", "hal_envs.quadruped", "hal_learn.experiments.sb3"])
 def test_every_public_name_resolves(package):
     import importlib
 

@@ -52,6 +52,9 @@ __all__ = [
     "fig2c_jobs",
     "fig2b_job",
     "fig2c_job",
+    "reward_seed",
+    "training_mdp_seeds",
+    "holdout_mdp_seeds",
 ]
 
 ROOM_ADVICE = ("optimal", "trajectory")
@@ -129,8 +132,19 @@ def _run_base(seed: int, run: int) -> int:
     return (int(seed) * 1000 + int(run)) * _SEED_BLOCK
 
 
-def _reward_seed(seed: int, run: int) -> int:
+def reward_seed(seed: int, run: int) -> int:
+    """The seed of run ``run``'s true weights: w* = ``true_weights(reward_seed(seed, run))``."""
     return int(seed) * 1000 + int(run)
+
+
+def training_mdp_seeds(seed: int, run: int, n: int) -> list[int]:
+    """The first n training-MDP seeds of (seed, run): the MDPs the learners' data come from."""
+    return [_run_base(seed, run) + i for i in range(n)]
+
+
+def holdout_mdp_seeds(seed: int, run: int, n: int) -> list[int]:
+    """The first n held-out MDP seeds of (seed, run): the MDPs every learner is scored on."""
+    return [_run_base(seed, run) + _HOLDOUT_OFFSET + k for k in range(n)]
 
 
 Grid = tuple[int, int]
@@ -149,7 +163,7 @@ def _expert(mdp_seed: int, reward_seed: int, grid: Grid = _PAPER_GRID) -> Expert
 
 @lru_cache(maxsize=64)
 def _holdout_optima(seed: int, run: int, holdout: int, grid: Grid = _PAPER_GRID) -> tuple[float, ...]:
-    rs = _reward_seed(seed, run)
+    rs = reward_seed(seed, run)
     base = _run_base(seed, run) + _HOLDOUT_OFFSET
     out = []
     for k in range(holdout):
@@ -163,7 +177,7 @@ def _grid(rooms_per_side: int, room_size: int) -> Grid:
 
 
 def _evaluate(w: np.ndarray, controller: str, seed: int, run: int, holdout: int, grid: Grid = _PAPER_GRID) -> list[float]:
-    rs = _reward_seed(seed, run)
+    rs = reward_seed(seed, run)
     base = _run_base(seed, run) + _HOLDOUT_OFFSET
     optima = _holdout_optima(seed, run, holdout, grid)
     subs = []
@@ -181,7 +195,7 @@ def _hal_data(
     seed: int, run: int, mdp_index: int, room_advice: str, n_high: int | None = None, grid: Grid = _PAPER_GRID
 ) -> tuple[PathDemo, list[GreedyAdvice]]:
     """HAL's advice from training MDP mdp_index: room path (or its prefix) + as many greedy actions."""
-    ex = _expert(_run_base(seed, run) + mdp_index, _reward_seed(seed, run), grid)
+    ex = _expert(_run_base(seed, run) + mdp_index, reward_seed(seed, run), grid)
     rooms = ex.optimal_room_path if room_advice == "optimal" else ex.room_path
     demo = PathDemo(ex.high_mdp, rooms, low_level_steps=int(ex.trajectory.size - 1), name=f"mdp{mdp_index}", domain=ROOM_DOMAIN)
     if n_high is not None and n_high < demo.n_actions:
@@ -193,10 +207,10 @@ def _hal_data(
 
 
 def _flat_demo(seed: int, run: int, mdp_index: int) -> PathDemo:
-    ex = _expert(_run_base(seed, run) + mdp_index, _reward_seed(seed, run))
+    ex = _expert(_run_base(seed, run) + mdp_index, reward_seed(seed, run))
     return PathDemo(ex.world.mdp, ex.trajectory, name=f"mdp{mdp_index}", domain=CELL_DOMAIN)
 def _flat_demo(seed: int, run: int, mdp_index: int, grid: Grid = _PAPER_GRID) -> PathDemo:
-    ex = _expert(_run_base(seed, run) + mdp_index, _reward_seed(seed, run), grid)
+    ex = _expert(_run_base(seed, run) + mdp_index, reward_seed(seed, run), grid)
     return PathDemo(ex.world.mdp, ex.trajectory, name=f"mdp{mdp_index}")
 
 
@@ -400,7 +414,7 @@ def reference_job(
     if controller not in CONTROLLERS:
         raise ValueError(f"controller must be one of {CONTROLLERS}, got {controller!r}")
     n = int(true_weights(0).size)
-    w = {"true": true_weights(_reward_seed(seed, run)), "uniform": -np.ones(n), "zero": np.zeros(n)}[weights]
+    w = {"true": true_weights(reward_seed(seed, run)), "uniform": -np.ones(n), "zero": np.zeros(n)}[weights]
     subs = _evaluate(w, controller, seed, run, holdout, _grid(rooms_per_side, room_size))
     return {"suboptimality": float(np.mean(subs)), "per_mdp": [round(v, 9) for v in subs]}
 
