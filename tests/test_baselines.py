@@ -19,7 +19,7 @@ import pytest
 import hal_envs  # noqa: F401
 from hal_envs.gridworld import Expert, flat_plan, hierarchical_plan, true_weights
 from hal_envs.tabular import path_return
-from hal_learn.evaluate import EvalReport, HeldOutProblem, PathPolicy, evaluate, suboptimality
+from hal_learn.evaluate import HeldOutProblem, PathPolicy, evaluate, suboptimality
 from hal_learn.experiments import sb3 as harness
 from hal_learn.rewards import LearnedRewardWrapper, LinearReward, info_features
 from hal_learn.runner import read_rows
@@ -342,8 +342,6 @@ def test_check_env_on_footstep_env():
 
 def test_check_env_on_littledog_joints():
     pytest.importorskip("stable_baselines3")
-    if "hal/LittleDogJoints-v0" not in gym.registry:
-        pytest.skip("hal/LittleDogJoints-v0 is not registered")
     from stable_baselines3.common.env_checker import check_env
 
     check_env(gym.make("hal/LittleDogJoints-v0", board="flat", max_episode_steps=20), warn=True)

@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hal_envs.gridworld import Expert, hierarchical_plan, make_gridworld, room_mdp
+from hal_envs.gridworld import Expert, flat_plan, hierarchical_plan, make_gridworld, room_mdp
 from hal_envs.tabular import TabularMDP, best_path, path_return
 from hal_learn import HAL, FlatApprenticeship, GreedyAdvice, PathDemo, load_greedy_advice, save_greedy_advice
 from hal_learn.hal import greedy_block
@@ -110,22 +110,102 @@ def test_hal_recovers_planted_direction(small_data):
     assert _cos(res.w, W_PLANTED) >= 0.95
 
 
-def test_constraint_generation_ends_with_nothing_violated(small_data):
-    demos, advice, _ = small_data
-    for mode in ("both", "high"):
-        learner = HAL(mode=mode, tol=1e-4)
-        res = _fit(learner, demos, advice)
-        assert res.converged and res.final_violation <= 1e-4
-        assert res.iterations == len(res.history) and res.history[-1].added == 0
-        # Recompute every demonstration's most violated constraint independently.
-        margin = learner.margin_used
-        assert res.eta.shape == (len(demos),)
-        for i, d in enumerate(demos):
-            mu_pi, loss, _ = d.most_violated(res.w, loss_scale=1.0 if margin == "loss" else 0.0)
-            loss = 1.0 if margin == "unit" else loss
-            violation = res.w @ mu_pi + loss - res.w @ d.expert_features - res.eta[i]
-            assert violation <= 1e-4
-        assert np.all(res.w <= 0)
+# --- constraint generation against brute force on tiny MDPs ---------------------------------
+
+TINY_W = np.array([-0.3, -1.0, -2.5])
+
+
+def _tiny_grid(seed: int, rows: int = 3, cols: int = 4) -> TabularMDP:
+    """A deterministic rows x cols grid (up, down, left, right; walls keep the state), start in
+    one corner, goal in the opposite one, three random features in [0, 1) per cell."""
+    nxt = np.empty((rows * cols, 4), dtype=np.int64)
+    for r in range(rows):
+        for c in range(cols):
+            moves = [(max(r - 1, 0), c), (min(r + 1, rows - 1), c), (r, max(c - 1, 0)), (r, min(c + 1, cols - 1))]
+            nxt[r * cols + c] = [rr * cols + cc for rr, cc in moves]
+    phi = np.random.default_rng(seed).random((rows * cols, TINY_W.size))
+    return TabularMDP.from_next_states(nxt, phi, start=0, terminal=[rows * cols - 1])
+
+
+def _all_simple_paths(mdp: TabularMDP) -> list[list[int]]:
+    """Every cycle-free state path from the start to the goal, by depth-first enumeration."""
+    goal, out = int(mdp.terminal_states[0]), []
+
+    def extend(path: list[int]) -> None:
+        if path[-1] == goal:
+            out.append(list(path))
+            return
+        for v in sorted(set(mdp.next_states[path[-1]].tolist()) - set(path)):
+            extend(path + [v])
+
+    extend([int(mdp.start_state)])
+    return out
+
+
+def _tiny_problem(n_mdps: int = 3):
+    demos, advice, paths = [], [], []
+    for k in range(n_mdps):
+        mdp = _tiny_grid(k)
+        expert = best_path(mdp, mdp.features @ TINY_W)
+        demos.append(PathDemo(mdp, expert))
+        paths.append(_all_simple_paths(mdp))
+        # Greedy advice at every state of the expert's path but the goal: the best cell one move away.
+        r = mdp.features @ TINY_W
+        for s in expert[:-1]:
+            best = max(sorted(set(mdp.next_states[s].tolist())), key=lambda v: r[v])
+            advice.append(GreedyAdvice.from_mdp(mdp, int(s), int(best)))
+    return demos, advice, paths
+
+
+def _brute_force_high_block(demos, paths, margin: str) -> ConstraintBlock:
+    """Eq. 3's path constraints for EVERY path: w . (mu_E - mu(pi)) >= margin(E, pi) - eta_i."""
+    rows, b, owner = [], [], []
+    for i, (d, ps) in enumerate(zip(demos, paths)):
+        expert = set(d.path.tolist())
+        for p in ps:
+            rows.append(d.expert_features - d.mdp.features[p].sum(axis=0))
+            b.append(1.0 if margin == "unit" else float(len(expert - set(p))))  # Hamming: expert states missed
+            owner.append(i)
+    return ConstraintBlock(a=np.asarray(rows), b=np.asarray(b), owner=np.asarray(owner), n_slacks=len(demos))
+
+
+def test_tiny_mdps_enumerate_many_paths():
+    _, _, paths = _tiny_problem()
+    # 3 x 4 grid corner to corner: 38 cycle-free paths, so generation has something to choose from.
+    assert [len(p) for p in paths] == [38, 38, 38]
+
+
+@pytest.mark.parametrize("mode, margin", [("high", "loss"), ("both", "unit"), ("both", "loss")])
+def test_constraint_generation_solves_the_qp_over_every_path(mode, margin):
+    """Constraint generation (Section 3.4) must end where the QP with one constraint per path
+    of every demonstration's MDP (enumerated by brute force, not by the learner's planner)
+    ends: the same w, objective and slacks, and no path left violated."""
+    demos, advice, paths = _tiny_problem()
+    learner = HAL(mode=mode, margin=margin, c_low=10.0, tol=1e-6)
+    res = _fit(learner, demos, advice)
+    assert res.converged and res.history[-1].added == 0
+    assert np.linalg.norm(res.w) > 1.0  # a real answer, not the w = 0 that any slack allows
+    high = _brute_force_high_block(demos, paths, margin)
+    low = greedy_block(advice) if mode == "both" else None
+    full = solve_margin_qp(TINY_W.size, low, high, c_low=10.0, c_high=10.0 * learner.ratio_for(demos), nonpositive=True)
+    np.testing.assert_allclose(res.w, full.w, atol=1e-5)
+    assert res.objective == pytest.approx(full.objective, abs=1e-6)
+    np.testing.assert_allclose(res.eta, full.eta, atol=1e-5)
+    # No path of any MDP violates its constraint at the learned w beyond the tolerance.
+    assert np.all(high.slacks_needed(res.w) <= res.eta + 1e-5)
+    # Generation found the binding paths without enumerating: far fewer constraints than paths.
+    assert res.n_high_constraints < high.n_rows / 2
+
+
+def test_greedy_advice_alternatives_are_every_neighbour():
+    """Low-level advice compares the chosen cell with every other cell one action away."""
+    mdp = _tiny_grid(0)
+    for s in range(mdp.n_states):
+        neighbours = set(mdp.next_states[s].tolist())
+        for chosen in neighbours - {s}:
+            adv = GreedyAdvice.from_mdp(mdp, s, chosen)
+            assert set(adv.alternative_states) == neighbours - {chosen}
+            np.testing.assert_array_equal(adv.alternatives, mdp.features[list(adv.alternative_states)])
 
 
 def test_single_level_modes_use_only_their_constraints(small_data):
@@ -152,32 +232,52 @@ def test_default_level_ratio_is_low_level_steps_per_high_action(small_data):
     assert 4.0 <= t <= 8.0  # about one room pitch (room_size + 1 = 6) per room step
 
 
-def test_flat_learns_a_reward_whose_plans_match_the_expert():
-    """Max-margin planning on full trajectories: the learned reward's plans on the training
-    MDPs are nearly as good as the expert's under the true reward, and every demonstration's
-    slack covers its most violated constraint."""
+# Trivial references the learners must beat on the small hierarchy: every active feature costs
+# one (w = -1, what "fewest costly cells" gives without any learning) and no cost at all
+# (w = 0, the shortest route). On W_PLANTED w = -1 is already a fair guess (cos 0.84 with it,
+# about 0.19 suboptimality on the held-out MDPs), so only a comparison with it says that
+# learning worked.
+REFERENCES = {"w = -1": -np.ones(W_PLANTED.size), "w = 0": np.zeros(W_PLANTED.size)}
+HELDOUT = range(5000, 5010)
+
+
+def _heldout_suboptimality(w: np.ndarray, controller: str) -> float:
+    """Mean (V* - V^pi) / |V*| under W_PLANTED over ten held-out MDPs the learners never saw."""
+    subs = []
+    for seed in HELDOUT:
+        world = make_gridworld(seed, **SMALL)
+        ex = Expert(world, W_PLANTED)
+        path = hierarchical_plan(world, w).path if controller == "hierarchical" else flat_plan(world, w)
+        v_star = path_return(world.mdp, ex.trajectory, ex.reward)
+        subs.append((v_star - path_return(world.mdp, path, ex.reward)) / abs(v_star))
+    return float(np.mean(subs))
+
+
+def test_flat_beats_the_trivial_references():
+    """Max-margin planning on three full trajectories: every demonstration's slack covers its
+    most violated constraint, and the learned reward's flat plans on held-out MDPs are at least
+    twice as close to optimal as those of w = -1 and w = 0 (measured: 0.04 against 0.17 and
+    0.92), its direction clearly closer to the planted one than w = -1's (0.96 against 0.84)."""
     _, _, flat = _small_data(3)
     res = _fit(FlatApprenticeship(tol=1e-6), flat)
     assert res.converged
     for i, d in enumerate(flat):
-        learned = d.mdp.features @ res.w
-        true = d.mdp.features @ W_PLANTED
-        plan = best_path(d.mdp, learned, int(d.path[0]), goals=[int(d.path[-1])])
-        v_e, v_p = path_return(d.mdp, d.path, true), path_return(d.mdp, plan, true)
-        assert (v_e - v_p) / abs(v_e) < 0.05
         mu_pi, loss, _ = d.most_violated(res.w)
         assert res.w @ mu_pi + loss - res.w @ d.expert_features - res.eta[i] <= 1e-6
-    assert _cos(res.w, W_PLANTED) > 0.8
+    learned = _heldout_suboptimality(res.w, "flat")
+    for name, w in REFERENCES.items():
+        assert learned <= 0.5 * _heldout_suboptimality(w, "flat"), name
+    assert _cos(res.w, W_PLANTED) >= _cos(REFERENCES["w = -1"], W_PLANTED) + 0.05
 
 
-def test_hierarchical_controller_with_learned_w_is_near_expert(small_data):
+def test_hal_beats_the_trivial_references(small_data):
+    """HAL's hierarchical plans on held-out MDPs are at least twice as close to optimal as those
+    of w = -1 and w = 0 under the same controller (measured: 0.05 against 0.19 and 0.93)."""
     demos, advice, _ = small_data
     res = _fit(HAL(), demos, advice)
-    world = make_gridworld(5000, **SMALL)
-    ex = Expert(world, W_PLANTED)
-    v_star = path_return(world.mdp, ex.trajectory, ex.reward)
-    v = path_return(world.mdp, hierarchical_plan(world, res.w).path, ex.reward)
-    assert (v_star - v) / abs(v_star) < 0.25
+    learned = _heldout_suboptimality(res.w, "hierarchical")
+    for name, w in REFERENCES.items():
+        assert learned <= 0.5 * _heldout_suboptimality(w, "hierarchical"), name
 
 
 # --- bad input ---------------------------------------------------------------------------------

@@ -1,13 +1,11 @@
-"""LittleDog executing the planning module's plans (needs hal_envs.quadruped.expert/planner)."""
+"""LittleDog executing the planning module's plans (the expert's and the planner's)."""
 
 import math
 
 import pytest
 
-expert = pytest.importorskip("hal_envs.quadruped.expert")
-terrain = pytest.importorskip("hal_envs.quadruped.terrain")
-
-from hal_envs.quadruped.littledog import as_footsteps, run_plan  # noqa: E402
+from hal_envs.quadruped import expert, terrain
+from hal_envs.quadruped.littledog import as_footsteps, run_plan
 
 
 @pytest.fixture(scope="module")

@@ -1,4 +1,5 @@
-"""Table 1 harness: advice files, conditions, learned weights, a smoke run of the quick profile."""
+"""Table 1 harness: advice files, conditions, learned weights, the harness end to end on the flat
+board (default suite) and the CLI's quick profile (slow: about 160 s on a quiet machine)."""
 
 from __future__ import annotations
 
@@ -58,15 +59,41 @@ def test_each_condition_uses_only_its_own_advice(data):
         q.learn_condition("telepathy", data)
 
 
-def test_learned_weights_differ_from_the_defaults(data):
+def _corrections_kept(w: np.ndarray, data) -> float:
+    """Share of the footstep corrections whose corrected foothold w strictly prefers to every
+    alternative (w = 0 keeps none: it prefers nothing)."""
+    return float(np.mean([np.all(a.differences @ w > 1e-9) for a in data.corrections]))
+
+
+def _path_shortfall(w: np.ndarray, data) -> float:
+    """How far the expert's body path falls short of the best path under w, per unit of |w|
+    (scale-free; 0 when the demonstration is optimal under w)."""
+    d = data.body_demo
+    mu, _, _ = d.most_violated(w, loss_scale=0.0)
+    return float(w @ mu - w @ d.expert_features) / float(np.linalg.norm(w))
+
+
+def test_learned_weights_fit_their_advice_better_than_the_references(data):
+    """Each condition's w does what its advice asks, clearly better than the default weights and
+    than w = -1. Measured: corrections kept 0.4-0.5 (defaults: 0, by construction: they are
+    where the default plan stepped wrong; w = -1: 0.2); body-path shortfall 1.0-2.5, MaxEnt 8.4
+    (defaults 56, w = -1 84)."""
     from hal_envs.quadruped.features import DEFAULT_WEIGHTS
 
+    refs = {"defaults": np.asarray(DEFAULT_WEIGHTS), "w = -1": -np.ones(DEFAULT_WEIGHTS.size)}
     for c in ("hal", "feet", "path", "hal-loss", "maxent"):
         w, res = q.learn_condition(c, data)
-        assert w.shape == DEFAULT_WEIGHTS.shape
-        assert np.all(w <= 0)
-        assert not np.allclose(w, DEFAULT_WEIGHTS)
         assert res.converged, c
+        assert w.shape == DEFAULT_WEIGHTS.shape and np.all(w <= 0)
+        assert np.linalg.norm(w) > 0.1, c  # not the degenerate w = 0
+        if c not in ("path", "maxent"):  # the conditions that see the footstep corrections
+            assert _corrections_kept(w, data) >= 0.25, c
+            assert _corrections_kept(w, data) > max(_corrections_kept(r, data) for r in refs.values()), c
+        if c != "feet":  # the conditions that see the body-path demonstration
+            # Max-margin learners put the demonstration near the optimum by construction; MaxEnt
+            # matches the feature counts of a soft-optimal policy, which leaves more room.
+            factor = 0.25 if c == "maxent" else 0.1
+            assert _path_shortfall(w, data) <= factor * min(_path_shortfall(r, data) for r in refs.values()), c
 
 
 def test_maxent_column_learns_from_the_body_path_alone(data):
@@ -94,8 +121,31 @@ def test_board_names():
         q.board_by_name("moon")
 
 
+def test_table1_harness_on_the_flat_board(tmp_path, data):
+    """Learned weights, one crossing job per condition on the flat board (inline runner), and
+    the Table 1 leaderboard built from the rows file, in seconds rather than minutes."""
+    from hal_learn.runner import latest_rows, run_sweep
+
+    weights = q.learn_all(data)
+    jobs = q.table1_jobs(weights, ["flat"])
+    assert [j.kwargs["condition"] for j in jobs] == list(q.CONDITIONS)
+    rows_file = tmp_path / "littledog-table1.rows.jsonl"
+    result = run_sweep(jobs, rows_file, backend="inline", progress=False)
+    assert not result.failures
+    doc = q.build_table1(latest_rows(rows_file), tmp_path, command="test", plans_png=False)
+    (flat,) = doc["per_board"].values()
+    assert set(flat) == set(q.CONDITIONS) and doc["heldout_boards"] == []
+    for c, r in flat.items():
+        assert r["condition"] == c and r["board"] == "flat" and (r["crossing_time"] is not None) == r["success"]
+        assert r["footsteps_done"] <= r["footsteps_planned"]
+    # The default weights' plan walks the flat board to the goal line: the gait's sanity check.
+    assert flat["none"]["success"] and flat["none"]["falls"] == 0
+    assert json.loads((tmp_path / "littledog-table1.json").read_text())["per_board"] == doc["per_board"]
+
+
+@pytest.mark.slow
 def test_quick_profile_smoke(tmp_path, capsys, data):
-    """The CLI's quick profile end to end on one held-out board, inline."""
+    """The CLI's quick profile end to end on one held-out board, inline (make test-slow)."""
     from hal_learn.cli import main
 
     body, feet = q.save_training_data(data, tmp_path / "advice")
