@@ -142,9 +142,7 @@ def _default_sigint() -> None:
 
 
 def start_driver(path: Path) -> subprocess.Popen:
-    # The jobs last 0.4 s, so the 14 left after the second row keep the sweep busy for about 3 s:
-    # a signal sent then still finds it running on a loaded machine (at 0.15 s the whole sweep
-    # could end before the signal landed, and the Ctrl-C test then failed at load 16).
+    # The jobs last 0.4 s, so the 14 left after the second row keep the sweep busy for about 3 s.
     # Its own session, so that cleanup can reach the pool workers it spawned by process group.
     # SIGINT back to its default, as in a terminal: a test run started in the background of a
     # non-interactive shell inherits SIGINT ignored, and the driver would never see the Ctrl-C
