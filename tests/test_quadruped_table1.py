@@ -162,3 +162,18 @@ def test_quick_profile_smoke(tmp_path, capsys, data):
             assert (r["crossing_time"] is not None) == r["success"]
     assert (out / "littledog-plans.png").stat().st_size > 10_000
     assert "Table 1" in capsys.readouterr().out
+
+
+def test_committed_rows_rebuild_even_without_a_newer_condition(tmp_path):
+    """`hal leaderboard littledog-table1` on the committed rows, which predate the MaxEnt column:
+    the table keeps every condition's column and leaves the missing one empty (it crashed)."""
+    from pathlib import Path
+
+    from hal_learn.runner import latest_rows
+
+    rows = latest_rows(Path(__file__).resolve().parents[1] / "leaderboards" / "littledog-table1.rows.jsonl")
+    assert not any(r["kwargs"]["condition"] == "maxent" for r in rows.values())
+    doc = q.build_table1(rows, tmp_path, plans_png=False)
+    md = (tmp_path / "littledog-table1.md").read_text()
+    assert q.LABELS["maxent"] in md and doc["heldout"]["maxent"]["boards"] == 0
+    assert "| success rate |" in md and md.count(" - |") >= 1

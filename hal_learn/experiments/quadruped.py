@@ -403,7 +403,12 @@ def _table1_markdown(doc: dict) -> str:
                 return "-"
             return f"{s['crossing_time_median']:.1f} [{s['crossing_time_q25']:.1f}, {s['crossing_time_q75']:.1f}]"
 
-        lines.append("| success rate | " + " | ".join(f"{h[c]['successes']}/{h[c]['boards']} ({100 * h[c]['success_rate']:.0f}%)" for c in cs) + " |")
+        def rate(c: str) -> str:
+            # A condition with no rows (a rows file older than the condition) has no rate.
+            s = h[c]
+            return "-" if s["success_rate"] is None else f"{s['successes']}/{s['boards']} ({100 * s['success_rate']:.0f}%)"
+
+        lines.append("| success rate | " + " | ".join(rate(c) for c in cs) + " |")
         lines.append("| crossing time, median [IQR] over successes (s) | " + " | ".join(t(c) for c in cs) + " |")
         lines.append("| crossed, or walked the whole plan without a fall | " + " | ".join(f"{h[c]['completed_without_fall']}/{h[c]['boards']}" for c in cs) + " |")
         lines.append("| falls | " + " | ".join(str(h[c]["falls"]) for c in cs) + " |")
