@@ -25,7 +25,7 @@ $(BIN)/python:
 # torch is pinned in the 'baselines' extra to the CPU build (torch==2.13.0); an unpinned
 # torch would pull a multi-GB CUDA wheel.
 $(VENV)/.installed: pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e '.[test,studio,baselines,ray]'
+	$(BIN)/python -m pip install --quiet -e '.[test,studio,baselines,ray,video]'
 	touch $@
 
 # The studio's browser tests drive Debian's Chromium (Playwright never downloads one here).
@@ -66,6 +66,7 @@ full: install
 	$(BIN)/hal gridworld fig2b --room-advice trajectory --workers $(WORKERS)
 	$(BIN)/hal gridworld fig2c --room-advice trajectory --workers $(WORKERS)
 	$(BIN)/hal quadruped table1 --workers $(WORKERS)
+	$(BIN)/python benchmarks/bench_gait_boards.py --workers $(WORKERS)
 
 bench: install
 	$(BIN)/python benchmarks/bench_gridworld.py

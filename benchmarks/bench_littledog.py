@@ -1,10 +1,20 @@
-"""Benchmark of the simulated LittleDog: real-time factor of a full crossing and controller overhead.
+"""Benchmark of the simulated LittleDog: crossing times per gait profile, real-time factor, overhead.
 
-Runs the static crawl gait across whole boards on one core (the process is pinned to one CPU
-where the OS allows it), then replays the very same joint-target sequence with bare ``mj_step``
-on the same model, so physics is identical and the difference is the controller's cost (gait
-state machine, IK, slip and fall checks). Prints a markdown table and writes
-``leaderboards/perf-littledog.md``. Targets from issue 5: >= 100x real time, overhead < 30%.
+For each board and gait profile ("fast", the default, and "slow", the first release's) the
+crawl gait walks the same plan: the nominal crawl on the flat board and on procedural board 1
+(difficulty 0.5), the expert's plan on the training and testing boards. Reported per row:
+simulated crossing time, speed (goal distance / crossing time), falls, slips, wall time and the
+real-time factor. The controller's overhead is measured by replaying the very same joint-target
+sequence with bare ``mj_step`` on the same model (so physics is identical and the difference is
+the controller: gait state machine, trunk placement, IK, slip and fall checks), one core pinned
+where the OS allows it. Prints a markdown table, checks the targets and writes
+``leaderboards/perf-littledog.md``.
+
+Targets: at least 100x real time for a crossing and controller overhead under 30% of bare
+``mj_step`` (issue 5, kept under the faster gait, issue 12); the fast gait at least 6 cm/s on the
+flat board and the expert's plan in at most 53 s on the testing board and 47 s on the training
+board (1.5 times the paper's times; issue 12). Crossing times are simulated, so they do not
+depend on the machine; only the wall-clock columns do.
 
     .venv/bin/python benchmarks/bench_littledog.py [--repeats 3] [--out leaderboards/perf-littledog.md]
 """
@@ -12,6 +22,7 @@ state machine, IK, slip and fall checks). Prints a markdown table and writes
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import platform
 import statistics
@@ -21,25 +32,35 @@ from pathlib import Path
 import mujoco
 
 from hal_envs._io import atomic_write_bytes
-from hal_envs.quadruped.littledog import CrawlController, GaitParams, LittleDogSim, nominal_footsteps
+from hal_envs.quadruped.littledog import CrawlController, GaitParams, LittleDogSim, as_footsteps, nominal_footsteps
 from hal_envs.quadruped.littledog import model as M
-from hal_envs.quadruped.terrain import flat_board, procedural_board
+from hal_envs.quadruped.terrain import flat_board, procedural_board, testing_board, training_board
 
-TIME_LIMIT = 200.0  # simulated s per crossing
+TIME_LIMIT = 300.0  # simulated s per crossing
+PROFILES = ("fast", "slow")
+TARGET_RTF = 100.0
+TARGET_OVERHEAD = 0.30
+TARGET_FLAT_CM_S = 6.0  # fast gait, nominal plan, flat board
+TARGET_TIME = {"testing": 53.0, "training": 47.0}  # fast gait, expert plan (1.5 x the paper's)
 
 
-def _crossing(sim: LittleDogSim, steps, record: bool):
+def _crossing(sim: LittleDogSim, steps, params: GaitParams, record: bool):
     sim.reset()
-    ctrl = CrawlController(sim, steps, GaitParams())
+    ctrl = CrawlController(sim, steps, params)
     board = sim.board
     ctrls = []
+    crossing = math.nan
     t0 = time.perf_counter()
-    while sim.time < TIME_LIMIT and not ctrl.fallen and sim.data.qpos[0] <= board.goal_x and not ctrl.idle:
+    while sim.time < TIME_LIMIT and not ctrl.fallen and not ctrl.idle:
+        before = sim.time
         ctrl.tick()
-        if record:
+        if record and sim.time > before:  # a tick that ends in a touchdown steps no physics
             ctrls.append(sim.data.ctrl.copy())
+        if sim.data.qpos[0] > board.goal_x:
+            crossing = sim.time
+            break
     wall = time.perf_counter() - t0
-    return wall, sim.time, ctrls, ctrl
+    return wall, sim.time, crossing, ctrls, ctrl
 
 
 def _replay(sim: LittleDogSim, ctrls, decimation: int) -> float:
@@ -53,69 +74,104 @@ def _replay(sim: LittleDogSim, ctrls, decimation: int) -> float:
     return time.perf_counter() - t0
 
 
-def bench(board, label: str, repeats: int) -> dict:
+def bench(board, steps, label: str, profile: str, repeats: int) -> dict:
+    params = GaitParams.profile(profile)
     sim = LittleDogSim(board)
-    steps = nominal_footsteps(board)
-    _, _, ctrls, ctrl = _crossing(sim, steps, record=True)
-    success = (not ctrl.fallen) and sim.data.qpos[0] > board.goal_x
+    _, _, crossing, ctrls, ctrl = _crossing(sim, steps, params, record=True)
     walls, bares = [], []
     sim_time = 0.0
     for _ in range(repeats):
-        wall, sim_time, _, _ = _crossing(sim, steps, record=False)
+        wall, sim_time, _, _, _ = _crossing(sim, steps, params, record=False)
         walls.append(wall)
-        bares.append(_replay(sim, ctrls, GaitParams().control_decimation))
+        bares.append(_replay(sim, ctrls, params.control_decimation))
     wall, bare = statistics.median(walls), statistics.median(bares)
+    ok = math.isfinite(crossing) and not ctrl.fallen
     return {
         "board": label,
-        "result": "crossed" if success else f"stopped ({ctrl.events.fall_reason or 'time limit'})",
+        "profile": profile,
+        "result": "crossed" if ok else f"stopped ({ctrl.events.fall_reason or 'walked the plan, short of the goal'})",
+        "crossing_s": crossing,
+        "cm_s": 100.0 * (board.goal_x - board.start_x) / crossing if ok else math.nan,
+        "falls": ctrl.events.falls,
+        "slips": ctrl.events.slips,
         "sim_s": sim_time,
         "wall_s": wall,
         "rtf": sim_time / wall,
         "bare_rtf": sim_time / bare,
         "overhead": (wall - bare) / bare,
-        "steps": len(ctrls) * GaitParams().control_decimation,
     }
+
+
+def _targets(rows: list[dict]) -> list[str]:
+    out = []
+    worst_rtf = min(r["rtf"] for r in rows)
+    worst_ovh = max(r["overhead"] for r in rows)
+    out.append(f"- simulation speed >= {TARGET_RTF:.0f}x real time on every crossing: slowest {worst_rtf:.0f}x: "
+               f"{'met' if worst_rtf >= TARGET_RTF else 'missed'}")
+    out.append(f"- controller overhead < {100 * TARGET_OVERHEAD:.0f}% of bare mj_step on every crossing: largest "
+               f"{100 * worst_ovh:.0f}%: {'met' if worst_ovh < TARGET_OVERHEAD else 'missed'}")
+    fast = {r["board"].split(" ")[0]: r for r in rows if r["profile"] == "fast"}
+    v = fast["flat"]["cm_s"]
+    out.append(f"- fast gait on the flat board >= {TARGET_FLAT_CM_S:.0f} cm/s: {v:.2f} cm/s: "
+               f"{'met' if v >= TARGET_FLAT_CM_S else 'missed'}")
+    for name, limit in TARGET_TIME.items():
+        t = fast[name]["crossing_s"]
+        met = math.isfinite(t) and t <= limit
+        out.append(f"- fast gait, expert's plan on the {name} board <= {limit:.0f} s: "
+                   f"{t:.1f} s: {'met' if met else 'missed'}")
+    return out
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeats", type=int, default=3, help="timed repetitions per board (median reported)")
+    ap.add_argument("--repeats", type=int, default=3, help="timed repetitions per row (median reported)")
     ap.add_argument("--out", default="leaderboards/perf-littledog.md", help="markdown file to write")
     args = ap.parse_args()
     if args.repeats < 1:
         raise SystemExit("--repeats must be >= 1")
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
-    rows = [
-        bench(flat_board(), "flat (2.3 m course)", args.repeats),
-        bench(procedural_board(1, 0.5), "procedural seed 1, difficulty 0.5", args.repeats),
-    ]
+    from hal_envs.quadruped.expert import expert_crossing
+
+    cases = []
+    flat = flat_board()
+    cases.append((flat, nominal_footsteps(flat), "flat (2.3 m course), nominal crawl"))
+    proc = procedural_board(1, 0.5)
+    cases.append((proc, nominal_footsteps(proc), "procedural seed 1, difficulty 0.5, nominal crawl"))
+    for board in (training_board(), testing_board()):
+        cases.append((board, as_footsteps(expert_crossing(board), board), f"{board.name} board, expert's plan"))
+    rows = [bench(b, s, label, prof, args.repeats) for b, s, label in cases for prof in PROFILES]
     head = (
-        "| board | result | simulated s | wall s | x real time | bare mj_step x real time | controller overhead |\n"
-        "|---|---|---:|---:|---:|---:|---:|\n"
+        "| board | gait | result | crossing (simulated s) | cm/s | falls | slips | wall s | x real time "
+        "| bare mj_step x real time | controller overhead |\n"
+        "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|\n"
     )
     body = "".join(
-        f"| {r['board']} | {r['result']} | {r['sim_s']:.1f} | {r['wall_s']:.3f} | {r['rtf']:.0f} | {r['bare_rtf']:.0f} | {100 * r['overhead']:.0f}% |\n"
+        f"| {r['board']} | {r['profile']} | {r['result']} | {r['crossing_s']:.1f} | {r['cm_s']:.2f} | {r['falls']} "
+        f"| {r['slips']} | {r['wall_s']:.3f} | {r['rtf']:.0f} | {r['bare_rtf']:.0f} | {100 * r['overhead']:.0f}% |\n"
         for r in rows
     )
+    fast, slow = GaitParams.profile("fast"), GaitParams.profile("slow")
     setup = (
         f"timestep {M.TIMESTEP * 1e3:.0f} ms, Newton solver, {M.SOLVER_ITERATIONS} iterations / "
-        f"{M.LS_ITERATIONS} line-search, implicitfast, pyramidal cones; control every "
-        f"{GaitParams().control_decimation} steps; contacts robot-vs-terrain only. "
-        f"Nominal crawl gait (stride 0.1 m), median of {args.repeats} runs, one core pinned. "
-        f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
+        f"{M.LS_ITERATIONS} line-search, implicitfast, pyramidal cones; contacts robot-vs-terrain only. "
+        f"Control every {fast.control_decimation} steps (fast) / {slow.control_decimation} steps (slow). "
+        f"Median of {args.repeats} runs, one core pinned; load average at the start "
+        f"{os.getloadavg()[0]:.1f}. Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
         f"Python {platform.python_version()}, MuJoCo {mujoco.__version__}."
     )
+    targets = _targets(rows)
     md = (
-        "# LittleDog simulation speed\n\n"
-        "Generated by `benchmarks/bench_littledog.py`. Targets (issue 5): at least 100x real time for a "
-        "full crossing; controller overhead against bare `mj_step` replaying the same joint targets on "
-        "the same model under 30%.\n\n" + head + body + "\n" + setup + "\n"
+        "# LittleDog simulation speed and gait pace\n\n"
+        "Generated by `benchmarks/bench_littledog.py`. Each row walks one plan with one gait profile "
+        "(`GaitParams.profile(name)`): crossing times are simulated seconds until the trunk passes the goal "
+        "line; the wall-clock columns compare the crossing against bare `mj_step` replaying the same joint "
+        "targets on the same model.\n\n" + head + body + "\nTargets:\n\n" + "\n".join(targets) + "\n\n" + setup + "\n"
     )
     print(head + body)
+    print("\n".join(targets))
     print(setup)
     out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
     atomic_write_bytes(out, md.encode())
     print(f"wrote {out}")
 

@@ -24,24 +24,27 @@ What lives where:
 * **Stability margins** (how far the centre of mass stays inside the support triangle while a
   foot is in the air), in one ordered family::
 
-      ADJUST_MARGIN (1 cm)  <  STANCE_MARGIN (2 cm)  <=  GaitParams.stability_margin (target)
+      ADJUST_MARGIN (1 cm)  <  STANCE_MARGIN (2 cm)  <=  GaitParams.swing_margin, .stability_margin
 
   ``STANCE_MARGIN`` is the planner's promise: every planned foothold admits a trunk position at
   least this far inside the support triangle of each swing it takes part in, with every foot in
-  reach (``footstep.stance_feasibility``); it is also the margin the controller's static
-  stability test holds at every control tick of a flat crossing. The controller aims further
-  in, up to ``GaitParams.stability_margin`` where reach allows (room for servo sag, the swing
-  leg's mass moving the centre of mass, and terrain the planner's 2 cm grid does not see), and
-  treats anything under ``ADJUST_MARGIN`` as a plan it cannot execute (it pulls the foothold
-  towards home). The synthetic expert's cost prefers 3 cm (``expert.STABILITY_MARGIN``), a
-  teacher's taste between the two, not a constraint.
+  reach (``footstep.stance_feasibility``); it is also the margin the static stability test
+  holds for the measured centre of mass at every control tick of a flat crossing while a foot
+  is in the air (``tests/test_gait.py``). The controller aims a little further in,
+  ``GaitParams.stability_margin`` where reach allows (2.2 cm in the fast profile, 4 cm in the
+  slow one), and the fast profile keeps the centre of mass ``GaitParams.swing_margin`` (2.2 cm)
+  inside from lift-off to touchdown: the 2 mm on top of the planner's margin cover the model of
+  the centre of mass (the legs' mass, the servos' sag). Anything under ``ADJUST_MARGIN`` is a
+  plan the controller cannot execute: it pulls the foothold towards home. The synthetic
+  expert's cost prefers 3 cm (``expert.STABILITY_MARGIN``), a teacher's taste, not a constraint.
 * **Gait model** (:class:`GaitModel`, :data:`GAIT`): what the planner assumes about the trunk
   pose the controller commands (height above the feet, pitch on slopes, how far it may lower
   to reach, how high the swing foot may rise under the trunk). The controller commands exactly
   this model.
 * **Gait timings** (:class:`GaitParams`): how fast the controller executes a footstep. Timings
   do not change which stances are feasible, so the planner never reads them; named profiles
-  (:meth:`GaitParams.profile`) keep older gaits reproducible.
+  (:meth:`GaitParams.profile`: "fast", the default, and "slow", the first release's) keep older
+  gaits reproducible.
 """
 
 from __future__ import annotations
@@ -217,44 +220,78 @@ class GaitParams:
     """Timing and execution knobs of the static crawl-gait controller (``littledog.controller``).
 
     None of these changes which stances the planner deems feasible (that is :class:`GaitModel`),
-    so plans stay valid under every profile. ``GaitParams()`` is the default gait;
-    ``GaitParams.profile(name)`` returns a named one (:data:`GAIT_PROFILES`), ``"slow"`` being
-    the gait of the first release (about 1.3 s per footstep), kept so old numbers reproduce.
+    so plans stay valid under every profile. ``GaitParams()`` is the default gait, the "fast"
+    profile; ``GaitParams.profile(name)`` returns a named one (:data:`GAIT_PROFILES`), and
+    ``"slow"`` is the gait of the first release (about 1 s per footstep, 2.5 cm/s on flat
+    ground), kept so that older numbers reproduce exactly.
+
+    Both pipelines share the trunk placement (a statically stable trunk position, reachable for
+    every foot, for each swing) and differ in how they get there:
+
+    * ``overlap=False`` (the slow profile): shift the trunk on a smoothstep profile at
+      ``shift_speed``, hold ``settle_time``, lift the foot straight up, carry it across at the
+      top, lower it straight down (at ``lift_speed`` / ``swing_speed``), search for ground.
+    * ``overlap=True`` (the fast profile): the trunk moves on minimum-jerk (quintic) segments
+      that start from its current position, velocity and acceleration (Flash and Hogan 1985),
+      no faster than ``shift_accel`` peak acceleration and ``shift_speed`` mean speed, and
+      slowed down until the zero-moment point of the cart-table model stays ``zmp_margin``
+      inside the support polygon (four feet before lift-off, three after; Kajita et al. 2003;
+      Kalakrishnan et al., ICRA 2010). The foot lifts as soon as the predicted centre of mass
+      stays ``swing_margin`` inside the new support triangle for the rest of the move and the
+      trunk's acceleration has dropped under ``swing_accel``, checked once more on the measured
+      centre of mass, so the end of the shift overlaps the swing; during a swing the trunk
+      already moves towards the next support triangle as far as the current one allows (the
+      body shift overlapped with the end of the previous swing: Pongas, Mistry and Schaal, ICRA
+      2007; Kalakrishnan et al. 2010). The foot follows a blended lift-carry-lower trajectory
+      whose phases overlap by ``swing_blend`` where the height map shows the path clear
+      (otherwise straight up, across, down), with durations scaled to the step's length and
+      the obstacle under it (Rebula et al., ICRA 2007; Kolter, Rodgers and Ng, ICRA 2008).
+      ``trunk_feedback`` pushes the commanded trunk against the servos' sag.
     """
 
-    control_decimation: int = 5  #: physics steps per control tick (20 ms at 4 ms: 50 Hz, plenty for a static gait)
-    stability_margin: float = 0.04  #: m the trunk centre aims to keep inside the support triangle where reach allows (>= STANCE_MARGIN)
-    shift_speed: float = 0.15  #: m/s of the trunk during the shift (faster shifts overshoot on the compliant legs)
-    min_shift_time: float = 0.12  #: s, so tiny shifts still settle
-    settle_time: float = 0.2  #: s held after the shift before the foot lifts (lets the trunk sway die out)
+    control_decimation: int = 3  #: physics steps per control tick (12 ms at 4 ms: 83 Hz; a 0.15 s swing needs more than 50 Hz)
+    stability_margin: float = 0.022  #: m the centre of mass aims to keep inside the support triangle where reach allows (>= STANCE_MARGIN)
+    shift_speed: float = 0.3  #: m/s, mean trunk speed of a shift at most
+    min_shift_time: float = 0.08  #: s, shortest trunk move
+    settle_time: float = 0.0  #: s held after the shift before the foot lifts
     swing_clearance: float = 0.03  #: m above the highest terrain under the swing path (>= GaitModel.min_swing_clearance)
-    lift_speed: float = 0.4  #: m/s up and down
-    swing_speed: float = 0.6  #: m/s horizontally
+    lift_speed: float = 0.6  #: m/s mean vertical foot speed
+    swing_speed: float = 1.2  #: m/s mean horizontal foot speed
     search_depth: float = 0.03  #: m below the planned height searched for ground
     search_speed: float = 0.12  #: m/s while searching for touchdown
     touch_force: float = 1.0  #: N on the touch sensor that counts as touchdown
     preload: float = 0.002  #: m the new stance foot is pushed below its touchdown height
     adjust_footholds: bool = True  #: pull a foothold towards home when no stable trunk position reaches it (off: execute as planned and fall)
-    use_com: bool = False  #: shift the support triangle by the measured COM-to-trunk offset
+    use_com: bool = True  #: balance the centre of mass (measured, and predicted as the trunk moves) rather than the trunk centre
     resync_stance: bool = True  #: re-read the stance feet before each footstep (else keep touchdown points)
-    trunk_feedback: float = 0.0  #: gain on the trunk's horizontal tracking error (0: open loop)
+    trunk_feedback: float = 0.5  #: gain on the trunk's horizontal tracking error (0: open loop)
     max_feedback: float = 0.02  #: m, bound on that correction
     heading_from_feet: bool = False  #: turn the trunk towards front-minus-hind feet; off: keep the start heading (the planners' body paths carry no heading, and staggered sideways stances would swing the yaw)
+    overlap: bool = True  #: the overlapped pipeline (see the class docstring); False: the slow sequential one
+    shift_accel: float = 3.0  #: m/s^2, peak trunk acceleration of a minimum-jerk move (overlap only)
+    swing_accel: float = 2.0  #: m/s^2, largest trunk acceleration left once a foot is in the air (overlap only)
+    swing_margin: float = 0.022  #: m the centre of mass keeps inside the support triangle from lift-off to touchdown (overlap only; >= STANCE_MARGIN)
+    zmp_margin: float = 0.01  #: m the zero-moment point of a trunk move keeps inside the support polygon (overlap only)
+    swing_blend: float = 0.5  #: share of the lift (and of the lowering) during which the foot already moves horizontally (overlap only)
 
     def __post_init__(self) -> None:
         if not (isinstance(self.control_decimation, int) and self.control_decimation >= 1):
             raise ValueError(f"control_decimation must be an int >= 1, got {self.control_decimation!r}")
-        for name in ("shift_speed", "lift_speed", "swing_speed", "search_speed"):
+        for name in ("shift_speed", "lift_speed", "swing_speed", "search_speed", "shift_accel", "swing_accel"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}")
-        if not self.stability_margin >= STANCE_MARGIN:
-            raise ValueError(f"stability_margin must be >= STANCE_MARGIN = {STANCE_MARGIN} m, got {self.stability_margin!r}")
+        for name in ("stability_margin", "swing_margin"):
+            if not getattr(self, name) >= STANCE_MARGIN:
+                raise ValueError(f"{name} must be >= STANCE_MARGIN = {STANCE_MARGIN} m, got {getattr(self, name)!r}")
         if not self.swing_clearance >= GAIT.min_swing_clearance:
             raise ValueError(f"swing_clearance must be >= GaitModel.min_swing_clearance = {GAIT.min_swing_clearance} m, "
                              f"got {self.swing_clearance!r}")
-        for name in ("min_shift_time", "settle_time", "search_depth", "touch_force", "preload", "max_feedback"):
+        for name in ("min_shift_time", "settle_time", "search_depth", "touch_force", "preload", "max_feedback",
+                     "trunk_feedback", "zmp_margin"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
+        if not 0.0 <= self.swing_blend < 1.0:
+            raise ValueError(f"swing_blend must be in [0, 1), got {self.swing_blend!r}")
 
     @classmethod
     def profile(cls, name: str, **overrides) -> "GaitParams":
@@ -264,8 +301,14 @@ class GaitParams:
         return replace(GAIT_PROFILES[name], **overrides)
 
 
-#: Named gait profiles. "slow": the first release's gait (sequential shift, settle, lift, swing,
-#: lower; about 1.3 s per footstep, 2.5 cm/s on flat ground).
+#: Named gait profiles. "fast": the default, ``GaitParams()``. "slow": the first release's gait
+#: (sequential shift, settle, lift, carry, lower at 50 Hz; about 1 s per footstep, 2.5 cm/s on
+#: flat ground) with exactly its numbers, so that crossings made before the fast gait reproduce.
 GAIT_PROFILES: Mapping[str, GaitParams] = MappingProxyType({
-    "slow": GaitParams(),
+    "fast": GaitParams(),
+    "slow": GaitParams(
+        control_decimation=5, stability_margin=0.04, shift_speed=0.15, min_shift_time=0.12, settle_time=0.2,
+        swing_clearance=0.03, lift_speed=0.4, swing_speed=0.6, use_com=False, trunk_feedback=0.0, overlap=False,
+        swing_blend=0.0,
+    ),
 })

@@ -1,18 +1,31 @@
 """Static crawl-gait controller that executes footstep plans on the simulated LittleDog.
 
 The joint level of the paper's hierarchy (Section 4.2.1; the gait itself follows Kolter, Rodgers
-and Ng, ICRA 2008): for each planned footstep (leg, x, y, z) the controller (1) shifts the trunk
-to a point inside the support triangle of the three stance feet (margin up to 4 cm) from which
-every stance foot and the swing target are within reach - a small grid search over trunk xy and
-height near the plan's trunk pose, ``choose_body_xy``, with the trunk raised so that the swing
-foot (which stays below the trunk box and short of the fully folded knee) clears the terrain
-under its path - (2) lifts the swing foot and carries it at a height that clears the highest
-terrain under its path, (3) lowers it over the target and
-keeps descending slowly until the touch sensor reports contact, and then takes the next footstep.
-Joint targets come from the analytic IK of ``hal_envs.quadruped.kinematics`` for the commanded
-trunk pose (height above the mean foot but within reach of the lowest, half the front-to-hind
-slope as pitch, fixed heading); the planners' feasibility mask (``footstep.stance_feasibility``)
-models exactly this trunk.
+and Ng, ICRA 2008): for each planned footstep (leg, x, y, z) the controller (1) places the trunk
+at a point inside the support triangle of the three stance feet from which every stance foot
+and the swing target are within reach - a small grid search over trunk xy and height near the
+plan's trunk pose, ``choose_body_xy``, with the trunk raised so that the swing foot (which
+stays below the trunk box and short of the fully folded knee) clears the terrain under its
+path - (2) lifts the swing foot and carries it at a height that clears the highest terrain
+under its path, (3) lowers it over the target until the touch sensor reports contact, and then
+takes the next footstep. Joint targets come from the analytic IK of
+``hal_envs.quadruped.kinematics`` for the commanded trunk pose: the gait model
+``hal_envs.quadruped.robot.GAIT`` (height above the mean foot but within reach of the lowest,
+half the front-to-hind slope as pitch, fixed heading), which the planners' feasibility mask
+(``footstep.stance_feasibility``) models exactly.
+
+How fast is ``robot.GaitParams``'s business. The slow profile does the three stages one after
+the other with a settling pause. The fast profile (the default) overlaps them: the trunk moves on
+minimum-jerk segments (Flash and Hogan 1985) that start from its current velocity, timed so
+that the cart-table zero-moment point (Kajita et al. 2003) stays inside the support polygon;
+it balances the predicted whole-robot centre of mass (the legs' share included); the foot
+lifts as soon as that centre of mass stays ``swing_margin`` inside the new triangle (and the
+measured one agrees), so the end of the shift runs into the swing; during a swing the trunk
+already heads for the next support triangle as far as the current one allows (the body shift
+overlapped with the swing, as in Pongas, Mistry and Schaal, ICRA 2007, and Kalakrishnan,
+Buchli, Pastor, Mistry and Schaal, ICRA 2010); and the foot follows a blended lift-carry-lower
+path whose duration scales with the step's length and the obstacle's height and whose
+corners are cut only where the height map shows them clear (Rebula et al., ICRA 2007).
 Plans are plain sequences of ``(leg, x, y, z)`` with ``z`` the terrain height at the foothold, or
 a planner's ``CrossingPlan`` (its trunk poses are then used as references), so any planner can
 drive it. Falls and slips are detected here because they are the ground truth of a plan's
@@ -29,6 +42,7 @@ from typing import Iterable, Optional, Sequence
 import mujoco
 import numpy as np
 
+from hal_envs.cache import per_object
 from hal_envs.quadruped import kinematics as K
 from hal_envs.quadruped import robot as R
 from hal_envs.quadruped.robot import GAIT, GaitParams
@@ -116,11 +130,88 @@ class Phase(IntEnum):
     LOWER = 3
     SEARCH = 4
     DONE = 5  #: plan finished (the trunk is centred over the four feet)
+    STEP = 6  #: overlapped gait: the swing foot's blended lift-carry-lower trajectory
 
 
 def _smooth(u: float) -> float:
     u = min(max(u, 0.0), 1.0)
     return u * u * (3.0 - 2.0 * u)
+
+
+class _MinJerk:
+    """Minimum-jerk (quintic) segment from (p0, v0, a0) to (p1, 0, 0) in T seconds, per dimension.
+
+    Flash and Hogan (1985): the fifth-order polynomial with position, velocity and acceleration
+    given at both ends; from rest to rest its peak acceleration is 10 / sqrt(3) * d / T^2 and its
+    peak speed 15 / 8 * d / T. Starting from the current velocity and acceleration, consecutive
+    segments join without a jump in either, so the trunk moves smoothly through re-plans.
+    Plain floats: evaluated every control tick.
+    """
+
+    __slots__ = ("t0", "T", "c", "p1")
+
+    def __init__(self, t0: float, T: float, p0: Sequence[float], v0: Sequence[float], a0: Sequence[float], p1: Sequence[float]):
+        T = max(float(T), 1e-6)
+        self.t0, self.T, self.p1 = float(t0), T, [float(q) for q in p1]
+        T2 = T * T
+        T3, T4, T5 = T2 * T, T2 * T2, T2 * T2 * T
+        self.c = []
+        for p, v, a, q in zip(p0, v0, a0, p1):
+            h = q - p - v * T - 0.5 * a * T2  # what the first three terms leave of the move
+            dv = -v - a * T
+            da = -a
+            self.c.append((p, v, 0.5 * a, (10 * h - 4 * dv * T + 0.5 * da * T2) / T3,
+                           (-15 * h + 7 * dv * T - da * T2) / T4, (6 * h - 3 * dv * T + 0.5 * da * T2) / T5))
+
+    @property
+    def t1(self) -> float:
+        return self.t0 + self.T
+
+    def sample(self, taus: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Positions and accelerations (len(taus), dims) at times t0 + taus, taus within [0, T]."""
+        c = np.array(self.c).T  # (6, dims)
+        u = np.asarray(taus, dtype=float)[:, None]
+        pos = c[0] + u * (c[1] + u * (c[2] + u * (c[3] + u * (c[4] + u * c[5]))))
+        acc = 2 * c[2] + u * (6 * c[3] + u * (12 * c[4] + u * 20 * c[5]))
+        return pos, acc
+
+    def position(self, t: float) -> list:
+        """Position (list) at time t (held at the end after t1)."""
+        u = t - self.t0
+        if u >= self.T:
+            return list(self.p1)
+        u = max(u, 0.0)
+        return [c0 + u * (c1 + u * (c2 + u * (c3 + u * (c4 + u * c5)))) for c0, c1, c2, c3, c4, c5 in self.c]
+
+    def at(self, t: float) -> tuple[list, list, list]:
+        """Position, velocity and acceleration (lists) at time t (held at the end after t1)."""
+        u = t - self.t0
+        if u >= self.T:
+            n = len(self.p1)
+            return list(self.p1), [0.0] * n, [0.0] * n
+        u = max(u, 0.0)
+        pos, vel, acc = [], [], []
+        for c0, c1, c2, c3, c4, c5 in self.c:
+            pos.append(c0 + u * (c1 + u * (c2 + u * (c3 + u * (c4 + u * c5)))))
+            vel.append(c1 + u * (2 * c2 + u * (3 * c3 + u * (4 * c4 + u * 5 * c5))))
+            acc.append(2 * c2 + u * (6 * c3 + u * (12 * c4 + u * 20 * c5)))
+        return pos, vel, acc
+
+
+#: Peak acceleration of a rest-to-rest minimum-jerk move of length d in time T is MJ_ACCEL * d / T^2.
+MJ_ACCEL = 10.0 / math.sqrt(3.0)
+
+
+def _mj(u: float) -> float:
+    """Minimum-jerk profile 10u^3 - 15u^4 + 6u^5 on [0, 1] (zero speed and acceleration at both ends)."""
+    u = min(max(u, 0.0), 1.0)
+    return u * u * u * (10.0 + u * (-15.0 + 6.0 * u))
+
+
+def _move_time(d: float, accel: float, speed: float, t_min: float) -> float:
+    """Duration of a rest-to-rest minimum-jerk move of length d: peak acceleration <= accel,
+    mean speed <= speed, at least t_min."""
+    return max(t_min, math.sqrt(MJ_ACCEL * d / accel), d / speed)
 
 
 def _support_point(tri: np.ndarray, p0: np.ndarray, margin: float) -> np.ndarray:
@@ -163,12 +254,74 @@ _TRUNK_SAMPLES = np.array([[x, y] for x in np.linspace(-R.TRUNK.half_length, R.T
                            for y in (-R.TRUNK.half_width, 0.0, R.TRUNK.half_width)])
 
 
+@per_object
+def _vertex_max(board: BoardLike) -> tuple[np.ndarray, float, float]:
+    """The board's heights, padded with two rows of zeros all round, reduced to the maximum of
+    each 2 x 2 block of grid vertices: ``kinematics.terrain_height`` as one lookup (the
+    controller asks it for hundreds of points per footstep)."""
+    h = np.asarray(board.heights, dtype=float)
+    res = float(board.resolution)
+    width = float(getattr(board, "width", (h.shape[1] - 1) * res))
+    padded = np.zeros((h.shape[0] + 4, h.shape[1] + 4))
+    padded[2:-2, 2:-2] = h
+    block = np.maximum(np.maximum(padded[:-1, :-1], padded[1:, :-1]), np.maximum(padded[:-1, 1:], padded[1:, 1:]))
+    return block, res, width
+
+
+def _ground(board: BoardLike, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Exactly ``kinematics.terrain_height(board, x, y)`` (the highest of the four grid vertices
+    around each point, 0 off the board), from the cached ``_vertex_max``."""
+    block, res, width = _vertex_max(board)
+    ix = np.clip(np.floor(np.asarray(x) / res).astype(np.int64) + 2, 0, block.shape[0] - 1)
+    iy = np.clip(np.floor((np.asarray(y) + width / 2.0) / res).astype(np.int64) + 2, 0, block.shape[1] - 1)
+    return block[ix, iy]
+
+
 def _trunk_ground(board: BoardLike, xy: np.ndarray, yaw: float) -> float:
     """Highest terrain under the trunk box centred at ``xy`` (2,) or at any of ``xy`` (k, 2)."""
     c, s_ = math.cos(yaw), math.sin(yaw)
     centres = np.atleast_2d(np.asarray(xy, dtype=float))
     pts = (_TRUNK_SAMPLES @ np.array([[c, s_], [-s_, c]]))[None] + centres[:, None]
-    return float(np.max(K.terrain_height(board, pts[..., 0].ravel(), pts[..., 1].ravel())))
+    return float(np.max(_ground(board, pts[..., 0].ravel(), pts[..., 1].ravel())))
+
+
+def _hull_margins(feet: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """Signed distance (N,) of points to the edge of the convex hull of foot points ``feet`` (4, 2)."""
+    if len(pts) == 0:
+        return np.zeros(0)
+    c = feet.mean(axis=0)
+    ring = feet[np.argsort(np.arctan2(feet[:, 1] - c[1], feet[:, 0] - c[0]))]
+    out = np.full(len(pts), np.inf)
+    for i in range(4):
+        a, b = ring[i], ring[(i + 1) % 4]
+        e = b - a
+        n = np.array([-e[1], e[0]]) / max(float(np.linalg.norm(e)), 1e-12)  # inward for a ccw ring
+        d_other = (ring[(i + 2) % 4] - a) @ n
+        if d_other < -1e-9:  # a reflex corner: this edge is not on the hull
+            continue
+        out = np.minimum(out, (pts - a) @ n)
+    return out
+
+
+def _inward_edges(tri: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Inward unit normals (3, 2) and offsets (3,) of a triangle's edges: the signed distance of
+    a point p to edge i is p . n_i - c_i (``_edge_margins`` with the set-up done once)."""
+    normals, offsets = np.empty((3, 2)), np.empty(3)
+    for i, (p, q, r) in enumerate(((tri[0], tri[1], tri[2]), (tri[1], tri[2], tri[0]), (tri[2], tri[0], tri[1]))):
+        ex, ey = float(q[0] - p[0]), float(q[1] - p[1])
+        norm = max(math.sqrt(ex * ex + ey * ey), 1e-12)
+        nx, ny = -ey / norm, ex / norm
+        if (r[0] - p[0]) * nx + (r[1] - p[1]) * ny < 0:
+            nx, ny = -nx, -ny
+        normals[i] = nx, ny
+        offsets[i] = p[0] * nx + p[1] * ny
+    return normals, offsets
+
+
+def _margins_to(edges: tuple[np.ndarray, np.ndarray], pts: np.ndarray) -> np.ndarray:
+    """Signed distance (N,) of points (N, 2) to the nearest of the edges (positive inside)."""
+    normals, offsets = edges
+    return (pts @ normals.T - offsets).min(axis=1)
 
 
 def _edge_margins(tri: np.ndarray, pts: np.ndarray) -> np.ndarray:
@@ -183,8 +336,23 @@ def _edge_margins(tri: np.ndarray, pts: np.ndarray) -> np.ndarray:
     return out
 
 
+FEEDBACK_STEP = 0.0005  # m, resolution of the trunk-feedback correction
+_REACH_BATCH = 16  # candidate trunk points checked for reach at a time (doubling)
 _GRID = np.arange(-PLACEMENT_RADIUS, PLACEMENT_RADIUS + 1e-9, PLACEMENT_SPACING)
 _PLACEMENT_OFFSETS = np.stack(np.meshgrid(_GRID, _GRID, indexing="ij"), axis=-1).reshape(-1, 2)
+
+
+def _all_reachable(feet: np.ndarray, pts: np.ndarray, z, pitch: float, yaw: float) -> np.ndarray:
+    """Whether every foot of ``feet`` (k, 4) rows (leg, x, y, z centre) is in reach of a trunk at
+    each of ``pts`` (n, 2), height z (a number or one per point), pitch and yaw: bool (n,)."""
+    ok = np.ones(len(pts), dtype=bool)
+    cy, sy, cp, sp = math.cos(yaw), math.sin(yaw), math.cos(pitch), math.sin(pitch)
+    for leg, fx, fy, fz in feet.tolist():
+        dx, dy, dz = fx - pts[:, 0], fy - pts[:, 1], fz - z
+        bx = cy * dx + sy * dy
+        fb = np.stack([cp * bx - sp * dz, -sy * dx + cy * dy, sp * bx + cp * dz], axis=1)
+        ok &= K.is_reachable(int(leg), fb, reach_margin=0.003, joint_margin=0.02)
+    return ok
 
 
 def choose_body_xy(tri: np.ndarray, p0: np.ndarray, feet: np.ndarray, z: float, pitch: float, yaw: float,
@@ -197,20 +365,19 @@ def choose_body_xy(tri: np.ndarray, p0: np.ndarray, feet: np.ndarray, z: float, 
     """
     inc = _support_point(tri, tri.mean(axis=0), 1e9)
     pts = np.concatenate([p0 + _PLACEMENT_OFFSETS, inc + _PLACEMENT_OFFSETS])
-    ok = np.ones(len(pts), dtype=bool)
-    cy, sy, cp, sp = math.cos(yaw), math.sin(yaw), math.cos(pitch), math.sin(pitch)
-    for leg, fx, fy, fz in feet.tolist():
-        dx, dy, dz = fx - pts[:, 0], fy - pts[:, 1], fz - z
-        bx = cy * dx + sy * dy
-        fb = np.stack([cp * bx - sp * dz, -sy * dx + cy * dy, sp * bx + cp * dz], axis=1)
-        ok &= K.is_reachable(int(leg), fb, reach_margin=0.003, joint_margin=0.02)
-    if not ok.any():
-        return _support_point(tri, p0, margin), False
-    pts = pts[ok]
-    m = np.minimum(_edge_margins(tri, pts), margin)
-    d = np.linalg.norm(pts - p0, axis=1)
-    best = int(np.argmax(m - 1e-3 * d))
-    return pts[best], True
+    score = np.minimum(_edge_margins(tri, pts), margin) - 1e-3 * np.linalg.norm(pts - p0, axis=1)
+    # The best-scoring reachable point: reach (the costly test) is asked in score order, a batch
+    # at a time, so the first reachable point found is the one a full search would pick (a
+    # stable sort keeps the lowest index among equal scores, as argmax does).
+    order = np.argsort(-score, kind="stable")
+    start, size = 0, _REACH_BATCH
+    while start < len(order):
+        idx = order[start:start + size]
+        ok = _all_reachable(feet, pts[idx], z, pitch, yaw)
+        if ok.any():
+            return pts[idx[int(np.argmax(ok))]], True
+        start, size = start + size, 2 * size
+    return _support_point(tri, p0, margin), False
 
 
 def _max_terrain_along(board: BoardLike, p0: np.ndarray, p1: np.ndarray) -> float:
@@ -221,7 +388,7 @@ def _max_terrain_along(board: BoardLike, p0: np.ndarray, p1: np.ndarray) -> floa
     r = K.FOOT_RADIUS + 0.005
     xs = np.concatenate([xy[:, 0] + dx for dx in (-r, 0.0, r)] * 3)
     ys = np.concatenate([xy[:, 1] + dy for dy in (-r, 0.0, r) for _ in range(3)])
-    return float(np.max(K.terrain_height(board, xs, ys)))
+    return float(np.max(_ground(board, xs, ys)))
 
 
 # The swing foot's highest body-frame z: under the trunk box it stays -max_leg_lift below the
@@ -233,6 +400,30 @@ FOLD_REACH = 0.058  # m: fully folded leg (0.054 m) plus a margin
 _TRUNK_END = R.TRUNK.half_length + K.FOOT_RADIUS + 0.005  # m: |x| beyond which a foot is clear of the trunk box
 _HIP_X = K.HIP_POSITIONS[:, 0].tolist()
 _HIP_Y = K.HIP_POSITIONS[:, 1].tolist()
+
+# How far the robot's centre of mass moves per metre the swing foot travels (xy): the leg's
+# links move with the foot by about a quarter (thigh), three quarters (shank) and all of it
+# (foot sphere) of its travel, the hip link not at all.
+_LEG_COM_SHIFT = (R.THIGH_MASS * 0.25 + R.SHANK_MASS * ((1.0 - R.FOOT_MASS_FRACTION) * 0.75 + R.FOOT_MASS_FRACTION)) / R.TOTAL_MASS
+# How much of a trunk move the whole robot's centre of mass follows while the feet stay put: the
+# trunk and hip links all of it, the thighs about three quarters, the shanks a quarter, the feet
+# none (0.88).
+_COM_FOLLOW = (R.TRUNK_MASS + 4 * (R.HIP_MASS + 0.75 * R.THIGH_MASS + 0.25 * (1.0 - R.FOOT_MASS_FRACTION) * R.SHANK_MASS)) / R.TOTAL_MASS
+# --- the overlapped (fast) gait's knobs that are not timings -------------------------------------
+_SWING_SAMPLES = 24  # points of a blended swing checked against the height map
+_SEGMENT_SAMPLES = 13  # points of a trunk move checked against the support polygon
+_ZMP_RETRIES = 5  # times a trunk move is slowed down (x 1.3) to keep its zero-moment point inside
+LIFT_CHECK = 0.8  # the foot lifts once the measured COM is this share of swing_margin inside (closed loop) ...
+LIFT_LOAD = 2.0  # N each stance foot carries (decaying peak) before the foot lifts (a quarter of the weight is 6.7 N)
+LOAD_DECAY = 0.7  # per control tick, of that peak
+LIFT_TIMEOUT = 0.3  # s ... or this long after the planned lift-off at the latest
+LIFT_HEIGHT_TOLERANCE = 0.002  # m of trunk height (or pitch times half length) still to go that the foot need not wait for
+LAND_DEPTH = 0.003  # m below the expected ground an overlapped swing aims at (the servo's lag leaves the foot above its command)
+_RAISE_FRACTIONS = np.linspace(0.0, 1.0, 6)  # trunk heights tried while the swing foot is still down
+# Shares of the way from a swing's trunk position towards the next support triangle tried for
+# the overlapped drift, furthest first.
+_DRIFT_FRACTIONS = np.array([1.0, 0.75, 0.5, 0.25])
+_STENCIL = np.array([[dx, dy] for dx in (-1.0, 0.0, 1.0) for dy in (-1.0, 0.0, 1.0)])
 
 
 def _lift_limit(leg: int, bx: float, by: float, under_trunk: float) -> float:
@@ -313,6 +504,14 @@ class CrawlController:
         self._last_q = sim.data.ctrl.tolist()
         self._dt = sim.model.opt.timestep * params.control_decimation
         self.fallen = False
+        # overlapped gait: the trunk's minimum-jerk segments (xy; z, pitch, yaw), None = at rest
+        self._seg_xy: Optional[_MinJerk] = None
+        self._seg_z: Optional[_MinJerk] = None
+        self._lift_at = 0.0
+        self._raise_to: Optional[tuple] = None
+        self._load = [0.0] * 4  # decaying peaks of the touch forces (N)
+        self._along_key: Optional[tuple] = None
+        self._along = 0.0
         if self.queue:
             self._begin_step()
 
@@ -328,13 +527,20 @@ class CrawlController:
         return self.phase == Phase.DONE and not self.queue
 
     def _pose_for(self, feet: np.ndarray) -> np.ndarray:
-        """Commanded trunk height, pitch and yaw for foot centres (4, 3): the gait model robot.GAIT."""
+        """Commanded trunk height, pitch and yaw for foot centres (4, 3): the gait model robot.GAIT
+        (``GaitModel.trunk_height`` and ``trunk_pitch``, written out in scalars: this runs every
+        footstep; ``tests/test_robot.py`` checks the two agree)."""
         if self.params.heading_from_feet:
             heading = feet[:2, :2].mean(axis=0) - feet[2:, :2].mean(axis=0)
             yaw = math.atan2(heading[1], heading[0])
         else:
             yaw = self._yaw0
-        return np.array([float(GAIT.trunk_height(feet[:, 2])), float(GAIT.trunk_pitch(feet)), yaw])
+        (x0, y0, z0), (x1, y1, z1), (x2, y2, z2), (x3, y3, z3) = feet.tolist()
+        z = min((z0 + z1 + z2 + z3) / 4.0 + GAIT.body_height, min(z0, z1, z2, z3) + GAIT.max_drop)
+        dx = max(math.sqrt((0.5 * (x0 + x1) - 0.5 * (x2 + x3)) ** 2 + (0.5 * (y0 + y1) - 0.5 * (y2 + y3)) ** 2), 1e-3)
+        pitch = -GAIT.pitch_gain * math.atan2(0.5 * (z0 + z1) - 0.5 * (z2 + z3), dx)
+        pitch = min(max(pitch, -GAIT.max_pitch), GAIT.max_pitch)
+        return np.array([z, pitch, yaw])
 
     def _begin_step(self) -> None:
         p = self.params
@@ -348,9 +554,19 @@ class CrawlController:
         self.target = np.array([step.x, step.y, step.z + K.FOOT_RADIUS])
         stance = [l for l in range(4) if l != step.leg]
         tri = self.feet[stance, :2]
+        # Support triangles are expressed where the trunk centre must go (trunk space) and
+        # margins scaled to match: 1 for the trunk centre itself, 1 / _COM_FOLLOW for the
+        # predicted centre of mass (margins of the COM are _COM_FOLLOW times the trunk's).
+        to_trunk, scale = None, 1.0
         if p.use_com:  # balance the whole robot's centre of mass, not the trunk centre
             d = self.sim.data
-            tri = tri - (d.subtree_com[self.sim.idx.trunk_body, :2] - d.qpos[:2])
+            com, trunk = d.subtree_com[self.sim.idx.trunk_body, :2].copy(), d.qpos[:2].copy()
+            if p.overlap:  # the COM follows the trunk by _COM_FOLLOW (the stance legs stay put)
+                to_trunk, scale = (lambda pts: trunk + (pts - com) / _COM_FOLLOW), 1.0 / _COM_FOLLOW
+            else:  # the measured offset, as a translation
+                to_trunk = lambda pts: pts - (com - trunk)  # noqa: E731
+            tri = to_trunk(tri)
+        m_aim, m_safe = p.stability_margin * scale, MIN_SAFE_MARGIN * scale
         after = self.feet.copy()
         after[step.leg] = self.target
         if math.isfinite(step.body_x) and math.isfinite(step.body_y):
@@ -361,7 +577,7 @@ class CrawlController:
         check = np.array([[l, *self.feet[l]] for l in range(4) if l != step.leg] + [[step.leg, *self.target]])
         # The swing foot may rise at most -max_leg_lift below the trunk: to carry it over an
         # obstacle on its path the trunk goes up (as far as the feet reach).
-        sw_ground = _max_terrain_along(self.sim.board, self.feet[step.leg], self.target) + K.FOOT_RADIUS
+        sw_ground = self._terrain_along(self.feet[step.leg], self.target) + K.FOOT_RADIUS
         z_need = max(self.feet[step.leg, 2], self.target[2], sw_ground + GAIT.min_swing_clearance) - GAIT.max_leg_lift
         z_want = max(self.feet[step.leg, 2], self.target[2], sw_ground + p.swing_clearance) - GAIT.max_leg_lift
         if z_want > z0:
@@ -371,24 +587,24 @@ class CrawlController:
             levels = [z0 + dz for dz in BODY_HEIGHT_OFFSETS if z0 + dz >= z_need] or [z0]
         best = None
         for zl in levels:  # a lower trunk reaches further (uneven feet, wide stances)
-            xy_dz, ok = choose_body_xy(tri, p0, check, zl, pitch, yaw, p.stability_margin)
+            xy_dz, ok = choose_body_xy(tri, p0, check, zl, pitch, yaw, m_aim)
             if zl < z0 and zl - _trunk_ground(self.sim.board, xy_dz, yaw) < TRUNK_CLEARANCE:
                 continue  # lowering would put the trunk onto the obstacle under it
-            score = min(float(_edge_margins(tri, xy_dz[None])[0]), p.stability_margin) if ok else -np.inf
+            score = min(float(_edge_margins(tri, xy_dz[None])[0]), m_aim) if ok else -np.inf
             if best is None or score > best[0] + 1e-4:
                 best = (score, xy_dz, zl, ok)
-            if ok and score >= p.stability_margin - 1e-4:
+            if ok and score >= m_aim - 1e-4:
                 break
         if best is None:
-            xy_dz, ok = choose_body_xy(tri, p0, check, z0, pitch, yaw, p.stability_margin)
-            best = (min(float(_edge_margins(tri, xy_dz[None])[0]), p.stability_margin) if ok else -np.inf, xy_dz, z0, ok)
+            xy_dz, ok = choose_body_xy(tri, p0, check, z0, pitch, yaw, m_aim)
+            best = (min(float(_edge_margins(tri, xy_dz[None])[0]), m_aim) if ok else -np.inf, xy_dz, z0, ok)
         score, xy, z, feasible = best
-        if p.adjust_footholds and score < MIN_SAFE_MARGIN:
+        if p.adjust_footholds and score < m_safe:
             # The planned foothold leaves no statically stable trunk position within reach: keep
             # the stance stable and pull the foothold towards the leg's home point until it
             # is reachable from there (counted in ``events.adjusted_footholds``).
             stance_check = check[:3]
-            xy2, ok2 = choose_body_xy(tri, p0, stance_check, z0, pitch, yaw, p.stability_margin)
+            xy2, ok2 = choose_body_xy(tri, p0, stance_check, z0, pitch, yaw, m_aim)
             m2 = float(_edge_margins(tri, xy2[None])[0])
             if ok2 and m2 > score + 1e-3:
                 new_target = self._pull_towards_home(step.leg, xy2, z0, pitch, yaw)
@@ -404,17 +620,212 @@ class CrawlController:
         ground += TRUNK_HALF_LENGTH * abs(math.sin(pitch))
         if z - ground < TRUNK_RAISE_CLEARANCE:
             z_up = ground + TRUNK_RAISE_CLEARANCE
-            xy_up, ok_up = choose_body_xy(tri, xy, check, z_up, pitch, yaw, p.stability_margin)
+            xy_up, ok_up = choose_body_xy(tri, xy, check, z_up, pitch, yaw, m_aim)
             if ok_up:
                 xy, z = xy_up, z_up
         if not feasible:
             self.events.unreachable_steps += 1
+        if p.overlap:
+            self._plan_overlapped(step.leg, tri, check, xy, float(z), float(pitch), float(yaw), after, to_trunk, scale)
+            return
         self._shift_from = self.body.copy()
         self._shift_to = [float(xy[0]), float(xy[1]), float(z), float(pitch), float(yaw)]
         dist = math.hypot(self._shift_to[0] - self._shift_from[0], self._shift_to[1] - self._shift_from[1])
         self._shift_time = max(p.min_shift_time, dist / p.shift_speed)
         self.phase = Phase.SHIFT
         self._t0 = self.sim.time
+
+    def _terrain_along(self, p0: np.ndarray, p1: np.ndarray) -> float:
+        """``_max_terrain_along`` of the swing, computed once per (start, target) xy pair."""
+        key = (float(p0[0]), float(p0[1]), float(p1[0]), float(p1[1]))
+        if self._along_key != key:
+            self._along_key, self._along = key, _max_terrain_along(self.sim.board, p0, p1)
+        return self._along
+
+    # --- the overlapped gait ----------------------------------------------------------------------
+    def _next_leg(self, leg: int) -> int:
+        """The leg that swings after ``leg``: the queued step's, else the crawl order's."""
+        if self.queue:
+            return self.queue[0].leg
+        order = K.CRAWL_ORDER
+        return int(order[(order.index(leg) + 1) % 4])
+
+    def _body_state(self, t: float) -> tuple[list, list, list]:
+        """Commanded trunk (x, y, z, pitch, yaw), its velocity and acceleration at time t."""
+        pos, vel, acc = list(self.body), [0.0] * 5, [0.0] * 5
+        if self._seg_xy is not None:
+            pos[:2], vel[:2], acc[:2] = self._seg_xy.at(t)
+        if self._seg_z is not None:
+            pos[2:], vel[2:], acc[2:] = self._seg_z.at(t)
+        return pos, vel, acc
+
+    def _plan_overlapped(self, leg: int, tri: np.ndarray, check: np.ndarray, xy: np.ndarray, z: float,
+                         pitch: float, yaw: float, after: np.ndarray, to_trunk, scale: float) -> None:
+        """Trunk motion for the swing of ``leg``: one minimum-jerk segment from the trunk's current
+        state to a goal inside the support triangle, and the lift-off time.
+
+        ``xy`` is the stable, reachable trunk position found for this swing. The goal moves from
+        it towards the next swing's support triangle (that of ``after`` without the next leg),
+        as far as the centre of mass stays ``swing_margin`` inside this triangle for the whole
+        swing (the swing leg's own mass included) with every foot in reach, so the next shift
+        is short or vanishes (Kalakrishnan et al. 2010; Pongas, Mistry and Schaal 2007). The
+        foot lifts once the centre of mass is ``swing_margin`` inside for the rest of the segment
+        and the trunk's acceleration is under ``swing_accel`` (the move's end overlaps the swing).
+        ``tri`` is in trunk space (``to_trunk`` maps world xy there; None: the trunk centre is
+        balanced) and margins there are ``scale`` times the centre of mass's.
+        """
+        p, t = self.params, self.sim.time
+        # the swing leg's mass moves with its foot: the COM's drift over the swing, in trunk space
+        shift = _LEG_COM_SHIFT * scale * (self.target[:2] - self.feet[leg, :2]) if to_trunk is not None else 0.0
+        tri_end = tri - shift
+        m_swing, m_aim = p.swing_margin * scale, p.stability_margin * scale
+        edges, edges_end = _inward_edges(tri), _inward_edges(tri_end)
+
+        def margin(pts: np.ndarray) -> np.ndarray:  # worst over the swing
+            return np.minimum(_margins_to(edges, pts), _margins_to(edges_end, pts))
+
+        here = float(margin(xy[None])[0])
+        goal = xy
+        pos, vel, acc = self._body_state(t)
+        nxt = self._next_leg(leg)
+        if nxt != leg:
+            tri_n = after[[l for l in range(4) if l != nxt], :2]
+            tri_n = (tri_n if to_trunk is None else to_trunk(tri_n)) - shift
+            hat = _support_point(tri_n, xy, m_aim)
+            cand = xy + _DRIFT_FRACTIONS[:, None] * (hat - xy)[None]
+            ok = margin(cand) >= min(m_swing, here) - 1e-9
+            if ok.any():
+                ok &= _all_reachable(check, cand, z, pitch, yaw)
+            if ok.any():
+                goal = cand[int(np.argmax(ok))]
+        d_xy = math.hypot(goal[0] - pos[0], goal[1] - pos[1])
+        # Before lift-off the swing foot is still on the ground: the trunk rises only as far as
+        # that foot stays in reach, and the rest of a raise (for the swing's clearance) happens
+        # while the foot lifts.
+        self._raise_to = None
+        if z > pos[2] + LIFT_HEIGHT_TOLERANCE:
+            foot = np.array([[leg, *self.feet[leg]]])
+            zs = pos[2] + _RAISE_FRACTIONS * (z - pos[2])
+            ok = _all_reachable(foot, np.repeat(goal[None], len(zs), axis=0), zs, pitch, yaw)
+            if not ok[-1]:
+                z_pre = float(zs[int(np.flatnonzero(ok)[-1]) if ok.any() else 0])
+                self._raise_to = (z, pitch, yaw)
+                z = z_pre
+        d_z = max(abs(z - pos[2]), TRUNK_HALF_LENGTH * abs(pitch - pos[3]))
+        # one duration for the whole pose, as the slow gait: the poses in between stay near the
+        # two reachable ends (a height change on its own clock left stance feet out of reach)
+        T_xy = max(_move_time(d_xy, p.shift_accel, p.shift_speed, p.min_shift_time),
+                   _move_time(d_z, p.shift_accel, p.shift_speed, p.min_shift_time))
+        # Zero-moment point of the cart-table model (Kajita et al. 2003), in trunk space:
+        # p - (h / g) p'' for a trunk centre h above the feet. Before lift-off it must stay
+        # zmp_margin inside the four feet's support polygon, after it inside the triangle; the
+        # segment is slowed down until both hold (Kalakrishnan et al. 2010 plan the COM so).
+        h_g = max(z - float(self.feet[:, 2].mean()), 0.05) / 9.81
+        quad = self.feet[:, :2] if to_trunk is None else to_trunk(self.feet[:, :2])
+        m_zmp = p.zmp_margin * scale
+        goal_t = (float(goal[0]), float(goal[1]))
+        for _ in range(_ZMP_RETRIES):
+            seg = _MinJerk(t, T_xy, pos[:2], vel[:2], acc[:2], goal_t)
+            taus = np.linspace(0.0, T_xy, _SEGMENT_SAMPLES)
+            pts, accs = seg.sample(taus)
+            zmp = pts - h_g * accs
+            m = margin(pts)
+            mz = margin(zmp)
+            acc_n = np.hypot(accs[:, 0], accs[:, 1])
+            # the foot also waits for the trunk's height and pitch (a raise clears its path)
+            u = taus / T_xy
+            left = (1.0 - u * u * u * (10.0 + u * (-15.0 + 6.0 * u))) * d_z
+            in_swing = ((m >= min(m_swing, float(m[-1])) - 1e-6) & (mz >= min(m_zmp, float(mz[-1])) - 1e-6)
+                        & (acc_n <= p.swing_accel + 1e-9) & (left <= LIFT_HEIGHT_TOLERANCE))
+            bad = np.flatnonzero(~in_swing)
+            i_lift = min(int(bad[-1]) + 1, len(taus) - 1) if bad.size else 0
+            if bool(np.all(_hull_margins(quad, zmp[:i_lift]) >= m_zmp)):
+                break
+            T_xy *= 1.3
+        self._seg_xy = seg
+        self._seg_z = _MinJerk(t, T_xy, pos[2:], vel[2:], acc[2:], (z, pitch, yaw))
+        t_lift = float(taus[i_lift])
+        self._lift_at = t + t_lift + p.settle_time
+        self._shift_to = [float(goal[0]), float(goal[1]), z, pitch, yaw]
+        self.phase = Phase.SHIFT
+        self._t0 = t
+
+    def _ready_to_lift(self) -> bool:
+        """Closed-loop lift-off check: the three stance feet carry load and the measured centre of
+        mass is inside their triangle by most of ``swing_margin``."""
+        if min(self._load[l] for l in range(4) if l != self.swing_leg) < LIFT_LOAD:
+            return False
+        return self._com_margin() >= LIFT_CHECK * self.params.swing_margin
+
+    def _com_margin(self) -> float:
+        """Measured centre of mass's margin (m) in the measured support triangle of the swing."""
+        d, idx = self.sim.data, self.sim.idx
+        feet = d.geom_xpos[idx.foot_geoms]
+        tri = feet[[l for l in range(4) if l != self.swing_leg], :2]
+        return float(_edge_margins(tri, d.subtree_com[idx.trunk_body, :2][None])[0])
+
+    def _begin_step_swing(self) -> None:
+        """Blended swing: lift, carry and lower overlap by ``swing_blend`` where the terrain under
+        the path allows, and the durations follow the step's length and the obstacle's height."""
+        p = self.params
+        leg = self.swing_leg
+        start = self.feet[leg].copy()
+        start[2] += p.preload
+        goal = self.target
+        ground = self._terrain_along(start, goal)
+        top = max(start[2], goal[2], ground + K.FOOT_RADIUS) + p.swing_clearance
+        aim = float(goal[2]) - LAND_DEPTH  # the foot ends pressed into the ground it expects: it touches on the way
+        t_up = max((top - start[2]) / p.lift_speed, self._dt)
+        if self._raise_to is not None:  # finish the trunk's raise while the foot goes up
+            t = self.sim.time
+            pos, vel, acc = self._body_state(t)
+            d = max(abs(self._raise_to[0] - pos[2]), TRUNK_HALF_LENGTH * abs(self._raise_to[1] - pos[3]))
+            T_raise = _move_time(d, p.shift_accel, p.shift_speed, p.min_shift_time)
+            self._seg_z = _MinJerk(t, T_raise, pos[2:], vel[2:], acc[2:], self._raise_to)
+            self._raise_to = None
+            t_up = max(t_up, T_raise)
+        t_dn = max((top - aim) / p.lift_speed, self._dt)
+        t_h = max(math.hypot(goal[0] - start[0], goal[1] - start[1]) / p.swing_speed, self._dt)
+        for beta in (p.swing_blend, 0.5 * p.swing_blend, 0.0):
+            T = max((1.0 - beta) * (t_up + t_dn) + t_h, t_up + t_dn)
+            shape = (float(top), aim, t_up, t_dn, (1.0 - beta) * t_up, T - (1.0 - beta) * t_dn, T)
+            if beta == 0.0 or self._swing_clears(start, goal, shape):
+                break
+        self._swing_start, self._swing_top = start.tolist(), float(top)
+        self._goal = goal.tolist()
+        self._swing_shape = shape
+        self.swing_pos = start.tolist()
+        self.phase = Phase.STEP
+        self._t0 = self.sim.time
+
+    def _swing_at(self, tau: float) -> list:
+        s, g = self._swing_start, self._goal
+        top, aim, t_up, t_dn, h0, h1, T = self._swing_shape
+        if tau < T - t_dn:
+            z = s[2] + (top - s[2]) * _mj(tau / t_up)
+        else:
+            z = top + (aim - top) * _mj((tau - (T - t_dn)) / t_dn)
+        u = _mj((tau - h0) / max(h1 - h0, 1e-9))
+        return [s[0] + u * (g[0] - s[0]), s[1] + u * (g[1] - s[1]), z]
+
+    def _swing_clears(self, start: np.ndarray, goal: np.ndarray, shape: tuple) -> bool:
+        """Whether a blended swing keeps GAIT.min_swing_clearance over the terrain near its path
+        wherever the foot moves sideways (sampled; the foot sphere plus 5 mm around each point)."""
+        top, aim, t_up, t_dn, h0, h1, T = shape
+        tau = np.linspace(h0, h1, _SWING_SAMPLES)[1:-1]
+        u = np.clip((tau - h0) / max(h1 - h0, 1e-9), 0.0, 1.0)
+        u = u * u * u * (10.0 + u * (-15.0 + 6.0 * u))
+        a = np.clip(tau / t_up, 0.0, 1.0)
+        b = np.clip((tau - (T - t_dn)) / t_dn, 0.0, 1.0)
+        z = np.where(tau < T - t_dn, start[2] + (top - start[2]) * a * a * a * (10.0 + a * (-15.0 + 6.0 * a)),
+                     top + (aim - top) * b * b * b * (10.0 + b * (-15.0 + 6.0 * b)))
+        x = start[0] + u * (goal[0] - start[0])
+        y = start[1] + u * (goal[1] - start[1])
+        r = K.FOOT_RADIUS + 0.005
+        xs = (x[:, None] + _STENCIL[None, :, 0] * r).ravel()
+        ys = (y[:, None] + _STENCIL[None, :, 1] * r).ravel()
+        ground = _ground(self.sim.board, xs, ys).reshape(len(tau), -1).max(axis=1)
+        return bool(np.all(z - K.FOOT_RADIUS - ground >= GAIT.min_swing_clearance))
 
     def _pull_towards_home(self, leg: int, xy: np.ndarray, z: float, pitch: float, yaw: float):
         """Foot-centre target on the segment from the planned one to the leg's home foothold
@@ -444,7 +855,7 @@ class CrawlController:
         leg = self.swing_leg
         start = self.feet[leg].copy()
         start[2] += p.preload
-        ground = _max_terrain_along(self.sim.board, start, self.target)
+        ground = self._terrain_along(start, self.target)
         top = max(start[2], self.target[2], ground + K.FOOT_RADIUS) + p.swing_clearance
         self._swing_start, self._swing_top = start.tolist(), float(top)
         self._goal = self.target.tolist()
@@ -456,6 +867,23 @@ class CrawlController:
     def _update_phase(self, t: float) -> None:
         p = self.params
         el = t - self._t0
+        if p.overlap:
+            if self.phase == Phase.SHIFT:
+                # the touch sensors chatter: a decaying peak of each foot's load
+                f = self.sim.data.sensordata[self.sim.idx.touch_adr].tolist()
+                self._load = [max(LOAD_DECAY * a, b) for a, b in zip(self._load, f)]
+                if t >= self._lift_at - 1e-9 and (t >= self._lift_at + LIFT_TIMEOUT or self._ready_to_lift()):
+                    self._begin_step_swing()
+                return
+            if self.phase == Phase.STEP:
+                T, t_dn = self._swing_shape[6], self._swing_shape[3]
+                self.swing_pos = self._swing_at(el)
+                if el >= self._swing_shape[5] and self._touching():  # down over the target, not on the way
+                    self._touchdown()
+                elif el >= T:
+                    self._goal = [self._goal[0], self._goal[1], self._swing_shape[1] - 0.005]
+                    self.phase, self._t0 = Phase.SEARCH, t
+                return
         if self.phase == Phase.SHIFT:
             if el < self._shift_time + self._dt:
                 u = _smooth(el / self._shift_time)
@@ -514,6 +942,13 @@ class CrawlController:
             centre = self.feet[:, :2].mean(axis=0)
             self._shift_from = self.body.copy()
             self._shift_to = [float(centre[0]), float(centre[1]), float(z), float(pitch), float(yaw)]
+            if self.params.overlap:  # centre smoothly from wherever the trunk is heading
+                t = self.sim.time
+                pos, vel, acc = self._body_state(t)
+                p = self.params
+                T = _move_time(math.hypot(centre[0] - pos[0], centre[1] - pos[1]), p.shift_accel, p.shift_speed, 0.3)
+                self._seg_xy = _MinJerk(t, T, pos[:2], vel[:2], acc[:2], self._shift_to[:2])
+                self._seg_z = _MinJerk(t, T, pos[2:], vel[2:], acc[2:], self._shift_to[2:])
             self.phase = Phase.DONE
             self._t0 = self.sim.time
 
@@ -524,8 +959,9 @@ class CrawlController:
         if k > 0.0:  # push the trunk back towards its command against servo compliance
             ax, ay = self.sim.data.qpos[0], self.sim.data.qpos[1]
             lim = self.params.max_feedback
-            x += max(-lim, min(lim, k * (x - ax)))
-            y += max(-lim, min(lim, k * (y - ay)))
+            # in FEEDBACK_STEP steps, so that a still trunk keeps the joint-target cache
+            x += round(max(-lim, min(lim, k * (x - ax))) / FEEDBACK_STEP) * FEEDBACK_STEP
+            y += round(max(-lim, min(lim, k * (y - ay))) / FEEDBACK_STEP) * FEEDBACK_STEP
         swinging = self.swing_leg >= 0 and self.phase != Phase.SHIFT
         key = (x, y, z, pitch, yaw, self._stance_version, self.swing_leg)
         # world -> body: R^T (p - c) with R = Rz(yaw) Ry(pitch), scalar for speed
@@ -572,10 +1008,26 @@ class CrawlController:
         return q
 
     def tick(self) -> None:
-        """One control tick: update the gait phase, write joint targets, step the physics."""
+        """One control tick: update the gait phase, write joint targets, step the physics
+        (``params.control_decimation`` steps; none in the overlapped gait's tick that ends with a
+        touchdown, so that the next footstep starts at the touchdown's instant)."""
         sim = self.sim
         t = sim.time
-        if self.phase == Phase.DONE:
+        if self.params.overlap:
+            seg_xy, seg_z = self._seg_xy, self._seg_z
+            moving = seg_xy is not None and (t < seg_xy.t1 + self._dt or t < seg_z.t1 + self._dt)
+            if moving:
+                self.body = self._seg_xy.position(t) + self._seg_z.position(t)
+            if self.phase != Phase.DONE:
+                done = self.footsteps_done
+                self._update_phase(t)
+                if self.footsteps_done != done:
+                    # A touchdown ends the tick before any physics: the next footstep, queued or
+                    # pushed only now (as hal/LittleDogCrossing-v0 does), starts at this instant,
+                    # so feeding a plan one footstep at a time gives the same motion.
+                    return
+            self._moved = moving or self.phase in (Phase.STEP, Phase.SEARCH)
+        elif self.phase == Phase.DONE:
             el = t - self._t0
             if hasattr(self, "_shift_to"):
                 u = _smooth(el / max(self.params.min_shift_time, 0.3))

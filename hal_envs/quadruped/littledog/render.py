@@ -3,8 +3,8 @@
 A thin layer over ``mujoco.Renderer`` (use ``MUJOCO_GL=egl`` on a headless machine) with the
 model's tracking camera; it rebuilds itself when the simulator's model was recompiled for a board
 of another grid shape and re-uploads the heightfield to the GPU when the board changed in place.
-``save_strip`` tiles frames into one PNG (matplotlib only); ``save_video`` writes a video only
-when ``imageio`` happens to be installed (it is not a dependency). Running a plan to get the
+``save_strip`` tiles frames into one PNG (matplotlib only); ``save_video`` writes an animated GIF
+through ``imageio`` (the ``video`` extra). Running a plan to get the
 frames is ``rollout``'s job (``rollout.render_crossing``), so this module needs no controller.
 """
 
@@ -90,12 +90,18 @@ def save_strip(frames: Sequence[np.ndarray], path: str | Path, n: int = STRIP_FR
     return atomic_save(path, lambda buf: mpimg.imsave(buf, canvas, format="png"))
 
 
-def save_video(frames: Sequence[np.ndarray], path: str | Path, fps: int = 10) -> Path:
-    """Write an mp4/gif through ``imageio`` if it is installed; raises ``ImportError`` otherwise."""
+def save_video(frames: Sequence[np.ndarray], path: str | Path, fps: int = 10, scale: int = 1) -> Path:
+    """Write frames as an animated GIF (or any format imageio has a plugin for, by extension),
+    every ``scale``-th pixel kept, atomically; needs the ``video`` extra (imageio)."""
     try:
-        import imageio.v2 as imageio  # optional, not a dependency
+        import imageio.v2 as imageio
     except ImportError as exc:  # pragma: no cover - depends on the environment
-        raise ImportError("save_video needs imageio (not a dependency); use save_strip instead") from exc
-    path = Path(path)
-    imageio.mimsave(path, [np.asarray(f) for f in frames], fps=fps)
-    return path
+        raise ImportError("save_video needs imageio: pip install 'hal-gym[video]' (or imageio); save_strip needs only matplotlib") from exc
+    if len(frames) == 0:
+        raise ValueError("save_video needs at least one frame")
+    if not (isinstance(fps, int) and fps > 0) or not (isinstance(scale, int) and scale >= 1):
+        raise ValueError(f"fps and scale must be positive integers, got fps={fps!r}, scale={scale!r}")
+    small = [np.ascontiguousarray(np.asarray(f)[::scale, ::scale, :3]) for f in frames]
+    fmt = Path(path).suffix.lstrip(".").upper() or "GIF"
+    extra = {"duration": 1000.0 / fps, "loop": 0} if fmt == "GIF" else {"fps": fps}
+    return atomic_save(path, lambda buf: imageio.mimsave(buf, small, format=fmt, **extra))

@@ -6,7 +6,7 @@ and reports a :class:`CrossingResult`; ``render_crossing`` does the same with a 
 saves a Figure-4-style strip. This module sits above both ``controller`` and ``render``, which
 do not import each other. As a script it renders a named board's crossing::
 
-    python -m hal_envs.quadruped.littledog.rollout --board testing --plan expert
+    python -m hal_envs.quadruped.littledog.rollout --board testing --plan expert [--gait slow] [--gif crossing.gif]
 """
 
 from __future__ import annotations
@@ -17,11 +17,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Optional, Sequence
 
-from hal_envs.quadruped.robot import GaitParams
+from hal_envs.quadruped.robot import GAIT_PROFILES, GaitParams
 
 from .controller import CrawlController, as_footsteps, nominal_footsteps
 from .model import BoardLike, LittleDogSim
-from .render import DEFAULT_HEIGHT, DEFAULT_WIDTH, STRIP_FRAMES, LittleDogRenderer, save_strip
+from .render import DEFAULT_HEIGHT, DEFAULT_WIDTH, STRIP_FRAMES, LittleDogRenderer, save_strip, save_video
 
 __all__ = ["CrossingResult", "run_plan", "render_crossing"]
 
@@ -76,14 +76,12 @@ def run_plan(
     next_frame = 0.0
     crossing = math.nan
     t_wall = _time.perf_counter()
-    n_steps = 0
     done_since = None
     while sim.time < limit:
         if render and sim.time >= next_frame:
             frames.append(renderer.render())
             next_frame += frame_every
         ctrl.tick()
-        n_steps += params.control_decimation
         if ctrl.fallen:
             break
         if sim.data.qpos[0] > board.goal_x:
@@ -106,20 +104,30 @@ def run_plan(
         footsteps_done=ctrl.footsteps_done,
         sim_time=sim.time,
         wall_time=wall,
-        physics_steps=n_steps,
+        physics_steps=int(round(sim.time / sim.model.opt.timestep)),
         fall_reason=ev.fall_reason,
         frames=tuple(frames),
     )
 
 
 def render_crossing(board, plan, path: str | Path, *, frame_every: float = 4.0, n: int = STRIP_FRAMES,
-                    width: int = DEFAULT_WIDTH, height: int = DEFAULT_HEIGHT):
-    """Run ``plan`` on ``board`` with ``run_plan`` and save a strip of it; returns the result."""
+                    width: int = DEFAULT_WIDTH, height: int = DEFAULT_HEIGHT, params: GaitParams = GaitParams(),
+                    video: Optional[str | Path] = None, video_fps: int = 10, video_scale: int = 2):
+    """Run ``plan`` on ``board`` with ``run_plan`` and save a strip of ``n`` frames; returns the result.
+
+    Frames are taken every ``frame_every`` simulated seconds; with ``video`` they also go to an
+    animated GIF at ``video_fps`` frames per second (so it plays ``frame_every * video_fps``
+    times faster than real time), every ``video_scale``-th pixel kept.
+    """
     sim = LittleDogSim(board)
     renderer = LittleDogRenderer(sim, width, height)
-    result = run_plan(board, plan, sim=sim, render=True, frame_every=frame_every, renderer=renderer)
+    try:
+        result = run_plan(board, plan, sim=sim, params=params, render=True, frame_every=frame_every, renderer=renderer)
+    finally:
+        renderer.close()
     save_strip(result.frames, path, n=n)
-    renderer.close()
+    if video is not None:
+        save_video(result.frames, video, fps=video_fps, scale=video_scale)
     return result
 
 
@@ -136,7 +144,14 @@ def _main() -> None:
                     help="expert: the synthetic expert's crossing; default: planner with default weights; nominal: blind crawl")
     ap.add_argument("--out", default=None, help="PNG path (default leaderboards/littledog-strip-<board>.png)")
     ap.add_argument("--frames", type=int, default=STRIP_FRAMES)
+    ap.add_argument("--gait", default="fast", choices=sorted(GAIT_PROFILES), help="gait profile (GaitParams.profile)")
+    ap.add_argument("--gif", default=None, help="also write an animated GIF of the crossing here (needs the video extra)")
+    ap.add_argument("--gif-every", type=float, default=0.5, help="simulated s between GIF frames")
+    ap.add_argument("--gif-fps", type=int, default=10, help="GIF frames per second")
     args = ap.parse_args()
+    if args.frames < 1 or args.gif_every <= 0 or args.gif_fps < 1:
+        raise SystemExit("--frames and --gif-fps must be >= 1 and --gif-every > 0")
+    params = GaitParams.profile(args.gait)
     if args.board == "procedural":
         board = terrain.procedural_board(args.seed, args.difficulty)
     else:
@@ -152,12 +167,16 @@ def _main() -> None:
 
         plan = plan_crossing(board)
     out = args.out or f"leaderboards/littledog-strip-{args.board}.png"
-    probe = run_plan(board, plan)
-    every = max(probe.sim_time / max(args.frames - 1, 1), 0.5)
-    result = render_crossing(board, plan, out, frame_every=every, n=args.frames)
-    print(f"{args.board} / {args.plan}: success={result.success} crossing_time={result.crossing_time:.1f} s "
+    if args.gif is None:
+        probe = run_plan(board, plan, params=params)
+        every = max(probe.sim_time / max(args.frames - 1, 1), 0.5)
+    else:  # one run: the strip takes evenly spaced frames of the GIF's
+        every = args.gif_every
+    result = render_crossing(board, plan, out, frame_every=every, n=args.frames, params=params, video=args.gif,
+                             video_fps=args.gif_fps)
+    print(f"{args.board} / {args.plan} / {args.gait} gait: success={result.success} crossing_time={result.crossing_time:.1f} s "
           f"sim_time={result.sim_time:.1f} s falls={result.falls} ({result.fall_reason or '-'}) slips={result.slips} "
-          f"footsteps={result.footsteps_done} -> {out}")
+          f"footsteps={result.footsteps_done} -> {out}" + (f", {args.gif}" if args.gif else ""))
 
 
 if __name__ == "__main__":

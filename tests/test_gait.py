@@ -1,0 +1,205 @@
+"""The crawl gait's profiles: the fast (overlapped) gait is statically stable and reaches its pace;
+the slow one reproduces the first release; the pieces it is built from behave as documented."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from hal_envs.quadruped import robot
+from hal_envs.quadruped.littledog import CrawlController, Footstep, GaitParams, LittleDogSim, nominal_footsteps, run_plan
+from hal_envs.quadruped.littledog import controller as C
+from hal_envs.quadruped.terrain import Board, flat_board
+
+#: Phases in which the swing foot is off the ground.
+AIR = {C.Phase.LIFT, C.Phase.SWING, C.Phase.LOWER, C.Phase.SEARCH, C.Phase.STEP}
+
+#: The first release's gait (before issue 12), field by field: the "slow" profile keeps it.
+FIRST_RELEASE = dict(
+    control_decimation=5, stability_margin=0.04, shift_speed=0.15, min_shift_time=0.12, settle_time=0.2,
+    swing_clearance=0.03, lift_speed=0.4, swing_speed=0.6, search_depth=0.03, search_speed=0.12, touch_force=1.0,
+    preload=0.002, adjust_footholds=True, use_com=False, resync_stance=True, trunk_feedback=0.0, max_feedback=0.02,
+    heading_from_feet=False, overlap=False,
+)
+
+
+@pytest.fixture(scope="module")
+def flat():
+    return flat_board()
+
+
+# --- minimum-jerk segments ----------------------------------------------------------------------
+finite = st.floats(-1.0, 1.0)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.tuples(finite, finite, finite, finite), min_size=1, max_size=5), st.floats(0.05, 2.0), st.floats(0.0, 10.0))
+def test_min_jerk_segment_meets_its_boundary_conditions(dims, T, t0):
+    p0, v0, a0, p1 = (list(x) for x in zip(*dims))
+    seg = C._MinJerk(t0, T, p0, v0, a0, p1)
+    pos, vel, acc = seg.at(t0)
+    np.testing.assert_allclose(pos, p0, atol=1e-9)
+    np.testing.assert_allclose(vel, v0, atol=1e-9)
+    np.testing.assert_allclose(acc, a0, atol=1e-9)
+    # just before the end the polynomial itself arrives at rest at p1 (no jump when at() holds p1)
+    pos, vel, acc = seg.at(t0 + T * (1 - 1e-9))
+    np.testing.assert_allclose(pos, p1, atol=1e-6)
+    np.testing.assert_allclose(vel, 0.0, atol=1e-5)
+    np.testing.assert_allclose(acc, 0.0, atol=1e-4)
+    assert seg.at(t0 + 2 * T)[0] == pytest.approx(p1)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.floats(0.001, 0.2), st.floats(0.5, 10.0), st.floats(0.05, 1.0), st.floats(0.0, 0.3))
+def test_move_time_keeps_peak_acceleration_and_mean_speed(d, accel, speed, t_min):
+    T = C._move_time(d, accel, speed, t_min)
+    assert T >= t_min and d / T <= speed + 1e-12
+    seg = C._MinJerk(0.0, T, [0.0], [0.0], [0.0], [d])
+    peak = max(abs(seg.at(u)[2][0]) for u in np.linspace(0.0, T, 2001))
+    assert peak == pytest.approx(C.MJ_ACCEL * d / T**2, rel=1e-3)  # the closed form
+    assert peak <= accel * (1 + 1e-3)
+
+
+# --- profiles ---------------------------------------------------------------------------------------
+def test_profiles_fast_is_the_default_and_slow_is_the_first_release():
+    assert GaitParams() == GaitParams.profile("fast")
+    slow = GaitParams.profile("slow")
+    assert {k: getattr(slow, k) for k in FIRST_RELEASE} == FIRST_RELEASE
+    assert GaitParams.profile("slow", settle_time=0.1).settle_time == 0.1
+    assert set(robot.GAIT_PROFILES) == {"fast", "slow"}
+    for bad in (dict(swing_margin=0.01), dict(swing_blend=1.0), dict(shift_accel=0.0), dict(control_decimation=0)):
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            GaitParams(**bad)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        GaitParams().swing_speed = 2.0
+
+
+def test_slow_profile_reproduces_the_first_release_on_the_flat_board(flat):
+    result = run_plan(flat, nominal_footsteps(flat), params=GaitParams.profile("slow"))
+    assert result.success and result.falls == 0 and result.slips == 0
+    # 93.12 s (2.3 cm/s) before the fast gait (commit 491f50b); the slow profile keeps the numbers
+    assert result.crossing_time == pytest.approx(93.12, abs=0.005)
+
+
+# --- the fast gait on flat ground ----------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def fast_flat_crossing(flat):
+    """Tick through the nominal flat crossing with the default (fast) gait, recording the measured
+    centre of mass's margin in the measured support triangle at every tick a foot is in the air."""
+    sim = LittleDogSim(flat)
+    ctrl = CrawlController(sim, nominal_footsteps(flat), GaitParams())
+    trunk = sim.idx.trunk_body
+    margins, crossing = [], math.nan
+    while sim.time < 120.0 and not ctrl.fallen:
+        ctrl.tick()
+        if ctrl.swing_leg >= 0 and ctrl.phase in AIR:
+            feet = sim.foot_positions()
+            tri = feet[[l for l in range(4) if l != ctrl.swing_leg], :2]
+            margins.append(float(C._edge_margins(tri, sim.data.subtree_com[trunk, :2][None])[0]))
+        if sim.data.qpos[0] > flat.goal_x:
+            crossing = sim.time
+            break
+    return ctrl, np.array(margins), crossing
+
+
+def test_fast_gait_is_statically_stable_at_every_tick_of_a_flat_crossing(fast_flat_crossing):
+    """While a foot is in the air, the whole robot's centre of mass (MuJoCo's, not the controller's
+    model of it) stays at least the planner's STANCE_MARGIN inside the triangle of the three
+    measured stance feet, at every control tick."""
+    ctrl, margins, crossing = fast_flat_crossing
+    assert math.isfinite(crossing) and not ctrl.fallen and ctrl.events.slips == 0
+    assert len(margins) > 1000  # every swing of the crossing was checked
+    assert margins.min() >= robot.STANCE_MARGIN, f"worst margin {margins.min():.4f} m"
+
+
+def test_fast_gait_reaches_six_cm_per_second_on_the_flat_board(flat, fast_flat_crossing):
+    _, _, crossing = fast_flat_crossing
+    speed = (flat.goal_x - flat.start_x) / crossing
+    assert speed >= 0.06, f"{100 * speed:.2f} cm/s"
+    result = run_plan(flat, nominal_footsteps(flat))  # the same through run_plan
+    assert result.success and result.falls == 0 and result.slips == 0
+    assert result.crossing_time == pytest.approx(crossing)
+
+
+def test_one_step_at_a_time_equals_a_queued_plan(flat):
+    """The overlapped gait needs no foothold ahead (it infers the next leg from the crawl order),
+    so feeding footsteps one at a time, as hal/LittleDogCrossing-v0 does, gives the same motion."""
+    steps = nominal_footsteps(flat)[:10]
+    sim_a, sim_b = LittleDogSim(flat), LittleDogSim(flat)
+    a = CrawlController(sim_a, steps)
+    while not a.idle:
+        a.tick()
+    b = CrawlController(sim_b)
+    for s in steps:
+        b.push([s])
+        while b.footsteps_done < len([x for x in steps[: steps.index(s) + 1]]):
+            b.tick()
+    while sim_b.time < sim_a.time - 1e-9:
+        b.tick()
+    assert sim_b.time == pytest.approx(sim_a.time)
+    np.testing.assert_allclose(sim_b.data.qpos, sim_a.data.qpos, atol=1e-9)
+
+
+# --- swings scaled to the step and the obstacle under it --------------------------------------------
+def _block_board(height: float) -> Board:
+    """Flat 3 cm base with a 4 cm-long block of ``height`` across the board at x = 0.48-0.51 m,
+    between the front-left foot's standing place (x = 0.45 m) and 10 cm ahead of it."""
+    h = np.full((161, 81), 0.03)
+    h[48:52, :] = 0.03 + height
+    return Board(name=f"block-{height}", heights=h, start_x=0.35, goal_x=0.6)
+
+
+def _one_swing(board: Board, dx: float):
+    """Swing the front-left foot dx forward from the standing stance; returns the controller
+    after the swing began and the commanded foot path (tick by tick) until touchdown."""
+    sim = LittleDogSim(board)
+    ctrl = CrawlController(sim)
+    foot = ctrl.feet[0]
+    x, y = float(foot[0] + dx), float(foot[1])
+    ctrl.push([Footstep(0, x, y, float(C.K.terrain_height(board, x, y)))])
+    path, shape = [], None
+    while ctrl.footsteps_done == 0 and sim.time < 5.0:
+        ctrl.tick()
+        if ctrl.phase in AIR:
+            shape = shape or ctrl._swing_shape
+            path.append(list(ctrl.swing_pos))
+    return shape, np.array(path)
+
+
+def test_swing_duration_grows_with_step_length_and_obstacle_height():
+    flat = _block_board(0.0)
+    short, _ = _one_swing(flat, 0.04)
+    long, _ = _one_swing(flat, 0.10)
+    high, path = _one_swing(_block_board(0.04), 0.10)
+    assert short[6] < long[6] < high[6]  # total swing time T
+    assert high[0] > long[0] + 0.035  # the top clears the block
+
+
+def test_blended_swing_keeps_its_clearance_over_an_obstacle():
+    board = _block_board(0.04)
+    _, path = _one_swing(board, 0.10)
+    start, end = path[0], path[-1]
+    moving = (np.abs(path[:, 0] - start[0]) > 1e-4) & (np.abs(path[:, 0] - end[0]) > 1e-4)
+    assert moving.sum() > 3
+    ground = C.K.terrain_height(board, path[moving, 0], path[moving, 1])
+    # wherever the foot moves forward its sphere clears the terrain under it by the gait model's minimum
+    assert np.all(path[moving, 2] - C.K.FOOT_RADIUS - ground >= robot.GAIT.min_swing_clearance - 1e-9)
+
+
+# --- pictures of a crossing ------------------------------------------------------------------------
+def test_render_crossing_writes_a_strip_and_a_gif(tmp_path):
+    imageio = pytest.importorskip("imageio.v2")  # the video extra
+    from hal_envs.quadruped.littledog import render_crossing
+
+    board = _block_board(0.0)
+    steps = nominal_footsteps(board)[:4]
+    result = render_crossing(board, steps, tmp_path / "strip.png", frame_every=0.25, n=3, width=64, height=48,
+                             video=tmp_path / "walk.gif", video_fps=8, video_scale=2)
+    assert result.footsteps_done == 4 and not result.falls
+    gif = imageio.mimread(tmp_path / "walk.gif")
+    assert len(gif) == len(result.frames) and gif[0].shape[:2] == (24, 32)
+    strip = imageio.imread(tmp_path / "strip.png")
+    assert strip.shape[0] == 48 and strip.shape[1] == 3 * 64 + 2 * 4  # three frames and two gaps
