@@ -6,11 +6,20 @@ Entry points are strings, so importing ``hal_envs`` stays cheap: MuJoCo models a
 terrain are only built when an environment is made.
 
 The ground floor of the suite: nothing here imports ``hal_learn``, torch or SB3.
+
+Importing this package also picks MuJoCo's headless OpenGL backend: when ``MUJOCO_GL`` is
+unset and there is no display (no ``DISPLAY`` / ``WAYLAND_DISPLAY``, on Linux), it sets
+``MUJOCO_GL=egl`` before anything imports ``mujoco`` (which reads the variable once, at its
+own import). An explicit ``MUJOCO_GL`` always wins; see :mod:`hal_envs._gl`.
 """
 
 from __future__ import annotations
 
-from gymnasium.envs.registration import register, registry
+from hal_envs._gl import choose_backend as _choose_gl_backend
+
+_choose_gl_backend()  # before gymnasium or any of our modules can import mujoco
+
+from gymnasium.envs.registration import register, registry  # noqa: E402
 
 __all__ = ["ENV_IDS"]
 

@@ -14,6 +14,12 @@
   space. Finite values outside the bounds are clipped to them (the one rule for out-of-range
   continuous actions, documented in each env's Action Space section).
 - **Reset options are known keys.** An unknown key raises a ValueError listing the known ones.
+- **render() without a render mode** warns (``gymnasium.logger.warn``, naming ``render_mode=``)
+  and returns None, in every env: Gymnasium's own convention (CartPole, FrozenLake), so a
+  training loop that calls ``render()`` unconditionally keeps running.
+- **info has one set of keys.** ``reset`` returns the same keys as ``step``, each documented in
+  the env's ``## Information`` section; a key without a value at reset (no reward was
+  received, no foothold placed) holds its neutral value (0.0, False) or None.
 
 Validation happens once, at ``step``/``reset``; the env's inner code trusts what it is given.
 """
@@ -24,10 +30,20 @@ from collections.abc import Iterable, Mapping
 from typing import Any
 
 import numpy as np
-from gymnasium import spaces
+from gymnasium import logger, spaces
 from gymnasium.error import ResetNeeded
 
-__all__ = ["check_seed", "NOT_RESET", "check_running", "ended", "discrete_action", "box_action", "check_reset_options", "ResetNeeded"]
+__all__ = [
+    "check_seed",
+    "NOT_RESET",
+    "check_running",
+    "ended",
+    "discrete_action",
+    "box_action",
+    "check_reset_options",
+    "no_render_mode",
+    "ResetNeeded",
+]
 
 #: The episode state before the first reset (a reason string; None means running).
 NOT_RESET = "reset() has not been called yet"
@@ -113,3 +129,12 @@ def check_reset_options(options: Mapping[str, Any] | None, known: Iterable[str],
         allowed = ", ".join(repr(k) for k in known) if known else "none"
         raise ValueError(f"{env_name}: unknown reset options {unknown}; the known options are: {allowed}")
     return dict(options)
+
+
+def no_render_mode(env_name: str) -> None:
+    """What ``render()`` does without a render mode in every env: warn and return None."""
+    logger.warn(
+        f"{env_name}.render() was called without a render_mode; pass render_mode='rgb_array' "
+        "(or another of metadata['render_modes']) to gym.make"
+    )
+    return None

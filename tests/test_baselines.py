@@ -317,8 +317,6 @@ def test_script_reads_reward_file(tmp_path):
 
 # --- footsteps and LittleDog -----------------------------------------------------------------
 def test_footstep_wrapper_pays_learned_reward_and_penalties():
-    from hal_envs.quadruped.envs import INFEASIBLE_REWARD
-
     names = harness.footstep_true_reward().feature_names
     w = -np.linspace(0.1, 1.0, len(names))
     env = harness.make_footstep_env(LinearReward(w, names), reward_scale=1.0)
@@ -328,9 +326,16 @@ def test_footstep_wrapper_pays_learned_reward_and_penalties():
     assert r == pytest.approx(w @ info["features"])
     assert info["true_reward"] == pytest.approx(harness.footstep_true_reward()(info["features"]))
     bad = np.flatnonzero(info["action_mask"] == 0)
-    if bad.size:
-        _, r, term, _, info = env.step(int(bad[0]))
-        assert term and r == INFEASIBLE_REWARD and info["true_reward"] == INFEASIBLE_REWARD
+    assert bad.size
+    _, r, term, _, info = env.step(int(bad[0]))
+    # the env's own reward for quitting at footstep 1 (-10 - 20 per footstep left), both as
+    # the training reward (no fail_penalty given) and as the truth
+    quit = env.unwrapped.quit_reward(1)
+    assert term and r == quit == info["true_reward"] < -1000
+    fixed = harness.make_footstep_env(LinearReward(w, names), reward_scale=1.0, fail_penalty=-500.0)
+    _, info = fixed.reset(seed=0)
+    _, r, term, _, info = fixed.step(int(np.flatnonzero(info["action_mask"] == 0)[0]))
+    assert term and r == -500.0 and info["true_reward"] == fixed.unwrapped.quit_reward(0)
 
 
 def test_check_env_on_footstep_env():

@@ -21,7 +21,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from hal_envs._contract import NOT_RESET, check_reset_options, check_running, check_seed, discrete_action, ended
+from hal_envs._contract import NOT_RESET, check_reset_options, check_running, check_seed, discrete_action, ended, no_render_mode
 from hal_envs.gridworld import render as _render
 from hal_envs.gridworld.hierarchy import room_mdp
 from hal_envs.gridworld.layout import N_FEATURES, WEIGHT_GROUPS, Action, GridWorld, make_gridworld, true_weights
@@ -180,8 +180,7 @@ class _GridEnvBase(gym.Env):
 
     def render(self) -> np.ndarray | str | None:
         if self.render_mode is None:
-            gym.logger.warn("render() was called without a render_mode; pass render_mode= to gym.make")
-            return None
+            return no_render_mode(type(self).__name__)
         if self.render_mode == "ansi":
             return self._render_ansi()
         if self._frame is None:
@@ -243,10 +242,7 @@ class MultiRoomGridEnv(_GridEnvBase):
     [-2, -1], 10 in [-5, -3]) unless `weights` is passed. Bumping into a wall re-enters the
     current cell and pays its reward again. The episode return is therefore the path return
     of `hal_envs.tabular.path_return` minus R(start): the MDP's returns count the start cell,
-    the env's rewards do not. `info` holds `reward_small`, `reward_medium`, `reward_high` (the
-    sum restricted to features 0-9, 10-29, 30-39; they add up to r_t), the entered `cell`
-    (row, col) and its `room` (psi, `room_rc` its (row, col) among rooms). `reset`'s info
-    describes the start cell the same way; its terms are not a reward received.
+    the env's rewards do not. `info` splits r_t into the three weight groups (see Information).
 
     ## Starting State
     The start cell, (1, 1) (the north-west corner of room 0) unless `start` is given. The
@@ -267,29 +263,40 @@ class MultiRoomGridEnv(_GridEnvBase):
     import hal_envs
     env = gym.make("hal/MultiRoomGrid-v0", mdp_seed=0, world_seed=None, reward_seed=0,
                    rooms_per_side=10, room_size=10, door_width=2, start=None, goal=None,
-                   weights=None, obs_mode="state", render_mode=None)
+                   weights=None, obs_mode="state", heatmap="reward", cell_px=None, render_mode=None)
     ```
-    * `mdp_seed=0`: seed of this MDP's cell features (and of the per-room feature
-      distributions unless `world_seed` is set). Same arguments, same MDP.
-    * `world_seed=None`: if an int, the per-room feature distributions are drawn from it and
-      stay fixed across `mdp_seed`s (only the cells are redrawn); if None, every MDP draws its
-      own rooms.
-    * `reward_seed=0`: seed of the true weights `true_weights(reward_seed)`.
-    * `rooms_per_side=10`, `room_size=10`, `door_width=2`: the layout; e.g. `rooms_per_side=3,
-      room_size=5` gives a 19 x 19 grid for quick RL baselines.
-    * `start=None`, `goal=None`: (row, col) free cells; a wall or off-grid cell raises.
-    * `weights=None`: a length-40 reward weight vector replacing the true weights (a learned
-      reward, say); NaN/inf or a wrong length raises a ValueError naming `weights`.
-    * `obs_mode="state"`: `"state"` or `"coords"` (see Observation Space).
-    * `render_mode=None`: `"rgb_array"` (heat map of R(s), or of feature `heatmap` if an int,
-      walls, goal in green, agent in red, the path set by `set_overlay` in white) or `"ansi"`
-      (the full cell map for grids up to 40 cells across, else a room-level map of average
-      costs 0-9 with the agent's room `A` and the goal room `G`, plus the agent's cell).
-    * `heatmap="reward"`, `cell_px=None`: what the frame colours and its pixels per cell.
+
+    | Parameter | Type | Default | Description |
+    |---|---|---|---|
+    | `mdp_seed` | **int** | `0` | Seed of this MDP's cell features (and of the per-room feature distributions unless `world_seed` is set); same arguments, same MDP |
+    | `world_seed` | **int or None** | `None` | If an int, the per-room feature distributions are drawn from it and stay fixed across `mdp_seed`s (only the cells are redrawn); if None, every MDP draws its own rooms |
+    | `reward_seed` | **int** | `0` | Seed of the true weights `true_weights(reward_seed)` |
+    | `rooms_per_side` | **int** | `10` | Rooms per side of the grid (`rooms_per_side=3, room_size=5` gives a 19 x 19 grid for quick RL baselines) |
+    | `room_size` | **int** | `10` | Cells per side of a room |
+    | `door_width` | **int** | `2` | Cells per door between neighbouring rooms |
+    | `start` | **(int, int) or None** | `None` | (row, col) of the start cell (None: (1, 1)); a wall or off-grid cell raises |
+    | `goal` | **(int, int) or None** | `None` | (row, col) of the goal cell (None: (size - 2, size - 2)) |
+    | `weights` | **array (40,) or None** | `None` | Reward weights replacing the true weights (a learned reward, say); NaN/inf or a wrong length raises a ValueError naming `weights` |
+    | `obs_mode` | **str** | `"state"` | `"state"` or `"coords"` (see Observation Space) |
+    | `heatmap` | **str or int** | `"reward"` | What the `rgb_array` frame colours: R(s), or feature k's phi_k(s) for an int k |
+    | `cell_px` | **int or None** | `None` | Pixels per cell of the `rgb_array` frame (None: about 512 px across, 4 on the paper's grid) |
+    | `render_mode` | **str or None** | `None` | `"rgb_array"`: heat map of R(s) (or of feature `heatmap`), walls, goal in green, the agent as a red disc in a white ring at least 20 px across, the path set by `set_overlay` in white; `"ansi"`: the full cell map for grids up to 40 cells across, else a room-level map of average costs 0-9 with the agent's room `A` and the goal room `G`, plus the agent's cell |
 
     `reset(options={"mdp_seed": k})` resamples the MDP with seed k >= 0 (same layout, start,
     goal, weights; `env.unwrapped.mdp` and `world` are replaced); the spaces do not change.
     Any other option key raises a ValueError, as does a negative or non-integer seed.
+    `render()` without a render mode warns and returns None.
+
+    ## Information
+    `reset` and `step` return the same keys; at reset they describe the start cell (its
+    reward terms are not a reward received).
+
+    * `cell`: (row, col) of the cell entered
+    * `room`: its room psi(s), `i * rooms_per_side + j`
+    * `room_rc`: the room's (i, j) among rooms
+    * `reward_small`: w . phi(s') restricted to the small weights (features 0-9)
+    * `reward_medium`: the same over the medium weights (features 10-29)
+    * `reward_high`: the same over the high weights (features 30-39); the three add up to r_t
 
     ## Version History
     * v0: Initial version (111 x 111 grid of footnote 6).
@@ -307,8 +314,7 @@ class MultiRoomGridEnv(_GridEnvBase):
         return world.mdp, rc, values, infos
 
     def _draw_agent(self, frame: np.ndarray) -> None:
-        cell = self.world.layout.state_cell[self._s]
-        _render.stamp_cells(frame, cell, _render.AGENT_RGB, self.cell_px, inset=max(0, self.cell_px // 6))
+        _render.stamp_marker(frame, self.world.layout.state_cell[self._s], self.cell_px)
 
     def _render_ansi(self) -> str:
         lay = self.world.layout
@@ -353,9 +359,7 @@ class RoomGridEnv(_GridEnvBase):
         r_t = w . phi_h(s_{t+1}) = sum_k w[k] * mdp.features[s_{t+1}, k],
 
     with w as in `hal/MultiRoomGrid-v0` (`true_weights(reward_seed)` unless `weights` is
-    passed). `info` holds `reward_small`, `reward_medium`, `reward_high` (features 0-9, 10-29,
-    30-39; they add up to r_t), the `room` and its `room_rc` (row, col) among rooms; `reset`'s
-    info describes the start room the same way (no reward is received at reset).
+    passed). `info` splits r_t into the three weight groups (see Information).
 
     ## Starting State
     The room of the start cell (room 0 by default). Fixed; `reset(seed=...)` only seeds
@@ -369,13 +373,39 @@ class RoomGridEnv(_GridEnvBase):
     so does a `step` before the first `reset` (on the raw class too).
 
     ## Arguments
-    The same as `hal/MultiRoomGrid-v0` (`mdp_seed`, `world_seed`, `reward_seed`,
-    `rooms_per_side`, `room_size`, `door_width`, `start`, `goal` (cells, which pick the start
-    and goal rooms), `weights`, `obs_mode`, `render_mode`, `heatmap`, `cell_px`). The
-    `rgb_array` frame draws the low-level grid with every cell coloured by its room's
-    averaged value, the goal room outlined in green and the agent's room in red; `ansi` is the
-    room-level map (average costs 0-9, `A` agent, `G` goal). `reset(options={"mdp_seed": k})`
-    resamples the underlying world and so the room MDP.
+    ```python
+    env = gym.make("hal/RoomGrid-v0", mdp_seed=0, world_seed=None, reward_seed=0,
+                   rooms_per_side=10, room_size=10, door_width=2, start=None, goal=None,
+                   weights=None, obs_mode="state", heatmap="reward", cell_px=None, render_mode=None)
+    ```
+
+    | Parameter | Type | Default | Description |
+    |---|---|---|---|
+    | `mdp_seed` | **int** | `0` | Seed of the underlying low-level MDP, as in `hal/MultiRoomGrid-v0` |
+    | `world_seed` | **int or None** | `None` | Seed of the per-room feature distributions (None: drawn with each MDP) |
+    | `reward_seed` | **int** | `0` | Seed of the true weights `true_weights(reward_seed)` |
+    | `rooms_per_side` | **int** | `10` | Rooms per side of the grid |
+    | `room_size` | **int** | `10` | Cells per side of a room |
+    | `door_width` | **int** | `2` | Cells per door between neighbouring rooms |
+    | `start` | **(int, int) or None** | `None` | Start cell (row, col), which picks the start room (None: room 0) |
+    | `goal` | **(int, int) or None** | `None` | Goal cell (row, col), which picks the goal room (None: the last room) |
+    | `weights` | **array (40,) or None** | `None` | Reward weights replacing the true weights |
+    | `obs_mode` | **str** | `"state"` | `"state"` or `"coords"` (see Observation Space) |
+    | `heatmap` | **str or int** | `"reward"` | What the `rgb_array` frame colours: the rooms' averaged R, or feature k |
+    | `cell_px` | **int or None** | `None` | Pixels per low-level cell of the `rgb_array` frame |
+    | `render_mode` | **str or None** | `None` | `"rgb_array"`: the low-level grid with every cell coloured by its room's averaged value, the goal room outlined in green and the agent's room in red; `"ansi"`: the room-level map (average costs 0-9, `A` agent, `G` goal) |
+
+    `reset(options={"mdp_seed": k})` resamples the underlying world and so the room MDP.
+    `render()` without a render mode warns and returns None.
+
+    ## Information
+    `reset` and `step` return the same keys; at reset they describe the start room.
+
+    * `room`: the room entered, `i * rooms_per_side + j`
+    * `room_rc`: its (i, j) among rooms
+    * `reward_small`: w . phi_h(s') restricted to features 0-9
+    * `reward_medium`: the same over features 10-29
+    * `reward_high`: the same over features 30-39; the three add up to r_t
 
     ## Version History
     * v0: Initial version (10 x 10 rooms of footnote 6).

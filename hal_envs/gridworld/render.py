@@ -26,6 +26,7 @@ __all__ = [
     "cell_image",
     "upscale",
     "stamp_cells",
+    "stamp_marker",
     "outline_room",
     "ansi_cells",
     "ansi_rooms",
@@ -43,6 +44,10 @@ GOAL_RGB = (0, 200, 60)
 START_RGB = (255, 255, 255)
 AGENT_RGB = (230, 30, 30)
 PATH_RGB = (255, 255, 255)
+# The agent marker: a disc at least this many pixels in radius (a cell of the paper's grid is
+# 4 px wide in a 444 px frame, too small to find), in a white ring of this width.
+MARKER_MIN_RADIUS_PX = 10
+MARKER_RING_PX = 2
 # Target frame width in pixels when cell_px is not given.
 _TARGET_PX = 512
 # Shades of the room-level text map, cheapest room first.
@@ -111,13 +116,29 @@ def stamp_cells(frame: np.ndarray, cells: np.ndarray, rgb: tuple[int, int, int],
     frame[ys, xs] = rgb
 
 
+def stamp_marker(frame: np.ndarray, cell: np.ndarray, px: int, rgb: tuple[int, int, int] = AGENT_RGB) -> None:
+    """Paint the agent marker centred on ``cell`` (row, col): a disc of radius
+    max(0.45 px, MARKER_MIN_RADIUS_PX) in a white ring, clipped at the frame's edges."""
+    r_out = max(0.45 * px, float(MARKER_MIN_RADIUS_PX))
+    r_in = r_out - MARKER_RING_PX
+    cy, cx = (float(cell[0]) + 0.5) * px, (float(cell[1]) + 0.5) * px
+    h, w = frame.shape[:2]
+    y0, y1 = max(0, int(cy - r_out)), min(h, int(np.ceil(cy + r_out)) + 1)
+    x0, x1 = max(0, int(cx - r_out)), min(w, int(np.ceil(cx + r_out)) + 1)
+    yy, xx = np.mgrid[y0:y1, x0:x1]
+    d2 = (yy + 0.5 - cy) ** 2 + (xx + 0.5 - cx) ** 2
+    patch = frame[y0:y1, x0:x1]
+    patch[d2 <= r_out**2] = START_RGB
+    patch[d2 <= r_in**2] = rgb
+
+
 def outline_room(frame: np.ndarray, layout: GridLayout, room: int, rgb: tuple[int, int, int], px: int) -> None:
     """Draw a rectangle on the walls around a room (including its wall cells)."""
     i, j = layout.room_coords(room)
     p = layout.pitch
     y0, y1 = i * p * px, ((i + 1) * p + 1) * px
     x0, x1 = j * p * px, ((j + 1) * p + 1) * px
-    t = max(1, px // 2)
+    t = max(3, px // 2)  # at least 3 px: readable on the paper's grid (4 px per cell)
     frame[y0 : y0 + t, x0:x1] = rgb
     frame[y1 - t : y1, x0:x1] = rgb
     frame[y0:y1, x0 : x0 + t] = rgb

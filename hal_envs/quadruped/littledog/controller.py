@@ -481,6 +481,8 @@ class CrawlController:
     ``footsteps_done`` counts completed touchdowns.
     """
 
+    fall_tilt: float = FALL_TILT  #: rad of trunk tilt that counts as a fall (the Crossing env's ``fall_tilt`` sets it)
+
     def __init__(self, sim: LittleDogSim, footsteps: Sequence = (), params: GaitParams = GaitParams()):
         self.sim = sim
         self.params = params
@@ -1054,15 +1056,16 @@ class CrawlController:
                 ev.slips += 1
                 self._slipped[leg] = True
         if not self.fallen:
-            reason = fall_reason(sim)
+            reason = fall_reason(sim, self.fall_tilt)
             if reason:
                 self.fallen = True
                 ev.falls += 1
                 ev.fall_reason = reason
 
 
-def fall_reason(sim: LittleDogSim) -> str:
-    """Why the robot counts as fallen now ("" if it has not): NaN, tilt, collapsed legs, trunk contact.
+def fall_reason(sim: LittleDogSim, fall_tilt: float = FALL_TILT) -> str:
+    """Why the robot counts as fallen now ("" if it has not): NaN, tilt beyond ``fall_tilt``
+    rad, collapsed legs, trunk contact.
 
     Trunk-terrain contact (a touch sensor around the trunk box) covers a trunk resting on an
     obstacle; the height test covers legs folding under the trunk.
@@ -1071,8 +1074,8 @@ def fall_reason(sim: LittleDogSim) -> str:
     x, y, z = d.qpos[:3].tolist()
     if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
         return "non-finite state"
-    if d.xmat[sim.idx.trunk_body, 8] < _COS_FALL_TILT:
-        return f"tilt > {FALL_TILT} rad"
+    if d.xmat[sim.idx.trunk_body, 8] < (_COS_FALL_TILT if fall_tilt == FALL_TILT else math.cos(fall_tilt)):
+        return f"tilt > {fall_tilt} rad"
     feet_z = d.geom_xpos[sim.idx.foot_geoms, 2]
     if z - (feet_z[0] + feet_z[1] + feet_z[2] + feet_z[3]) / 4.0 < MIN_BODY_CLEARANCE:
         return f"trunk centre less than {MIN_BODY_CLEARANCE} m above the feet (collapsed)"

@@ -20,12 +20,13 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from hal_envs._contract import NOT_RESET, box_action, check_reset_options, check_running, discrete_action, ended
+from hal_envs._contract import NOT_RESET, box_action, check_reset_options, check_running, discrete_action, ended, no_render_mode
+from hal_envs._gl import render_error
 from hal_envs.quadruped import kinematics as K
 from hal_envs.quadruped.boards import get_board
 from hal_envs.quadruped.robot import GAIT
 
-from .controller import CrawlController, Footstep, GaitParams, fall_reason
+from .controller import FALL_TILT, CrawlController, Footstep, GaitParams, fall_reason, nominal_footsteps
 from .model import BoardLike, LittleDogSim
 from .render import LittleDogRenderer
 
@@ -44,7 +45,7 @@ NOMINAL_CANDIDATE = int(np.argmin(np.linalg.norm(CANDIDATE_OFFSETS, axis=1)))
 STRIDE = 0.1  # m per crawl cycle of the candidate reference (each footstep advances a quarter)
 REACH_MARGIN = 0.01  # m kept from full leg stretch when masking candidates
 BOARD_EDGE_MARGIN = 0.02  # m candidates keep from the board's edge
-STEP_TIME_LIMIT = 6.0  # simulated s one footstep may take before the episode is truncated
+STEP_TIME_LIMIT = 6.0  # Crossing: simulated s one footstep may take before the episode is truncated
 HEIGHT_SCAN = np.arange(-2, 3) * 0.05  # 5 x 5 scan at 5 cm around the trunk (Joints observation)
 FALL_PENALTY = 1.0  # Crossing: reward lost on a fall (about 1 m of progress)
 TIME_COST = 0.01  # Crossing: reward per simulated second (prefers faster crossings)
@@ -53,9 +54,41 @@ CTRL_COST_WEIGHT = 0.05  # Joints: weight of the squared deviation of the action
 OBS_BOUND = 1000.0  # observations are clipped to +-OBS_BOUND (finite Box bounds)
 MAX_JOINT_SPEED = 100.0  # rad/s: beyond this the simulation counts as blown up
 JOINT_NOISE = 0.02  # rad: uniform noise on the initial joint angles of the Joints env
+# The module constants above are the defaults of the envs' keyword arguments (fall_penalty,
+# time_cost, ctrl_cost_weight, reset_noise_scale, step_time_limit); FALL_TILT (controller) too.
 
 
 _BAD_STATE_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)
+
+
+def _finite(value: Any) -> bool:
+    return not isinstance(value, bool) and isinstance(value, (int, float, np.integer, np.floating)) and math.isfinite(value)
+
+
+def _number(value: Any, name: str, *, low: float = -math.inf, what: str = "a finite number") -> float:
+    if not _finite(value) or value < low:
+        raise ValueError(f"{name} must be {what}, got {value!r}")
+    return float(value)
+
+
+_FOOTSTEP_TIMES: dict = {}
+
+
+def nominal_footstep_time(gait: GaitParams) -> float:
+    """Mean simulated seconds per footstep of ``gait``'s nominal crawl on the flat board.
+
+    Measured once per gait (8 footsteps in physics, about 0.1 s of wall time) and cached: the
+    Crossing env's ``render_fps`` in ``rgb_array`` mode is its inverse, because an action there
+    is a whole footstep (one frame per footstep under RecordVideo).
+    """
+    if gait not in _FOOTSTEP_TIMES:
+        board = get_board("flat")
+        sim = LittleDogSim(board)
+        ctrl = CrawlController(sim, nominal_footsteps(board)[:8], gait)
+        while ctrl.footsteps_done < 8 and sim.time < 60.0 and not ctrl.fallen:
+            ctrl.tick()
+        _FOOTSTEP_TIMES[gait] = sim.time / max(ctrl.footsteps_done, 1)
+    return _FOOTSTEP_TIMES[gait]
 
 
 def resolve_board(board: Union[str, BoardLike]) -> BoardLike:
@@ -70,7 +103,10 @@ class _LittleDogBase(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
 
     def __init__(self, board: Union[str, BoardLike] = "flat", render_mode: Optional[str] = None,
-                 width: int = 320, height: int = 240):
+                 width: int = 320, height: int = 240, fall_tilt: float = FALL_TILT):
+        if not _finite(fall_tilt) or not 0.0 < fall_tilt < math.pi:
+            raise ValueError(f"fall_tilt must be an angle in (0, pi) rad, got {fall_tilt!r}")
+        self.fall_tilt = float(fall_tilt)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
         self.render_mode = render_mode
@@ -91,11 +127,16 @@ class _LittleDogBase(gym.Env):
         self.sim.reset()
 
     def render(self) -> Optional[np.ndarray]:
-        if self.render_mode != "rgb_array":
-            return None
-        if self._renderer is None:
-            self._renderer = LittleDogRenderer(self.sim, *self._size)
-        return self._renderer.render()
+        if self.render_mode is None:
+            return no_render_mode(type(self).__name__)
+        try:
+            if self._renderer is None:
+                self._renderer = LittleDogRenderer(self.sim, *self._size)
+            return self._renderer.render()
+        except Exception as exc:  # noqa: BLE001 - every failure here is the GL backend's
+            # MuJoCo's own messages ("an OpenGL platform library has not been loaded", PyOpenGL's
+            # NullFunctionError for a missing OSMesa) do not say that MUJOCO_GL picks the backend.
+            raise render_error(exc) from exc
 
     def close(self) -> None:
         if self._renderer is not None:
@@ -133,9 +174,10 @@ class LittleDogCrossingEnv(_LittleDogBase):
     height at the nominal foothold (49).
 
     ## Rewards
-    ``reward = (x_after - x_before) - TIME_COST * dt - FALL_PENALTY * fell`` with x the trunk
-    centre, dt the simulated seconds of the step, ``TIME_COST = 0.01`` and ``FALL_PENALTY = 1``.
-    The terms are in ``info["reward_progress"]``, ``info["reward_time"]``, ``info["reward_fall"]``.
+    ``reward = (x_after - x_before) - time_cost * dt - fall_penalty * fell`` with x the trunk
+    centre (m), dt the simulated seconds of the step, ``time_cost = 0.01`` and
+    ``fall_penalty = 1`` by default. The terms are ``info["reward_progress"]``,
+    ``info["reward_time"]`` and ``info["reward_fall"]``.
 
     ## Starting State
     The nominal stance at the board's start (``board.start_x``, y = 0) facing +x, feet on the
@@ -143,35 +185,87 @@ class LittleDogCrossingEnv(_LittleDogBase):
 
     ## Episode End
     Terminated when the trunk centre passes ``board.goal_x`` (``info["success"]``) or on a fall:
-    trunk tilt above ``FALL_TILT`` = 0.6 rad, the trunk touching the terrain, or the trunk centre
+    trunk tilt above ``fall_tilt`` (0.6 rad), the trunk touching the terrain, or the trunk centre
     less than 5 cm above the mean foot centre (legs collapsed; nominal 13 cm). Truncated when the episode exceeds
-    ``time_limit`` simulated seconds, a single footstep takes more than ``STEP_TIME_LIMIT``, or by
+    ``time_limit`` simulated seconds, a single footstep takes more than ``step_time_limit``, or by
     the registry's ``max_episode_steps`` (400 footsteps). Once the episode has terminated or
     the env has truncated it, ``step`` raises ``gymnasium.error.ResetNeeded`` until ``reset``;
     so does a ``step`` before the first ``reset`` (on the raw class too).
 
     ## Arguments
-    ``board``: a ``Board`` or a name of the board registry (``hal_envs.quadruped.boards``: "flat",
-    "training", "testing", "procedural-<seed>", "procedural-<seed>-<difficulty>"; default "training");
-    ``time_limit``: simulated seconds, finite and > 0 (default 240); ``gait``: ``GaitParams``;
-    ``render_mode``: None or "rgb_array"; ``width``, ``height`` of rendered frames.
+    ```python
+    gym.make("hal/LittleDogCrossing-v0", board="training", time_limit=240.0, gait=GaitParams(),
+             fall_penalty=1.0, time_cost=0.01, fall_tilt=0.6, step_time_limit=6.0,
+             render_mode=None, width=320, height=240)
+    ```
+
+    | Parameter | Type | Default | Description |
+    |---|---|---|---|
+    | `board` | **str or Board** | `"training"` | A ``Board`` or a name of the board registry (``hal_envs.quadruped.boards``: "flat", "training", "testing", "procedural-<seed>", "procedural-<seed>-<difficulty>") |
+    | `time_limit` | **float** | `240.0` | Simulated seconds of an episode at most (finite, > 0) |
+    | `gait` | **GaitParams** | `GaitParams()` | Timings of the crawl-gait controller (``GaitParams.profile(name)`` for a named one) |
+    | `fall_penalty` | **float** | `1.0` | Reward lost on a fall (``FALL_PENALTY``; about 1 m of progress) |
+    | `time_cost` | **float** | `0.01` | Reward lost per simulated second (``TIME_COST``; prefers faster crossings) |
+    | `fall_tilt` | **float** | `0.6` | Trunk tilt (rad) that counts as a fall (``controller.FALL_TILT``; past it a static gait cannot recover) |
+    | `step_time_limit` | **float** | `6.0` | Simulated seconds one footstep may take before the episode is truncated (``STEP_TIME_LIMIT``) |
+    | `render_mode` | **str or None** | `None` | ``"rgb_array"``: a frame of the robot from a camera following the trunk |
+    | `width` | **int** | `320` | Width of rendered frames (px) |
+    | `height` | **int** | `240` | Height of rendered frames (px) |
+
     ``reset(options={"board": ...})`` swaps the board; any other option key raises a
-    ValueError. ``info`` carries ``sim_time``, ``falls``,
-    ``slips``, ``missed_touchdowns``, ``crossing_time`` (None until the goal), ``footsteps``.
+    ValueError. An action is a whole footstep (0.5-1.5 s of simulation), so under
+    ``gymnasium.wrappers.RecordVideo`` a video holds one frame per footstep, and
+    ``metadata["render_fps"]`` is the gait's nominal footstep rate (one over the mean footstep
+    time of its crawl on the flat board, measured once per gait): such a video plays at about
+    real time, exactly so only where every footstep takes the nominal time. For a video in
+    real time at a fixed frame rate use ``hal quadruped video``. Without a display, rendering
+    uses EGL unless ``MUJOCO_GL`` says otherwise (``hal_envs._gl``); a failing render names
+    ``MUJOCO_GL``.
+
+    ## Information
+    ``reset`` and ``step`` return the same keys; the step's own terms are 0.0 / False at reset.
+
+    - ``sim_time``: simulated seconds since reset
+    - ``falls``: 1 once the robot has fallen, else 0
+    - ``fall_reason``: why it fell ("" if it has not)
+    - ``slips``: stance feet that slid from their touchdown point so far
+    - ``missed_touchdowns``: swings that found no ground within the search depth so far
+    - ``crossing_time``: simulated seconds at which the trunk passed the goal line (None until then)
+    - ``success``: True once the trunk has passed the goal line
+    - ``footsteps``: touchdowns completed so far
+    - ``next_leg``: the leg the next action moves (``Leg``: 0 FL, 1 FR, 2 HL, 3 HR)
+    - ``action_mask``: (N_CANDIDATES,) np.int8, 1 for the feasible candidates of the next footstep
+    - ``reward_progress``: this step's forward progress of the trunk (m)
+    - ``reward_time``: ``-time_cost * dt`` of this step
+    - ``reward_fall``: ``-fall_penalty`` if this step fell, else 0.0; the three terms add up to the reward
+    - ``infeasible_action``: True if this step's candidate was masked (it is executed anyway)
 
     ## Version History
     * v0: initial version.
     """
 
+    # About one footstep a second; with a render mode, the gait's measured rate (see Arguments).
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 1.0}
+
     def __init__(self, board: Union[str, BoardLike] = "training", time_limit: float = 240.0,
-                 gait: GaitParams = GaitParams(), render_mode: Optional[str] = None,
-                 width: int = 320, height: int = 240):
-        super().__init__(board, render_mode, width, height)
+                 gait: GaitParams = GaitParams(), fall_penalty: float = FALL_PENALTY, time_cost: float = TIME_COST,
+                 fall_tilt: float = FALL_TILT, step_time_limit: float = STEP_TIME_LIMIT,
+                 render_mode: Optional[str] = None, width: int = 320, height: int = 240):
         if isinstance(time_limit, bool) or not isinstance(time_limit, (int, float, np.integer, np.floating)) \
                 or not math.isfinite(time_limit) or time_limit <= 0:
             raise ValueError(f"time_limit must be a finite number of seconds > 0, got {time_limit!r}")
+        if not isinstance(gait, GaitParams):
+            raise ValueError(f"gait must be a GaitParams, got {type(gait).__name__}")
+        self.fall_penalty = _number(fall_penalty, "fall_penalty")
+        self.time_cost = _number(time_cost, "time_cost")
+        self.step_time_limit = _number(step_time_limit, "step_time_limit", low=1e-9, what="a finite number of seconds > 0")
+        super().__init__(board, render_mode, width, height, fall_tilt)
         self.time_limit = float(time_limit)
         self.gait = gait
+        if render_mode is not None:
+            # One frame per action, and an action is a footstep: play at the nominal footstep rate
+            # (measured in physics, so only when frames are asked for).
+            self.metadata = {**self.metadata, "render_fps": 1.0 / nominal_footstep_time(gait)}
         self.action_space = spaces.Discrete(N_CANDIDATES)
         self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, shape=(6 + 12 + 4 + N_CANDIDATES,), dtype=np.float32)
         self.controller: Optional[CrawlController] = None
@@ -245,12 +339,17 @@ class LittleDogCrossingEnv(_LittleDogBase):
             "footsteps": self.controller.footsteps_done,
             "next_leg": self.next_leg,
             "action_mask": self.action_mask(),
+            "reward_progress": 0.0,
+            "reward_time": 0.0,
+            "reward_fall": 0.0,
+            "infeasible_action": False,
         }
 
     def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
         super().reset(seed=seed)
         self._reset_sim(options)
         self.controller = CrawlController(self.sim, (), self.gait)
+        self.controller.fall_tilt = self.fall_tilt
         self._k = 0
         self._mask = None
         self._crossing_time = math.nan
@@ -277,7 +376,7 @@ class LittleDogCrossingEnv(_LittleDogBase):
                 break
             if ctrl.footsteps_done > done_before:
                 break
-            if sim.time - t0 > STEP_TIME_LIMIT or sim.time > self.time_limit:
+            if sim.time - t0 > self.step_time_limit or sim.time > self.time_limit:
                 truncated = True
                 break
         if sim.time > self.time_limit:
@@ -286,10 +385,10 @@ class LittleDogCrossingEnv(_LittleDogBase):
         self._mask = None
         dt = sim.time - t0
         progress = float(np.nan_to_num(sim.data.qpos[0] - x0))
-        r_fall = -FALL_PENALTY if ctrl.fallen else 0.0
-        reward = progress - TIME_COST * dt + r_fall
+        r_fall = -self.fall_penalty if ctrl.fallen else 0.0
+        reward = progress - self.time_cost * dt + r_fall
         info = self._info()
-        info.update(reward_progress=progress, reward_time=-TIME_COST * dt, reward_fall=r_fall,
+        info.update(reward_progress=progress, reward_time=-self.time_cost * dt, reward_fall=r_fall,
                     infeasible_action=not bool(mask[a]))
         self._end = ended(terminated, truncated, "fell" if ctrl.fallen else "")
         return self._observe(), float(reward), terminated, truncated, info
@@ -318,42 +417,83 @@ class LittleDogJointsEnv(_LittleDogBase):
     5 cm spacing around the trunk centre, relative to the terrain under it (25).
 
     ## Rewards
-    ``reward = (x_after - x_before) / dt - CTRL_COST_WEIGHT * sum((a - a_stance)^2)
-    - JOINTS_FALL_PENALTY * fell`` with ``CTRL_COST_WEIGHT = 0.05`` and
-    ``JOINTS_FALL_PENALTY = 10``; terms in ``info["reward_forward"]``, ``info["reward_ctrl"]``,
-    ``info["reward_fall"]``.
+    ``reward = forward_reward_weight * (x_after - x_before) / dt
+    - ctrl_cost_weight * sum((a - a_stance)^2) - fall_penalty * fell``, by default with
+    ``forward_reward_weight = 1``, ``ctrl_cost_weight = 0.05`` and ``fall_penalty = 10``; the
+    terms are ``info["reward_forward"]``, ``info["reward_ctrl"]`` and ``info["reward_fall"]``.
 
     ## Starting State
     The nominal stance at ``board.start_x`` with joint angles perturbed by uniform noise of
-    +-0.02 rad drawn from ``self.np_random``.
+    +-``reset_noise_scale`` (0.02 rad) drawn from ``self.np_random``.
 
     ## Episode End
-    Terminated on a fall (as in the Crossing env: tilt > 0.6 rad, trunk-terrain contact, trunk
-    centre less than 5 cm above the mean foot centre) or when the trunk passes ``board.goal_x``
-    (``info["success"]``). Truncated on a numerical blow-up (NaN state, MuJoCo's bad-acceleration
-    warning, or a joint speed above 100 rad/s) with ``info["numerical_instability"] = True``; the
-    observation is then the last finite one. Time limits come from ``max_episode_steps``
-    (registry default 1000 steps = 20 s). Once the episode has terminated or the env has
-    truncated it (a numerical blow-up included: MuJoCo has reset its state by then), ``step``
-    raises ``gymnasium.error.ResetNeeded`` until ``reset``; so does a ``step`` before the first
-    ``reset`` (on the raw class too).
+    Terminated on a fall (as in the Crossing env: tilt > ``fall_tilt`` (0.6 rad), trunk-terrain
+    contact, trunk centre less than 5 cm above the mean foot centre) or when the trunk passes
+    ``board.goal_x`` (``info["success"]``). Truncated on a numerical blow-up (NaN state,
+    MuJoCo's bad-acceleration warning, or a joint speed above 100 rad/s) with
+    ``info["numerical_instability"] = True``; the observation is then the last finite one.
+    Time limits come from ``max_episode_steps`` (registry default 1000 steps = 20 s). Once the
+    episode has terminated or the env has truncated it (a numerical blow-up included: MuJoCo
+    has reset its state by then), ``step`` raises ``gymnasium.error.ResetNeeded`` until
+    ``reset``; so does a ``step`` before the first ``reset`` (on the raw class too).
 
     ## Arguments
-    ``board``: a ``Board`` or a name of the board registry (``hal_envs.quadruped.boards``: "flat",
-    "training", "testing", "procedural-<seed>", "procedural-<seed>-<difficulty>"; default "flat"); ``frame_skip``;
-    ``render_mode``: None or "rgb_array"; ``width``, ``height``. ``reset(options={"board": ...})``
-    swaps the board; any other option key raises a ValueError.
+    ```python
+    gym.make("hal/LittleDogJoints-v0", board="flat", frame_skip=5, forward_reward_weight=1.0,
+             ctrl_cost_weight=0.05, fall_penalty=10.0, fall_tilt=0.6, reset_noise_scale=0.02,
+             render_mode=None, width=320, height=240)
+    ```
+
+    | Parameter | Type | Default | Description |
+    |---|---|---|---|
+    | `board` | **str or Board** | `"flat"` | A ``Board`` or a name of the board registry (``hal_envs.quadruped.boards``: "flat", "training", "testing", "procedural-<seed>", "procedural-<seed>-<difficulty>") |
+    | `frame_skip` | **int** | `5` | Physics steps of 4 ms per env step: dt = 20 ms by default |
+    | `forward_reward_weight` | **float** | `1.0` | Weight of the forward speed in the reward |
+    | `ctrl_cost_weight` | **float** | `0.05` | Weight of the squared deviation of the action from the stance (``CTRL_COST_WEIGHT``) |
+    | `fall_penalty` | **float** | `10.0` | Reward lost on a fall (``JOINTS_FALL_PENALTY``) |
+    | `fall_tilt` | **float** | `0.6` | Trunk tilt (rad) that counts as a fall (``controller.FALL_TILT``) |
+    | `reset_noise_scale` | **float** | `0.02` | Half-width (rad) of the uniform noise on the initial joint angles (``JOINT_NOISE``) |
+    | `render_mode` | **str or None** | `None` | ``"rgb_array"``: a frame of the robot from a camera following the trunk |
+    | `width` | **int** | `320` | Width of rendered frames (px) |
+    | `height` | **int** | `240` | Height of rendered frames (px) |
+
+    ``reset(options={"board": ...})`` swaps the board; any other option key raises a
+    ValueError. ``metadata["render_fps"]`` is 1 / dt (50 by default), so a
+    ``gymnasium.wrappers.RecordVideo`` video plays in real time. Without a display, rendering
+    uses EGL unless ``MUJOCO_GL`` says otherwise (``hal_envs._gl``); a failing render names
+    ``MUJOCO_GL``.
+
+    ## Information
+    ``reset`` and ``step`` return the same keys; the step's own terms are 0.0 / False / "" at reset.
+
+    - ``sim_time``: simulated seconds since reset
+    - ``success``: True when this step passed the goal line without a fall
+    - ``numerical_instability``: True when this step blew up numerically (the env truncated the episode)
+    - ``fall_reason``: why this step counts as a fall ("" if it does not)
+    - ``reward_forward``: ``forward_reward_weight`` times the trunk's forward speed over the step (m/s)
+    - ``reward_ctrl``: ``-ctrl_cost_weight * sum((a - a_stance)^2)``
+    - ``reward_fall``: ``-fall_penalty`` if this step fell, else 0.0; the three terms add up to the reward
 
     ## Version History
     * v0: initial version.
     """
 
     def __init__(self, board: Union[str, BoardLike] = "flat", frame_skip: int = 5,
+                 forward_reward_weight: float = 1.0, ctrl_cost_weight: float = CTRL_COST_WEIGHT,
+                 fall_penalty: float = JOINTS_FALL_PENALTY, fall_tilt: float = FALL_TILT,
+                 reset_noise_scale: float = JOINT_NOISE,
                  render_mode: Optional[str] = None, width: int = 320, height: int = 240):
-        super().__init__(board, render_mode, width, height)
-        if frame_skip < 1:
-            raise ValueError(f"frame_skip must be >= 1, got {frame_skip}")
+        if isinstance(frame_skip, bool) or not isinstance(frame_skip, (int, np.integer)) or frame_skip < 1:
+            raise ValueError(f"frame_skip must be an integer >= 1, got {frame_skip!r}")
+        self.forward_reward_weight = _number(forward_reward_weight, "forward_reward_weight")
+        self.ctrl_cost_weight = _number(ctrl_cost_weight, "ctrl_cost_weight")
+        self.fall_penalty = _number(fall_penalty, "fall_penalty")
+        self.reset_noise_scale = _number(reset_noise_scale, "reset_noise_scale", low=0.0, what="a finite number >= 0")
+        super().__init__(board, render_mode, width, height, fall_tilt)
         self.frame_skip = int(frame_skip)
+        # Gymnasium's MuJoCo convention (Ant-v5): one frame per step, render_fps = 1 / dt.
+        fps = 1.0 / self.dt
+        self.metadata = {**self.metadata, "render_fps": int(round(fps)) if abs(fps - round(fps)) < 1e-9 else fps}
         lim = K.JOINT_LIMITS.reshape(12, 2)
         self._lo, self._hi = lim[:, 0].copy(), lim[:, 1].copy()
         self.action_space = spaces.Box(-1.0, 1.0, shape=(12,), dtype=np.float32)
@@ -362,6 +502,11 @@ class LittleDogJointsEnv(_LittleDogBase):
         self._a_stance = self.stance_action()
         self._last_obs = np.zeros(n_obs, dtype=np.float32)
         self._bad_acc = 0
+
+    @property
+    def dt(self) -> float:
+        """Simulated seconds per env step: ``frame_skip`` physics steps."""
+        return self.frame_skip * float(self.sim.model.opt.timestep)
 
     def _warning_count(self) -> int:
         w = self.sim.data.warning
@@ -388,12 +533,13 @@ class LittleDogJointsEnv(_LittleDogBase):
         super().reset(seed=seed)
         self._reset_sim(options)
         d = self.sim.data
-        noise = self.np_random.uniform(-JOINT_NOISE, JOINT_NOISE, size=12)
+        noise = self.np_random.uniform(-self.reset_noise_scale, self.reset_noise_scale, size=12)
         d.qpos[self.sim.idx.joint_qpos] += noise
         mujoco.mj_forward(self.sim.model, d)
         self._bad_acc = self._warning_count()
         self._last_obs = self._observe()
-        return self._last_obs.copy(), {"sim_time": self.sim.time, "success": False}
+        return self._last_obs.copy(), {"sim_time": self.sim.time, "success": False, "numerical_instability": False,
+                                       "fall_reason": "", "reward_forward": 0.0, "reward_ctrl": 0.0, "reward_fall": 0.0}
 
     def step(self, action):
         check_running(self._end, type(self).__name__)
@@ -418,12 +564,12 @@ class LittleDogJointsEnv(_LittleDogBase):
             # MuJoCo has reset its state: going on would step from there with no flag.
             self._end = ended(False, True, "numerical_instability")
             return self._last_obs.copy(), 0.0, False, True, info
-        reason = fall_reason(sim)
+        reason = fall_reason(sim, self.fall_tilt)
         fell = bool(reason)
         success = (not fell) and d.qpos[0] > self.board.goal_x
-        forward = (float(d.qpos[0]) - x0) / dt
-        ctrl_cost = CTRL_COST_WEIGHT * float(np.sum((a - self._a_stance) ** 2))
-        r_fall = -JOINTS_FALL_PENALTY if fell else 0.0
+        forward = self.forward_reward_weight * (float(d.qpos[0]) - x0) / dt
+        ctrl_cost = self.ctrl_cost_weight * float(np.sum((a - self._a_stance) ** 2))
+        r_fall = -self.fall_penalty if fell else 0.0
         reward = forward - ctrl_cost + r_fall
         obs = self._observe()
         self._last_obs = obs

@@ -49,17 +49,27 @@ def make_footstep_env(
 
     phi comes from the step's ``info["features"]``. The weight-free task penalties stay: an
     infeasible foothold (a step without features) and a step after which no foothold is
-    feasible pay ``fail_penalty``, by default the env's own INFEASIBLE_REWARD. The body path
-    is the env's (planned under the true weights), so a learned reward only chooses footholds.
+    feasible pay ``fail_penalty`` if it is given, else the env's own reward for ending a
+    crossing early (``FootstepEnv.quit_reward``: -10 - 20 per footstep left, under which
+    quitting never beats finishing at the true weights' scale). The body path is the env's
+    (planned under the true weights), so a learned reward only chooses footholds.
     """
-    from hal_envs.quadruped.envs import INFEASIBLE_REWARD
-
-    penalty = INFEASIBLE_REWARD if fail_penalty is None else float(fail_penalty)
     env = gym.make(FOOTSTEP_ENV_ID, board=board)
+    if fail_penalty is None:
+        return LearnedRewardWrapper(
+            env, reward, features=info_features("features"), missing_reward=None,
+            task_reward=_env_quit_reward, scale=reward_scale,
+        )
+    penalty = float(fail_penalty)
     return LearnedRewardWrapper(
         env, reward, features=info_features("features"), missing_reward=penalty,
         task_reward=lambda info: penalty if info.get("stuck") else 0.0, scale=reward_scale,
     )
+
+
+def _env_quit_reward(info: Mapping[str, Any]) -> float:
+    """The env's own reward for a dead end (0 on every other step with a foothold)."""
+    return float(info["reward_infeasible"])
 
 
 def footstep_planner(w: np.ndarray) -> Callable[[gym.Env], list[int]]:
@@ -80,12 +90,15 @@ def footstep_problems(boards: Sequence[str] = ("training", "testing")) -> list[H
     The planner is a five-step receding-horizon search, not an exact optimum, so a policy that
     crosses can score a (slightly) negative suboptimality. One that fails at footstep k is
     charged what the reference plan still pays from its footstep k on (and never scores
-    better than V*).
+    better than V*). That charge replaces the env's own per-footstep-left penalty for ending
+    early (a training signal, ``remaining_step_penalty``), so the problems' envs set it to 0:
+    the env's flat ``infeasible_reward`` stays in the return, as it always has.
     """
     out = []
     plan = footstep_planner(footstep_true_reward().w)
     for b in boards:
-        env = gym.make(FOOTSTEP_ENV_ID, board=b)
+        kwargs = {"board": b, "remaining_step_penalty": 0.0}
+        env = gym.make(FOOTSTEP_ENV_ID, **kwargs)
         try:
             env.reset(seed=0)
             rewards = []
@@ -99,7 +112,7 @@ def footstep_problems(boards: Sequence[str] = ("training", "testing")) -> list[H
         suffix = np.concatenate([np.cumsum(rewards[::-1])[::-1], [0.0]])
         out.append(
             HeldOutProblem(
-                name=f"board={b}", env_id=FOOTSTEP_ENV_ID, env_kwargs={"board": b}, v_star=float(np.sum(rewards)),
+                name=f"board={b}", env_id=FOOTSTEP_ENV_ID, env_kwargs=kwargs, v_star=float(np.sum(rewards)),
                 value_to_go=_FootstepToGo(suffix),
             )
         )
