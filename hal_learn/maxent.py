@@ -43,6 +43,16 @@ imitation's dense tools there is :func:`hal_envs.tabular.to_dense`). A finite-ho
 the (H + 1, S) soft values (36 MB for the paper's 111 x 111 grid at H = 433) and recomputes
 pi_t in the forward pass rather than storing (H, S, A) policies.
 
+Speed. A deterministic demonstration with a horizon is renumbered by distance from its start
+(:class:`_Band`) so time t touches only the states a path can occupy. Undiscounted,
+goal-reaching ones (the suite's default) then run a compiled kernel
+(:mod:`hal_learn._maxent_kernels`, numba): the same recursions in scaled exponential space with
+a Dijkstra potential, one exp per edge and evaluation instead of per edge and time step, over
+the *diamond* of states at most t steps from the start and H - t from the goal. It is exact up
+to rounding (it hands an evaluation back to the log-space reference :func:`_banded_passes`
+whenever a live value would underflow); on the 111 x 111 grid it is ~10x faster than the
+reference (``benchmarks/bench_maxent.py``).
+
 Greedy advice enters the same likelihood as a horizon-one MaxEnt choice (a conditional logit,
 :func:`choice_nll`): the chosen state against its alternatives, one step deep.
 """
@@ -391,6 +401,19 @@ class _Band:
     """(n_H,) goal mask in the new numbering."""
     start: int
     """The start state's new index (0)."""
+    first: np.ndarray
+    """(H + 1,) the smallest index of a state that can carry a path at time t (counts[t] if none)."""
+    last: np.ndarray
+    """(n_H,) the last time a state can still reach a goal, H - (fewest steps to one); -1 if it
+    cannot within H. At time t only states with index < n_t and last >= t carry a path."""
+    pred_ptr: np.ndarray
+    """CSR pointers of the reversed graph (predecessors of each state, within the band)."""
+    pred_idx: np.ndarray
+    """CSR indices of the reversed graph (one entry per edge, duplicates kept)."""
+    pred_src: np.ndarray
+    """(n_H, P) the predecessors of each state padded to the largest in-degree P with n_H."""
+    pred_via: np.ndarray
+    """(n_H, P) the edge s * A + a behind each entry of pred_src, padded with n_H * A."""
 
 
 def _band(mdp: TabularMDP, start: int, goals: np.ndarray, horizon: int) -> _Band:
@@ -410,7 +433,31 @@ def _band(mdp: TabularMDP, start: int, goals: np.ndarray, horizon: int) -> _Band
     counts = np.searchsorted(dist[:keep], np.arange(horizon + 1), side="right")
     goal = np.zeros(keep, dtype=bool)
     goal[inv[goals][inv[goals] >= 0]] = True
-    return _Band(order, table, counts, mdp.features[order], goal, int(inv[start]))
+    # The reversed band graph, one entry per edge (s, a) -> s' (CSR by s', carrying s * A + a):
+    # the steps to the goal (the diamond) and the compiled kernel's Dijkstra and forward pull.
+    edge = np.flatnonzero(table.ravel() >= 0)
+    dst = table.ravel()[edge]
+    by_dst = np.argsort(dst, kind="stable")
+    pred_edge = edge[by_dst].astype(np.int64)
+    pred_idx = pred_edge // mdp.n_actions
+    pred_ptr = np.searchsorted(dst[by_dst], np.arange(keep + 1)).astype(np.int64)
+    to_goal = np.full(keep, np.inf)
+    if goal.any():
+        rev = sp.csr_array((np.ones(pred_idx.size), pred_idx, pred_ptr), shape=(keep, keep))
+        to_goal = csgraph.dijkstra(rev, directed=True, indices=np.flatnonzero(goal), unweighted=True, min_only=True)
+    last = np.where(to_goal <= horizon, horizon - np.minimum(to_goal, horizon), -1).astype(np.int64)
+    # The same as a padded (n_H, max in-degree) table for the forward pull (fixed-width loops):
+    # padding points at the sentinel state n_H and the sentinel edge n_H * A, both weight 0.
+    degree = np.diff(pred_ptr)
+    width = int(degree.max()) if keep else 0
+    slot = np.arange(pred_idx.size) - np.repeat(pred_ptr[:-1], degree)
+    row = np.repeat(np.arange(keep), degree)
+    pred_src = np.full((keep, width), keep, dtype=np.int64)
+    pred_via = np.full((keep, width), keep * mdp.n_actions, dtype=np.int64)
+    pred_src[row, slot] = pred_idx
+    pred_via[row, slot] = pred_edge
+    first = np.array([next(iter(np.flatnonzero(last[:k] >= t)), k) for t, k in enumerate(counts)], dtype=np.int64)
+    return _Band(order, table, counts, mdp.features[order], goal, int(inv[start]), first, last, pred_ptr, pred_idx, pred_src, pred_via)
 
 
 def _banded_passes(band: _Band, r: np.ndarray, horizon: int, discount: float, reach_goal: bool) -> tuple[float, np.ndarray]:
@@ -470,20 +517,81 @@ def _banded_passes(band: _Band, r: np.ndarray, horizon: int, discount: float, re
     return log_z, visits @ band.features
 
 
+_KERNELS: list = []
+
+
+def _kernels():
+    """The compiled kernels (hal_learn._maxent_kernels), or None where numba is missing."""
+    if not _KERNELS:
+        try:
+            from hal_learn import _maxent_kernels
+        except ImportError:  # numba is a dependency; without it the numpy reference runs
+            _maxent_kernels = None
+        _KERNELS.append(_maxent_kernels)
+    return _KERNELS[0]
+
+
+BACKENDS = ("auto", "numba", "numpy")
+
+
+def _check_backend(backend: str) -> str:
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+    if backend == "numba" and _kernels() is None:
+        raise ValueError("backend='numba' needs numba (pip install numba); 'auto' falls back to numpy")
+    return backend
+
+
+_WORK: dict = {}
+
+
+def _work_array(rows: int, cols: int) -> np.ndarray:
+    """A (rows, cols) scratch array for the kernel, reused across calls in this process: a fresh
+    36 MB array per evaluation (the 111 x 111 grid) costs as much in page faults as the passes."""
+    need = rows * cols
+    buf = _WORK.get("buf")
+    if buf is None or buf.size < need:
+        buf = _WORK["buf"] = np.empty(need)
+    return buf[:need].reshape(rows, cols)
+
+
+def _fast_banded_passes(band: _Band, r: np.ndarray, horizon: int) -> tuple[float, np.ndarray] | None:
+    """The compiled scaled-exponential passes (hal_learn._maxent_kernels) for gamma = 1 and
+    paths that reach the goal; None where a live value would underflow (then the caller runs
+    the log-space reference)."""
+    k = _kernels()
+    phi = k.potential(band.pred_ptr, band.pred_idx, np.maximum(-r, 0.0), band.goal, r)
+    work = _work_array(horizon + 1, band.table.shape[0])
+    ok, log_z, visits = k.exp_passes(
+        band.table, band.counts, band.first, band.last, band.goal, r, phi, band.pred_src, band.pred_via, band.start, horizon, work
+    )
+    if not ok:
+        return None
+    return float(log_z), visits @ band.features
+
+
 def maxent_objective(
-    w: np.ndarray, problems: Sequence[DemoProblem], *, l2: float = 0.0, reach_goal: bool = True
+    w: np.ndarray, problems: Sequence[DemoProblem], *, l2: float = 0.0, reach_goal: bool = True, backend: str = "auto"
 ) -> tuple[float, np.ndarray]:
     """f(w) and grad f(w) of the dual (module docstring) summed over the demonstrations.
 
-    Deterministic finite-horizon problems take the banded passes (:class:`_Band`, exact);
-    the others :func:`soft_value_iteration` and :func:`mce_occupancy` on the whole MDP.
+    Deterministic finite-horizon problems take the banded passes (:class:`_Band`, exact):
+    with ``backend`` "auto" or "numba", undiscounted goal-reaching ones run the compiled
+    kernel of :mod:`hal_learn._maxent_kernels` (the same passes in scaled exponential space,
+    falling back to the reference where a value would underflow); "numpy" always runs the
+    log-space reference :func:`_banded_passes`. The others take :func:`soft_value_iteration`
+    and :func:`mce_occupancy` on the whole MDP.
     """
+    backend = _check_backend(backend)
+    fast = backend != "numpy" and reach_goal and _kernels() is not None
     w = np.asarray(w, dtype=np.float64)
     f = 0.5 * l2 * float(w @ w)
     g = l2 * w.copy()
     for p in problems:
         if p.band is not None:
-            log_z, mu = _banded_passes(p.band, p.band.features @ w, p.horizon, p.discount, reach_goal)
+            r = p.band.features @ w
+            out = _fast_banded_passes(p.band, r, p.horizon) if (fast and p.discount == 1.0) else None
+            log_z, mu = out if out is not None else _banded_passes(p.band, r, p.horizon, p.discount, reach_goal)
             if not np.isfinite(log_z):
                 return np.inf, np.full_like(w, np.nan)
         else:
@@ -685,6 +793,11 @@ class MaxEntIRL:
         tol: stop when the projected gradient is below tol x (1 + the largest expert feature
             count): a relative feature-count mismatch.
         max_iter: cap on L-BFGS iterations.
+        backend: "auto" (default) runs deterministic, undiscounted, goal-reaching problems
+            through the compiled kernel (:mod:`hal_learn._maxent_kernels`, numba) and the rest,
+            or all where numba is missing, through numpy; "numpy" forces the log-space
+            reference; "numba" requires the kernel. Both compute the same objective and
+            gradient (to ~1e-12 relative; ``tests/test_maxent.py``).
     """
 
     def __init__(
@@ -697,6 +810,7 @@ class MaxEntIRL:
         nonpositive: bool = False,
         tol: float = 1e-4,
         max_iter: int = 200,
+        backend: str = "auto",
     ) -> None:
         if not np.isfinite(l2) or l2 < 0:
             raise ValueError(f"l2 must be a number >= 0, got {l2}")
@@ -716,6 +830,7 @@ class MaxEntIRL:
         self.nonpositive = bool(nonpositive)
         self.tol = float(tol)
         self.max_iter = int(max_iter)
+        self.backend = _check_backend(backend)
         self.result_: LikelihoodFitResult | None = None
 
     def fit(self, advice: Iterable[PathDemo | GreedyAdvice], greedy: Iterable[GreedyAdvice] = ()) -> LinearReward:
@@ -734,7 +849,7 @@ class MaxEntIRL:
         scale = 1.0 + max(float(np.max(np.abs(p.expert_features))) for p in problems)
 
         def fun(w: np.ndarray) -> tuple[float, np.ndarray]:
-            f, g = maxent_objective(w, problems, l2=self.l2, reach_goal=self.reach_goal)
+            f, g = maxent_objective(w, problems, l2=self.l2, reach_goal=self.reach_goal, backend=self.backend)
             if cset is not None and np.isfinite(f):
                 fc, gc = choice_nll(w, cset)
                 f, g = f + fc, g + gc

@@ -22,7 +22,7 @@ import scipy.sparse as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hal_envs.gridworld import Expert, flat_plan, make_gridworld
+from hal_envs.gridworld import Expert, flat_plan, make_gridworld, true_weights
 from hal_envs.tabular import TabularMDP, path_return
 from hal_learn import BehaviourCloning, FlatApprenticeship, MaxEntIRL, PathDemo, GreedyAdvice
 from hal_learn.bc import demo_choices, greedy_rollout
@@ -30,6 +30,8 @@ from hal_learn.maxent import (
     ChoiceSet,
     _band,
     _banded_passes,
+    _fast_banded_passes,
+    _kernels,
     choice_nll,
     demo_problem,
     maxent_objective,
@@ -94,6 +96,12 @@ def test_soft_value_iteration_matches_brute_force(seed, n_states, n_actions, hor
     log_z_b, mu_b = _banded_passes(band, r[band.order], horizon, 1.0, reach)
     assert log_z_b == pytest.approx(log_z, abs=1e-9)
     np.testing.assert_allclose(mu_b, visits @ mdp.features, atol=1e-9)
+    # So does the compiled kernel (goal-reaching paths), unless it hands the case back.
+    if reach and _kernels() is not None:
+        out = _fast_banded_passes(band, r[band.order], horizon)
+        if out is not None:
+            assert out[0] == pytest.approx(log_z, abs=1e-9)
+            np.testing.assert_allclose(out[1], visits @ mdp.features, atol=1e-9)
 
 
 def test_policy_is_a_distribution_and_log_sum_exp_is_stable():
@@ -209,6 +217,57 @@ def test_banded_passes_equal_the_whole_mdp():
         f2, g2 = maxent_objective(w, [full])
         assert f1 == pytest.approx(f2, abs=1e-9)
         np.testing.assert_allclose(g1, g2, atol=1e-8)
+
+
+needs_numba = pytest.mark.skipif(_kernels() is None, reason="numba is not installed (the compiled kernel's tests)")
+
+
+@needs_numba
+@given(seed=st.integers(0, 10_000), scale=st.floats(0.0, 3.0), signs=st.booleans(), cut=st.integers(5, 60))
+@settings(max_examples=25, deadline=None)
+def test_compiled_kernel_equals_the_numpy_reference(seed, scale, signs, cut):
+    """The scaled-exponential kernel = the log-space reference, on gridworld demonstrations of
+    random length, for rewards of either sign and any size (or it hands the case back)."""
+    world = make_gridworld(300 + seed % 7, **SMALL)
+    path = Expert(world, W_PLANTED).trajectory
+    p = demo_problem(PathDemo(world.mdp, path[: min(cut, path.size)]))
+    rng = np.random.default_rng(seed)
+    w = scale * (rng.normal(size=W_PLANTED.size) if signs else W_PLANTED * rng.random(W_PLANTED.size))
+    r = p.band.features @ w
+    ref = _banded_passes(p.band, r, p.horizon, 1.0, True)
+    out = _fast_banded_passes(p.band, r, p.horizon)
+    if out is None:
+        return
+    assert out[0] == pytest.approx(ref[0], rel=1e-11, abs=1e-11)
+    np.testing.assert_allclose(out[1], ref[1], rtol=1e-10, atol=1e-10)
+
+
+@needs_numba
+def test_compiled_kernel_on_the_paper_grid_and_its_fallback():
+    """On a 111 x 111 demonstration both backends give the same objective and gradient, and
+    rewards too large for scaled exponentials (a live value would underflow) are handed back
+    to the reference, so the objective is still the reference's."""
+    world = make_gridworld(5)
+    demo = PathDemo(world.mdp, Expert(world, true_weights(1)).trajectory)
+    p = demo_problem(demo)
+    assert p.band.first[p.horizon] <= np.flatnonzero(p.band.goal)[0] < p.band.counts[p.horizon]
+    for scale, handed_back in ((0.3, False), (1.0, False), (20.0, True)):
+        w = scale * true_weights(1)
+        assert (_fast_banded_passes(p.band, p.band.features @ w, p.horizon) is None) == handed_back
+        f1, g1 = maxent_objective(w, [p], l2=1.0, backend="numba")
+        f2, g2 = maxent_objective(w, [p], l2=1.0, backend="numpy")
+        assert f1 == pytest.approx(f2, rel=1e-12)
+        np.testing.assert_allclose(g1, g2, rtol=1e-9, atol=1e-9 * np.abs(g2).max())
+
+
+@needs_numba
+def test_both_backends_fit_the_same_reward():
+    demos = _small_demos(3)
+    fast, ref = MaxEntIRL(backend="numba"), MaxEntIRL(backend="numpy")
+    w1, w2 = fast.fit(demos).w, ref.fit(demos).w
+    # The same optimum, to well within the stopping tolerance (the iterates agree to rounding).
+    np.testing.assert_allclose(w1, w2, atol=1e-6)
+    assert fast.result_.iterations == ref.result_.iterations
 
 
 def test_fit_recovers_a_planted_reward_from_its_own_feature_counts():
@@ -328,7 +387,7 @@ def test_learners_refuse_bad_input():
         MaxEntIRL().fit([np.zeros(3)])
     with pytest.raises(ValueError, match="mixed feature dimensions"):
         MaxEntIRL().fit([*demos, GreedyAdvice(chosen=np.zeros(2), alternatives=np.ones((1, 2)))])
-    for kwargs, match in [({"l2": -1}, "l2"), ({"discount": 0.0}, "discount"), ({"tol": 0}, "tol"), ({"max_iter": 0}, "max_iter"), ({"horizon_factor": 0.5}, "horizon_factor")]:
+    for kwargs, match in [({"l2": -1}, "l2"), ({"discount": 0.0}, "discount"), ({"tol": 0}, "tol"), ({"max_iter": 0}, "max_iter"), ({"horizon_factor": 0.5}, "horizon_factor"), ({"backend": "cuda"}, "backend must be one of")]:
         with pytest.raises(ValueError, match=match):
             MaxEntIRL(**kwargs)
     with pytest.raises(ValueError, match="needs advice"):

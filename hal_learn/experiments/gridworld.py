@@ -206,12 +206,9 @@ def _hal_data(
     return demo, advice
 
 
-def _flat_demo(seed: int, run: int, mdp_index: int) -> PathDemo:
-    ex = _expert(_run_base(seed, run) + mdp_index, reward_seed(seed, run))
-    return PathDemo(ex.world.mdp, ex.trajectory, name=f"mdp{mdp_index}", domain=CELL_DOMAIN)
 def _flat_demo(seed: int, run: int, mdp_index: int, grid: Grid = _PAPER_GRID) -> PathDemo:
     ex = _expert(_run_base(seed, run) + mdp_index, reward_seed(seed, run), grid)
-    return PathDemo(ex.world.mdp, ex.trajectory, name=f"mdp{mdp_index}")
+    return PathDemo(ex.world.mdp, ex.trajectory, name=f"mdp{mdp_index}", domain=CELL_DOMAIN)
 
 
 def _fit_summary(res) -> dict:
