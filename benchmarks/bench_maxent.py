@@ -13,11 +13,19 @@ Targets (issue 18), each computed and marked met / missed here:
 2. Peak memory of a MaxEntIRL fit on the 111 x 111 grid (tracemalloc: numpy's allocations)
    < 100 MB.
 3. A full Figure 2(b) MaxEnt series within 2x the wall time of flat AL's: the same jobs
-   (10 runs x 7 budgets, evaluation included) timed one after the other in this process
-   (``--series``), or read from a sweep's rows file where both learners ran interleaved under
-   the same load (``--rows leaderboards/gridworld-fig2b.rows.jsonl``).
+   (10 runs x 7 budgets, evaluation included) timed in this process (``--series``), flat AL's
+   and MaxEnt's job of each (run, budget) one after the other so both see the same load, after
+   the MDPs every job reads have been built once (the harness caches them per process, so
+   whichever learner ran first would otherwise pay for both); or read from a sweep's rows file
+   where both learners ran interleaved under the same load
+   (``--rows leaderboards/gridworld-fig2b.rows.jsonl``). ``--runs N`` times the first N runs
+   only (a partial series, labelled so).
 
-    python benchmarks/bench_maxent.py [--series | --rows FILE] [--out leaderboards/perf-maxent.md]
+Also measured: the compiled kernel against the numpy log-space reference on the same
+evaluation (the kernel's speed-up), and the kernel's one-off JIT cost: compiling in a fresh
+cache (first use after an install) and loading the cached machine code (every later process).
+
+    python benchmarks/bench_maxent.py [--series [--runs N] | --rows FILE] [--out leaderboards/perf-maxent.md]
 """
 
 from __future__ import annotations
@@ -36,6 +44,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hal_envs._io import atomic_write_bytes
 from hal_envs.gridworld import Expert, make_gridworld, true_weights
 from hal_envs.tabular import to_dense
 from hal_learn.advice import PathDemo
@@ -59,18 +68,44 @@ def _demo(rooms: int = 10, size: int = 10, seed: int = 0) -> PathDemo:
     return PathDemo(world.mdp, ex.trajectory, name=f"{rooms}x{size}")
 
 
-def _our_iteration(demo: PathDemo, repeats: int) -> tuple[float, int, int]:
+def _our_iteration(demo: PathDemo, repeats: int, backend: str = "auto") -> tuple[float, float, int, int]:
     """Median CPU and wall seconds of one objective + gradient evaluation, and H, S."""
     p = demo_problem(demo)
     w = 0.3 * true_weights(0)
     cpu, wall = [], []
-    maxent_objective(w, [p])
+    maxent_objective(w, [p], backend=backend)
     for _ in range(repeats):
         c0, t0 = time.process_time(), time.perf_counter()
-        maxent_objective(w, [p])
+        maxent_objective(w, [p], backend=backend)
         cpu.append(time.process_time() - c0)
         wall.append(time.perf_counter() - t0)
     return statistics.median(cpu), statistics.median(wall), p.horizon, demo.mdp.n_states
+
+
+_JIT_PROBE = (
+    "import time; t0 = time.perf_counter();"
+    "import numpy as np;"
+    "from hal_envs.gridworld import Expert, make_gridworld, true_weights;"
+    "from hal_learn.advice import PathDemo;"
+    "from hal_learn.maxent import demo_problem, maxent_objective;"
+    "w = make_gridworld(0, rooms_per_side=2, room_size=3);"
+    "p = demo_problem(PathDemo(w.mdp, Expert(w, true_weights(0)).trajectory));"
+    "t1 = time.perf_counter(); maxent_objective(0.3 * true_weights(0), [p], backend='numba');"
+    "print(time.perf_counter() - t1)"
+)
+
+
+def _jit_seconds() -> tuple[float, float] | None:
+    """Seconds of the kernel's first call in a fresh process: with an empty numba cache
+    (compilation) and again with the cache it left (loading machine code)."""
+    try:
+        import numba  # noqa: F401
+    except ImportError:
+        return None
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache, "PYTHONPATH": str(ROOT)}
+        out = [float(subprocess.run([sys.executable, "-c", _JIT_PROBE], env=env, capture_output=True, text=True, check=True, cwd=ROOT).stdout) for _ in range(2)]
+    return out[0], out[1]
 
 
 def _imitation_python() -> str | None:
@@ -127,23 +162,35 @@ def _series_from_rows(path: Path) -> tuple[float, float, int, int]:
     return totals["flat"], totals["maxent"], counts["flat"], counts["maxent"]
 
 
-def _series_timed() -> tuple[float, float, int, int]:
+def _series_timed(runs: int) -> tuple[float, float, int, int, float, float]:
+    """Wall and CPU seconds of flat AL's and MaxEnt's Figure 2(b) jobs, interleaved per
+    (run, budget), after building every MDP they read (and the kernel's first call) once."""
     from hal_learn.experiments import gridworld as gw
 
-    out = {}
-    for method in ("flat", "maxent"):
-        jobs = [j for j in gw.fig2b_jobs(gw.FIG2B_FULL, ["flat", "maxent"]) if j.kwargs.get("method") == method]
-        t0 = time.perf_counter()
-        for j in jobs:
-            gw.fig2b_job(**j.kwargs)
-        out[method] = (time.perf_counter() - t0, len(jobs))
-    return out["flat"][0], out["maxent"][0], out["flat"][1], out["maxent"][1]
+    p = gw.FIG2B_FULL
+    jobs = [j for j in gw.fig2b_jobs(p, ["flat", "maxent"]) if j.kwargs.get("method") in ("flat", "maxent") and j.kwargs["run"] < runs]
+    for run in range(runs):  # warm the per-process caches both learners share
+        gw._flat_budget(p.seed, run, max(p.xs))
+        gw._holdout_optima(p.seed, run, p.holdout)
+    _our_iteration(_demo(2, 3), 1)
+    wall = {"flat": 0.0, "maxent": 0.0}
+    cpu = {"flat": 0.0, "maxent": 0.0}
+    count = {"flat": 0, "maxent": 0}
+    for j in jobs:
+        m = j.kwargs["method"]
+        c0, t0 = time.process_time(), time.perf_counter()
+        gw.fig2b_job(**j.kwargs)
+        wall[m] += time.perf_counter() - t0
+        cpu[m] += time.process_time() - c0
+        count[m] += 1
+    return wall["flat"], wall["maxent"], count["flat"], count["maxent"], cpu["flat"], cpu["maxent"]
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--series", action="store_true", help="time both full Figure 2(b) series here (tens of minutes)")
     ap.add_argument("--rows", type=Path, default=None, help="read the series times from a sweep's rows file instead")
+    ap.add_argument("--runs", type=int, default=10, help="with --series: time the first N runs (10: the full series)")
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--out", type=Path, default=Path("leaderboards/perf-maxent.md"))
     args = ap.parse_args()
@@ -151,6 +198,14 @@ def main() -> int:
     rows: list[tuple[str, str, str, str]] = []
     cpu, wall, h, s = _our_iteration(_demo(), args.repeats)
     rows.append((f"MaxEnt iteration (objective + gradient), 111 x 111 grid, {s} states, H = {h}", f"{cpu:.3f} s CPU ({wall:.3f} s wall)", "-", "-"))
+    ref_cpu, ref_wall, _, _ = _our_iteration(_demo(), max(1, args.repeats // 2), backend="numpy")
+    rows.append(("the same with the numpy log-space reference (backend='numpy')", f"{ref_cpu:.3f} s CPU ({ref_wall:.3f} s wall)", "-", f"compiled kernel {ref_cpu / cpu:.1f}x faster"))
+    jit = _jit_seconds()
+    if jit is None:
+        rows.append(("compiled kernel", "numba not installed", "-", "the numpy reference ran"))
+    else:
+        rows.append(("kernel's first call in a new process: compiling (empty numba cache)", f"{jit[0]:.2f} s", "-", "once per install"))
+        rows.append(("kernel's first call in a new process: loading the cached code", f"{jit[1]:.2f} s", "-", "once per process (each sweep worker)"))
     ratio = ISSUE_IMITATION_S / cpu
     rows.append(("imitation dense MCE-IRL iteration, 111 x 111 (issue 18, quiet machine)", f"{ISSUE_IMITATION_S:.0f} s", "-", "-"))
     rows.append(("speed-up against the issue's 118 s", f"{ratio:.0f}x", f">= {SPEED_TARGET:.0f}x", "met" if ratio >= SPEED_TARGET else "MISSED"))
@@ -174,15 +229,17 @@ def main() -> int:
     if args.rows is not None:
         series = _series_from_rows(args.rows) + (f"summed job times in {args.rows.name} (same sweep, interleaved)",)
     elif args.series:
-        series = _series_timed() + ("timed one after the other in this process",)
+        wf, wm, nf, nm, cf, cm = _series_timed(args.runs)
+        part = "full series" if args.runs >= 10 else f"first {args.runs} of 10 runs"
+        series = (wf, wm, nf, nm, f"{part}, interleaved per (run, budget) in this process; CPU {cf:.1f} s vs {cm:.1f} s, {cm / cf:.2f}x")
     if series is not None:
         t_flat, t_me, n_flat, n_me, how = series
         r3 = t_me / t_flat if t_flat else float("inf")
-        rows.append((f"Figure 2(b) full series, flat AL ({n_flat} jobs; {how})", f"{t_flat:.1f} s", "-", "-"))
-        rows.append((f"Figure 2(b) full series, MaxEnt IRL ({n_me} jobs)", f"{t_me:.1f} s", "-", "-"))
-        rows.append(("MaxEnt series / flat AL series", f"{r3:.2f}x", f"<= {SERIES_TARGET:.0f}x", "met" if r3 <= SERIES_TARGET else "MISSED"))
+        rows.append((f"Figure 2(b) series, flat AL ({n_flat} jobs; {how})", f"{t_flat:.1f} s", "-", "-"))
+        rows.append((f"Figure 2(b) series, MaxEnt IRL ({n_me} jobs)", f"{t_me:.1f} s", "-", "-"))
+        rows.append(("MaxEnt series / flat AL series (wall)", f"{r3:.2f}x", f"<= {SERIES_TARGET:.0f}x", "met" if r3 <= SERIES_TARGET else "MISSED"))
     lines = [
-        "## MaxEnt IRL performance (`benchmarks/bench_maxent.py" + (" --series" if args.series else "") + (f" --rows {args.rows}" if args.rows else "") + "`)",
+        "## MaxEnt IRL performance (`benchmarks/bench_maxent.py" + (" --series" if args.series else "") + (f" --runs {args.runs}" if args.series and args.runs < 10 else "") + (f" --rows {args.rows}" if args.rows else "") + "`)",
         "",
         "One iteration = one objective and gradient: a soft value (backward) and occupancy (forward)",
         "pass per demonstration at the planning horizon. CPU seconds (time.process_time) are quoted",
@@ -200,7 +257,7 @@ def main() -> int:
     text = "\n".join(lines)
     print(text)
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(text)
+    atomic_write_bytes(args.out, text.encode())
     return 0
 
 

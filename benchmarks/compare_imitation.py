@@ -14,7 +14,10 @@ entropy after it) and counts only paths that reach the goal within the horizon; 
 padded process goes on in the absorbing state (log A of entropy per step) and counts every
 path. The rows below show what that does to the learned rewards.
 
-    python benchmarks/compare_imitation.py [--runs 3] [--mdps 1 2] [--out leaderboards/perf-imitation.md]
+The last column is the paired difference (ours - imitation) over the same runs, mean and
+standard error: "the same suboptimality within noise" reads as |difference| < 2 s.e.
+
+    python benchmarks/compare_imitation.py [--runs 3] [--mdps 1 5] [--out leaderboards/perf-imitation.md]
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hal_envs._io import atomic_write_bytes
 from hal_envs.gridworld import Expert, flat_plan, make_gridworld, true_weights
 from hal_envs.tabular import path_return, planning_horizon, to_dense
 from hal_learn.advice import PathDemo
@@ -80,7 +84,7 @@ def _suboptimality(w: np.ndarray, run: int) -> float:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=3)
-    ap.add_argument("--mdps", type=int, nargs="+", default=[1, 2])
+    ap.add_argument("--mdps", type=int, nargs="+", default=[1, 5])
     ap.add_argument("--max-iter", type=int, default=1000, help="imitation's MCEIRL.train iterations (its default stopping rules apply)")
     ap.add_argument("--out", type=Path, default=Path("leaderboards/perf-imitation.md"))
     args = ap.parse_args()
@@ -112,8 +116,8 @@ def main() -> int:
         f"19 x 19 gridworld (3 x 3 rooms of 5), expert trajectories of K training MDPs per run, {HOLDOUT} held-out MDPs, "
         "flat controller, Figure 2's suboptimality; mean and standard error over runs. CPU seconds per fit.",
         "",
-        "| K training MDPs | runs | ours: suboptimality | imitation: suboptimality | ours: fit (s CPU) | imitation: fit (s CPU) | cosine(w_ours, w_imitation) |",
-        "|---:|---:|---:|---:|---:|---:|---:|",
+        "| K training MDPs | runs | ours: suboptimality | imitation: suboptimality | ours: fit (s CPU) | imitation: fit (s CPU) | cosine(w_ours, w_imitation) | ours - imitation (paired) | within noise |",
+        "|---:|---:|---:|---:|---:|---:|---:|---:|---|",
     ]
     for k in args.mdps:
         idx = [j for j, (_, kk) in enumerate(cases) if kk == k]
@@ -121,15 +125,19 @@ def main() -> int:
         si = [_suboptimality(peer[f"w{j}"], cases[j][0]) for j in idx]
         cos = [float(ours[j][0] @ peer[f"w{j}"] / (np.linalg.norm(ours[j][0]) * np.linalg.norm(peer[f"w{j}"]) + 1e-300)) for j in idx]
         se = lambda v: float(np.std(v, ddof=1) / np.sqrt(len(v))) if len(v) > 1 else 0.0  # noqa: E731
+        diff = [a - b for a, b in zip(so, si)]
+        same = "yes" if abs(np.mean(diff)) < 2 * se(diff) or np.allclose(diff, 0.0) else "no"
         lines.append(
             f"| {k} | {len(idx)} | {np.mean(so):.4f} ± {se(so):.4f} | {np.mean(si):.4f} ± {se(si):.4f} | "
-            f"{np.mean([ours[j][1] for j in idx]):.2f} | {np.mean([float(peer[f'seconds{j}']) for j in idx]):.2f} | {np.mean(cos):.3f} |"
+            f"{np.mean([ours[j][1] for j in idx]):.2f} | {np.mean([float(peer[f'seconds{j}']) for j in idx]):.2f} | {np.mean(cos):.3f} | "
+            f"{np.mean(diff):+.4f} ± {se(diff):.4f} | {same} |"
         )
+        print(f"K={k}: ours {[round(v, 4) for v in so]}, imitation {[round(v, 4) for v in si]}", file=sys.stderr)
     lines += ["", f"Run {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; load average (1 min) {os.getloadavg()[0]:.2f}.", ""]
     text = "\n".join(lines)
     print(text)
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(text)
+    atomic_write_bytes(args.out, text.encode())
     return 0
 
 

@@ -92,3 +92,33 @@ def test_table1_has_a_maxent_column():
     assert "maxent" in q.CONDITIONS and q.LABELS["maxent"]
     jobs = q.table1_jobs({c: {"w": [0.0]} for c in q.CONDITIONS}, ["training"])
     assert any(j.kwargs["condition"] == "maxent" for j in jobs)
+
+
+def test_leaderboard_pairs_learners_by_run(tmp_path):
+    """The paired table is (learner - HAL) per run over the runs both have, mean ± s.e."""
+    from hal_learn.experiments.leaderboard import build_fig2
+
+    subs = {"hal": [0.10, 0.20, 0.30, 0.40], "maxent": [0.05, 0.17, 0.21], "flat": [0.12, 0.22, 0.29, 0.50]}
+    rows = {}
+    for m, vals in subs.items():
+        for run, v in enumerate(vals):
+            rid = f"fig2b/seed=0/run={run}/budget=25/method={m}"
+            rows[rid] = {
+                "id": rid, "status": "ok",
+                "kwargs": {"seed": 0, "run": run, "budget": 25, "method": m, "holdout": 2},
+                "result": {"suboptimality": v, "examples": 25, "training_mdps": 1, "converged": True, "iterations": 3},
+            }
+    build_fig2("gridworld-fig2b", rows, tmp_path)
+    md = (tmp_path / "gridworld-fig2b.md").read_text()
+    line = next(l for l in md.splitlines() if l.startswith("| 25 |") and "runs)" in l)
+    # MaxEnt - HAL over runs 0-2: -0.05, -0.03, -0.09: mean -0.0567, s.e. 0.0176 (more than 2 s.e.).
+    d = np.array([-0.05, -0.03, -0.09])
+    assert f"{d.mean():+.4f} ± {d.std(ddof=1) / np.sqrt(3):.4f} * (3 runs)" in line
+    # Flat AL - HAL over all four runs: +0.02, +0.02, -0.01, +0.10 (within 2 s.e.: no star).
+    d = np.array([0.02, 0.02, -0.01, 0.10])
+    assert f"{d.mean():+.4f} ± {d.std(ddof=1) / 2:.4f} (4 runs)" in line
+    # MaxEnt - flat AL, the last column.
+    assert line.rstrip(" |").endswith("(3 runs)")
+    # A board of the paper's two learners only has no paired table.
+    build_fig2("gridworld-fig2b", {k: v for k, v in rows.items() if "maxent" not in k}, tmp_path)
+    assert "Paired differences" not in (tmp_path / "gridworld-fig2b.md").read_text()

@@ -174,9 +174,44 @@ def build_fig2(name: str, rows: dict[str, dict], out_dir: Path, *, command: str 
     }
     out = Path(out_dir)
     atomic_write_bytes(out / f"{name}.json", dump_json(doc, name))
-    atomic_write_bytes(out / f"{name}.md", _markdown(doc, methods).encode())
+    atomic_write_bytes(out / f"{name}.md", (_markdown(doc, methods) + _paired_markdown(groups, xs, methods)).encode())
     _plot(doc, methods, out / f"{name}.png")
     return doc
+
+
+#: The learners of the IRL-baselines issue: a board with any of them gets the paired table.
+BASELINES = ("maxent", "projection", "bc")
+
+
+def _paired_markdown(groups: dict, xs: list[int], methods: tuple[str, ...]) -> str:
+    """Paired differences against HAL: every learner of a run is scored on the same held-out
+    MDPs with the same true weights, so (learner - HAL) per run, mean and standard error over
+    the runs both have, is the sharper comparison. Only for boards with an IRL baseline."""
+    present = [m for m in methods if any(m == k[1] for k in groups)]
+    if "hal" not in present or not set(present) & set(BASELINES):
+        return ""
+    pairs = [(m, "hal") for m in present if m != "hal"] + ([("maxent", "flat")] if {"maxent", "flat"} <= set(present) else [])
+    lines = [
+        "",
+        "Paired differences (learner minus HAL, and MaxEnt minus flat AL: per run, on the same held-out",
+        "MDPs; mean ± standard error over the runs both have; negative: the first is better). `*`: more",
+        "than two standard errors from zero.",
+        "",
+        "| x | " + " | ".join(f"{LABELS[a]} - {LABELS[b]}" for a, b in pairs) + " |",
+        "|---:|" + "---:|" * len(pairs),
+    ]
+    for x in xs:
+        cells = []
+        for m, base in pairs:
+            ref = {int(r["kwargs"]["run"]): r["result"]["suboptimality"] for r in groups.get((x, base), [])}
+            d = [r["result"]["suboptimality"] - ref[int(r["kwargs"]["run"])] for r in groups.get((x, m), []) if int(r["kwargs"]["run"]) in ref]
+            if len(d) < 2:
+                cells.append("")
+                continue
+            mean, se = _stats(d)
+            cells.append(f"{mean:+.4f} ± {se:.4f}{' *' if abs(mean) > 2 * se else ''} ({len(d)} runs)")
+        lines.append(f"| {x} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
 
 
 def _markdown(doc: dict, methods: tuple[str, ...]) -> str:
