@@ -361,6 +361,17 @@ class TabularMDP:
         object.__setattr__(self, "_rev_cache", out)
         return out
 
+    def _reverse_csr(self) -> sp.csr_array:
+        """The graph of _reverse_graph as one CSR matrix, built once per MDP: the solver writes
+        each call's edge costs into its data instead of building a matrix per call (the
+        construction's checks cost more than Dijkstra on a room-sized graph)."""
+        cached = self.__dict__.get("_rev_csr_cache")
+        if cached is None:
+            indptr, indices, src = self._reverse_graph()
+            cached = sp.csr_array((np.ones(src.size), indices, indptr), shape=(self.n_states, self.n_states))
+            object.__setattr__(self, "_rev_csr_cache", cached)
+        return cached
+
     def _next_table(self) -> np.ndarray:
         """next_states transposed to (A, S) int32, cached: contiguous rows gather fastest."""
         cached = self.__dict__.get("_next_cache")
@@ -372,6 +383,7 @@ class TabularMDP:
     def __getstate__(self) -> dict:
         state = dict(self.__dict__)
         state.pop("_rev_cache", None)
+        state.pop("_rev_csr_cache", None)
         state.pop("_next_cache", None)
         return state
 
@@ -596,14 +608,22 @@ def shortest_path(mdp: TabularMDP, reward: np.ndarray, *, goals: np.ndarray | No
             raise ValueError(f"goals must be state ids in 0..{mdp.n_states - 1}")
     if goal_ids.size == 0:
         raise ValueError("shortest_path needs at least one goal (terminal) state")
-    indptr, indices, src = mdp._reverse_graph()
+    values, succ = _dijkstra(mdp, r, goal_ids)
+    policy = np.argmax(mdp.next_states == succ[:, None], axis=1)
+    return PlanResult(values=values, policy=policy, iterations=1, converged=True)
+
+
+def _dijkstra(mdp: TabularMDP, r: np.ndarray, goal_ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """shortest_path's values and each state's successor on a shortest path (itself where no
+    goal is reached), for checked rewards r <= 0 and goal ids."""
+    src = mdp._reverse_graph()[2]
     cost = -r
     # Dijkstra reads explicit zeros as "no edge"; a floor of 1e-300 keeps zero-cost edges and
     # cannot change any sum of costs that are representable next to it. Edges out of goals
     # given by ``goals=`` stay in the graph: with costs >= 0 passing through a goal never
     # beats stopping there, and the shortest-path tree stops at the first goal.
-    data = np.maximum(cost[src], 1e-300)
-    graph = sp.csr_array((data, indices, indptr), shape=(mdp.n_states, mdp.n_states))
+    graph = mdp._reverse_csr()
+    np.maximum(cost[src], 1e-300, out=graph.data)
     dist, pred, _ = csgraph.dijkstra(
         graph, directed=True, indices=goal_ids, min_only=True, return_predecessors=True
     )
@@ -611,8 +631,7 @@ def shortest_path(mdp: TabularMDP, reward: np.ndarray, *, goals: np.ndarray | No
     values = np.where(reached, -(dist + cost), -np.inf)
     # In the reversed graph the predecessor of s is its successor on a shortest path.
     succ = np.where(pred >= 0, pred, np.arange(mdp.n_states))
-    policy = np.argmax(mdp.next_states == succ[:, None], axis=1)
-    return PlanResult(values=values, policy=policy, iterations=1, converged=True)
+    return values, succ
 
 
 def rollout_path(mdp: TabularMDP, policy: np.ndarray, start: int | None = None, max_steps: int | None = None) -> np.ndarray:
@@ -652,20 +671,27 @@ def best_path(
     """
     r = check_reward(mdp, reward)
     if np.all(r <= 0):
-        res = shortest_path(mdp, r, goals=goals)
-        s0 = mdp.start_state if start is None else int(start)
-        if not np.isfinite(res.values[s0]):
-            raise ValueError(f"no goal is reachable from state {s0}")
         goal_mask = mdp.terminal
         if goals is not None:
+            goal_ids = np.unique(np.asarray(goals, dtype=np.int64).ravel())
+            if goal_ids.size and (goal_ids.min() < 0 or goal_ids.max() >= mdp.n_states):
+                raise ValueError(f"goals must be state ids in 0..{mdp.n_states - 1}")
             goal_mask = np.zeros(mdp.n_states, dtype=bool)
-            goal_mask[np.asarray(goals, dtype=np.int64)] = True
-        nxt = mdp.next_states
-        pol = res.policy
+            goal_mask[goal_ids] = True
+        else:
+            goal_ids = mdp.terminal_states
+        if goal_ids.size == 0:
+            raise ValueError("shortest_path needs at least one goal (terminal) state")
+        # shortest_path's solution; the path follows each state's successor on it (what its
+        # policy's action leads to).
+        values, succ = _dijkstra(mdp, r, goal_ids)
+        s0 = mdp.start_state if start is None else int(start)
+        if not np.isfinite(values[s0]):
+            raise ValueError(f"no goal is reachable from state {s0}")
         path = [s0]
         s = s0
         while not goal_mask[s]:
-            s = int(nxt[s, pol[s]])
+            s = int(succ[s])
             path.append(s)
         return np.asarray(path, dtype=np.int64)
     h = mdp.n_states if horizon is None else int(horizon)

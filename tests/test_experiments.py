@@ -122,3 +122,22 @@ def test_hal_envs_and_hal_learn_import_without_torch_or_sb3():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "[]"
+
+
+# --- the committed leaderboards reproduce (issue 14: the speed-ups change no result) ----------
+
+COMMITTED_JOBS = {
+    "gridworld-fig2b": [
+        "fig2b/seed=0/run=3/budget=25/method=hal",
+        "fig2b/seed=0/run=3/budget=50/method=flat",
+        "reference/seed=0/run=3/weights=uniform/controller=hierarchical",
+    ],
+    "gridworld-fig2c": ["fig2c/seed=0/run=3/mdps=1/method=high", "fig2c/seed=0/run=3/mdps=2/method=low"],
+}
+
+
+@pytest.mark.parametrize("name, job_id", [(name, j) for name, ids in COMMITTED_JOBS.items() for j in ids])
+def test_committed_figure2_rows_reproduce(name, job_id):
+    from _committed_rows import committed_rows, rerun_equals_committed
+
+    rerun_equals_committed(committed_rows(name, {job_id})[0])

@@ -72,6 +72,42 @@ def test_qp_bad_input(kwargs, match):
         solve_margin_qp(2, blk, None, **kwargs)
 
 
+@given(
+    seed=st.integers(0, 10_000),
+    n=st.integers(1, 41),
+    low_rows=st.integers(0, 30),
+    low_slacks=st.integers(0, 6),
+    high_rows=st.integers(0, 8),
+    high_slacks=st.integers(0, 5),
+    c_high=st.sampled_from([1.0, 11.3, 100.0]),
+    nonpositive=st.booleans(),
+)
+@settings(max_examples=40, deadline=None)
+def test_qp_direct_clarabel_equals_the_cvxpy_path(seed, n, low_rows, low_slacks, high_rows, high_slacks, c_high, nonpositive):
+    """The default QP path hands Clarabel cvxpy's own problem data, so it returns cvxpy's
+    solution bit for bit: w, both slack vectors, the objective and the status (issue 14: the
+    committed leaderboard rows, which hold w to 9 decimals, depend on it)."""
+    rng = np.random.default_rng(seed)
+
+    def block(rows, slacks, rhs):
+        if slacks == 0:
+            return None
+        rows = rows if slacks else 0
+        a = rng.normal(size=(rows, n)) * rng.integers(0, 2, size=(rows, n))  # feature differences have zeros
+        return ConstraintBlock(a=a, b=rhs * rng.uniform(0.5, 3.0, rows), owner=rng.integers(0, slacks, rows), n_slacks=slacks)
+
+    low, high = block(low_rows, low_slacks, 1.0), block(high_rows, high_slacks, 2.5)
+    if low is None and high is None:
+        return
+    kw = dict(c_low=1.0, c_high=c_high, nonpositive=nonpositive)
+    fast, ref = solve_margin_qp(n, low, high, **kw), solve_margin_qp(n, low, high, via_cvxpy=True, **kw)
+    np.testing.assert_array_equal(fast.w, ref.w)
+    np.testing.assert_array_equal(fast.xi, ref.xi)
+    np.testing.assert_array_equal(fast.eta, ref.eta)
+    assert fast.objective == ref.objective
+    assert fast.status == ref.status
+
+
 # --- a small synthetic hierarchy -------------------------------------------------------------
 
 SMALL = dict(rooms_per_side=4, room_size=5, n_features=8)

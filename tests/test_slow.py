@@ -76,3 +76,27 @@ def test_fast_planner_gives_the_reference_footholds_on_three_boards(board_name):
         ref_mask = np.zeros(len(mask), dtype=bool)
         ref_mask[idx] = stance_feasibility_reference(problem, k, feet[None], sc.positions[idx])[0]
         np.testing.assert_array_equal(mask.astype(bool), ref_mask)
+
+
+@pytest.mark.parametrize(
+    "name",
+    [
+        "gridworld-fig2b",
+        "gridworld-fig2c",
+        "gridworld-fig2b-signfree",
+        "gridworld-fig2c-signfree",
+        "gridworld-fig2b-trajectory-advice",
+        "gridworld-fig2c-trajectory-advice",
+        "gridworld-fig2b-grid3x5",
+    ],
+)
+def test_committed_gridworld_rows_of_run_0_reproduce(name):
+    """Every committed row of run 0 of each gridworld leaderboard (every learner, the
+    reference weights too) comes out of today's code with the very same result (timings
+    aside): the speed-ups of issue 14 change no leaderboard."""
+    from _committed_rows import committed_rows, rerun_equals_committed
+
+    rows = [r for r in committed_rows(name) if "/run=0/" in r["id"] and r["status"] == "ok"]
+    assert len(rows) >= 20
+    for row in rows:
+        rerun_equals_committed(row)

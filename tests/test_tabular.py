@@ -128,6 +128,26 @@ def test_policy_evaluation_equals_path_return_of_shortest_path_policy(seed, rows
         assert v[s0] == pytest.approx(path_return(mdp, path, r), abs=1e-8)
 
 
+@given(seed=st.integers(0, 2**31 - 1), rows=st.integers(1, 8), cols=st.integers(1, 8), n_goals=st.integers(1, 3))
+def test_best_path_is_the_rollout_of_the_shortest_path_policy(seed, rows, cols, n_goals):
+    """best_path follows Dijkstra's successors directly (no policy argmax, the solver's graph
+    reused across calls); the path must be exactly the rollout of shortest_path's policy, for
+    the MDP's goal and for goals given, zero-cost ties included, and repeated calls with other
+    rewards on the same MDP must not see each other's costs."""
+    mdp, r = random_grid(seed, rows, cols)
+    rng = np.random.default_rng(seed)
+    for reward in (r, r * rng.uniform(0.0, 2.0, size=r.shape), r):
+        goals = np.unique(rng.integers(0, mdp.n_states, size=n_goals))
+        for g in (None, goals):
+            res = shortest_path(mdp, reward, goals=g)
+            for s0 in np.flatnonzero(np.isfinite(res.values))[:5]:
+                goal_mask = mdp.terminal if g is None else np.isin(np.arange(mdp.n_states), g)
+                want = [int(s0)]
+                while not goal_mask[want[-1]]:
+                    want.append(int(mdp.next_states[want[-1], res.policy[want[-1]]]))
+                np.testing.assert_array_equal(best_path(mdp, reward, int(s0), goals=g), want)
+
+
 @given(seed=st.integers(0, 2**31 - 1), rows=st.integers(2, 6), cols=st.integers(2, 6))
 def test_feature_expectations_of_a_fixed_path_equal_summed_features(seed, rows, cols):
     mdp, r = random_grid(seed, rows, cols)

@@ -20,6 +20,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from hal_envs.cache import per_object
 from hal_envs.gridworld.layout import GridLayout, GridWorld
 # HORIZON_FACTOR: with positive rewards a plan may take up to this many times the fewest steps
 # to its goal (the finite horizon H of Section 2, tabular.planning_horizon); with rewards <= 0
@@ -53,8 +54,10 @@ def aggregate_features(features: np.ndarray, partition: np.ndarray, n_high: int)
     return sums / counts[:, None]
 
 
+@per_object
 def room_mdp(world: GridWorld) -> TabularMDP:
-    """The high-level MDP\\R over rooms, with averaged features (eq. 2)."""
+    """The high-level MDP\\R over rooms, with averaged features (eq. 2); built once per world
+    (a world is immutable), as the hierarchical controller asks for it at every plan."""
     lay = world.layout
     phi_h = aggregate_features(world.features, lay.room_of, lay.n_rooms)
     return TabularMDP.from_next_states(

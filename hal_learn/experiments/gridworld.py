@@ -191,9 +191,12 @@ def _evaluate(w: np.ndarray, controller: str, seed: int, run: int, holdout: int,
     return subs
 
 
+# A worker runs many jobs of one run, and they share their training data: computed once per
+# worker (both are immutable: a frozen PathDemo and a tuple of frozen GreedyAdvice).
+@lru_cache(maxsize=1024)
 def _hal_data(
     seed: int, run: int, mdp_index: int, room_advice: str, n_high: int | None = None, grid: Grid = _PAPER_GRID
-) -> tuple[PathDemo, list[GreedyAdvice]]:
+) -> tuple[PathDemo, tuple[GreedyAdvice, ...]]:
     """HAL's advice from training MDP mdp_index: room path (or its prefix) + as many greedy actions."""
     ex = _expert(_run_base(seed, run) + mdp_index, reward_seed(seed, run), grid)
     rooms = ex.optimal_room_path if room_advice == "optimal" else ex.room_path
@@ -202,10 +205,11 @@ def _hal_data(
         demo = demo.prefix(n_high)
     rng = np.random.default_rng([int(seed), int(run), int(mdp_index), 0xAD71CE])
     choices = ex.greedy_advice(demo.n_actions, rng)
-    advice = [GreedyAdvice.from_mdp(ex.world.mdp, g.state, g.chosen) for g in choices]
+    advice = tuple(GreedyAdvice.from_mdp(ex.world.mdp, g.state, g.chosen) for g in choices)
     return demo, advice
 
 
+@lru_cache(maxsize=1024)
 def _flat_demo(seed: int, run: int, mdp_index: int, grid: Grid = _PAPER_GRID) -> PathDemo:
     ex = _expert(_run_base(seed, run) + mdp_index, reward_seed(seed, run), grid)
     return PathDemo(ex.world.mdp, ex.trajectory, name=f"mdp{mdp_index}", domain=CELL_DOMAIN)
