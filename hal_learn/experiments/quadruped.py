@@ -50,6 +50,9 @@ __all__ = [
     "crossing_job",
     "table1_jobs",
     "DEFAULT_ADVICE_DIR",
+    "SHIPPED_ADVICE_DIR",
+    "SCRATCH_ADVICE_DIR",
+    "HAL_REWARD_FILE",
 ]
 
 #: Table 1's columns, in the paper's order: condition -> (HAL mode, margin rule); mode None is
@@ -81,8 +84,15 @@ COLORS = {"none": "red", "hal": "limegreen", "path": "royalblue", "feet": "gold"
 FIGURE5 = ("none", "hal", "path", "feet")
 #: Seeds of the held-out procedural boards (never used while developing planner or controller).
 HELDOUT_SEEDS = tuple(range(1000, 1020))
-#: Where ``hal quadruped advice`` writes the training data and ``table1`` reads it by default.
-DEFAULT_ADVICE_DIR = Path("advice/quadruped")
+#: The shipped training data (package data, so ``hal quadruped table1`` finds it from any
+#: directory): the synthetic expert's advice, which ``table1`` reads by default and
+#: ``hal quadruped advice --publish`` rewrites; and HAL's learned footstep reward
+#: (``HAL_REWARD_FILE``), which ``baselines/footstep_ppo.py --reward-file`` trains on.
+SHIPPED_ADVICE_DIR = Path(__file__).resolve().parents[1] / "data" / "quadruped"
+DEFAULT_ADVICE_DIR = SHIPPED_ADVICE_DIR
+#: Where ``hal quadruped advice`` writes by default (scratch).
+SCRATCH_ADVICE_DIR = Path("runs/quadruped-advice")
+HAL_REWARD_FILE = "hal-learned-reward.json"
 BODY_DEMO_FILE = "training-body-path.npz"
 CORRECTIONS_FILE = "training-footstep-corrections.json"
 #: The advice files' domains: body-path MDP states, and footholds (both over the footstep
@@ -163,7 +173,7 @@ def plan_crossing_steps(board, body_states: np.ndarray) -> int:
     return int(make_problem(board, xy).n_steps)
 
 
-def save_training_data(data: TrainingData, folder: str | os.PathLike = DEFAULT_ADVICE_DIR) -> tuple[Path, Path]:
+def save_training_data(data: TrainingData, folder: str | os.PathLike = SCRATCH_ADVICE_DIR) -> tuple[Path, Path]:
     """Write the advice files (atomic writes)."""
     from hal_envs.quadruped.features import FOOTSTEP_FEATURE_NAMES
 
@@ -175,15 +185,16 @@ def save_training_data(data: TrainingData, folder: str | os.PathLike = DEFAULT_A
 
 
 def load_training_data(body: str | os.PathLike | None = None, corrections: str | os.PathLike | None = None) -> TrainingData:
-    """Read advice files (defaults: ``advice/quadruped/``), refusing advice of another domain
-    (gridworld advice, or the body and footstep files swapped) or over other features."""
+    """Read advice files (defaults: the shipped advice, ``SHIPPED_ADVICE_DIR``), refusing advice
+    of another domain (gridworld advice, or the body and footstep files swapped) or over other
+    features."""
     from hal_envs.quadruped.features import FOOTSTEP_FEATURE_NAMES, N_FEATURES
 
     body = Path(body) if body is not None else DEFAULT_ADVICE_DIR / BODY_DEMO_FILE
     corrections = Path(corrections) if corrections is not None else DEFAULT_ADVICE_DIR / CORRECTIONS_FILE
     for p in (body, corrections):
         if not p.exists():
-            raise ValueError(f"advice file {p} does not exist; run `hal quadruped advice` to collect it")
+            raise ValueError(f"advice file {p} does not exist; `hal quadruped advice --out DIR` collects the expert's advice")
     demo = PathDemo.load(body, domain=BODY_DOMAIN, feature_names=FOOTSTEP_FEATURE_NAMES)
     advice = tuple(load_greedy_advice(corrections, domain=FOOTSTEP_DOMAIN, feature_names=FOOTSTEP_FEATURE_NAMES))
     for name, n in (("body demonstration", demo.n_features), *(("footstep correction", a.n_features) for a in advice)):

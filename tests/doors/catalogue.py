@@ -429,9 +429,9 @@ def _gridworld_advice(tmp: Path) -> Path:
 T1 = ["quadruped", "table1", "--quick", "--backend", "inline", "--no-progress"]
 add("hal quadruped table1 advice files", "gridworld advice as --footstep-advice", lambda t: cli([*T1, "--out", str(t / "lb"), "--footstep-advice", str(_gridworld_advice(t))]),
     "holds 'gridworld' advice, expected 'quadruped-footstep'", errors=(SystemExit,), item=3)
-add("hal quadruped table1 advice files", "the footstep JSON as --body-demo", lambda t: cli([*T1, "--out", str(t / "lb"), "--body-demo", str(REPO_ROOT / "advice/quadruped/training-footstep-corrections.json")]),
+add("hal quadruped table1 advice files", "the footstep JSON as --body-demo", lambda t: cli([*T1, "--out", str(t / "lb"), "--body-demo", str(REPO_ROOT / "hal_learn/data/quadruped/training-footstep-corrections.json")]),
     "is not an .npz archive", errors=(SystemExit,), item=3)
-add("hal quadruped table1 advice files", "the body .npz as --footstep-advice", lambda t: cli([*T1, "--out", str(t / "lb"), "--footstep-advice", str(REPO_ROOT / "advice/quadruped/training-body-path.npz")]),
+add("hal quadruped table1 advice files", "the body .npz as --footstep-advice", lambda t: cli([*T1, "--out", str(t / "lb"), "--footstep-advice", str(REPO_ROOT / "hal_learn/data/quadruped/training-body-path.npz")]),
     "is not UTF-8|is not valid JSON", errors=(SystemExit,), item=3)
 add("hal quadruped table1 advice files", "a chain demo as --body-demo", lambda t: (chain_demo().save(t / "c.npz"), cli([*T1, "--out", str(t / "lb"), "--body-demo", str(t / "c.npz")])),
     "holds 'chain' advice, expected 'quadruped-body'", errors=(SystemExit,), item=3)
