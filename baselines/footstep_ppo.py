@@ -46,9 +46,9 @@ class Args:
     reward_scale: float = 0.1
     """Multiplies the reward for the optimiser (a footstep costs about 2 under the true weights)."""
     fail_penalty: float = -500.0
-    """Training reward of an infeasible foothold or a dead end. The env's own (-10) costs less than any
-    crossing (about -200 to -250 under the true weights), so with it ending the episode at once maximises
-    reward; this weight-free task term is the same for every reward source. Scores use the env's reward."""
+    """Training reward of an infeasible foothold or a dead end, the same for every reward source (the env's
+    own, -10 - 20 per footstep left, is in true-weight units, and a learned w has its own scale). Scores use
+    the env's reward, and charge a failed crossing what the reference plan still pays."""
     learning_rate: float = 3e-4
     """Adam step size."""
     n_steps: int = 512
@@ -63,16 +63,19 @@ class Args:
     """Entropy bonus."""
     seed: int = 0
     """Seed of the agent and the env."""
-    out_dir: str = "runs/sb3"
+    out_dir: str = harness.SCRATCH_DIR
     """Where the model .zip goes."""
-    rows_file: str = "leaderboards/sb3.rows.jsonl"
-    """JSON-lines file the result rows are appended to."""
+    rows_file: str = harness.SCRATCH_ROWS
+    """JSON-lines file the result rows are appended to (scratch; --publish for the committed leaderboard)."""
+    publish: bool = False
+    """Append the rows to the committed leaderboards/sb3.rows.jsonl instead: for results you mean to publish."""
     progress: bool = True
     """Show a progress bar."""
     threads: int = 1
     """torch CPU threads."""
 
     def __post_init__(self) -> None:
+        harness.rows_file_of(self)  # --publish with another --rows-file is refused before training
         if self.total_timesteps < 1:
             raise ValueError(f"--total-timesteps must be >= 1, got {self.total_timesteps}")
         if self.reward_scale <= 0:
@@ -86,6 +89,7 @@ class Args:
 
 def main(argv: list[str] | None = None) -> list[dict]:
     args = harness.parse_args(Args, argv)
+    rows_file = harness.rows_file_of(args)
 
     # --- seeding: everything random below draws from these -------------------------------
     harness.seed_everything(args.seed, args.threads)
@@ -134,8 +138,9 @@ def main(argv: list[str] | None = None) -> list[dict]:
         report = evaluate(model, [problem], success=harness.footstep_success)
         bench = f"footstep {problem.env_kwargs['board']} board"
         seconds = train_seconds + time.perf_counter() - t1
+        kwargs = {**harness.as_json_args(args), "obs": "candidate features", "command": harness.command_line()}
         row = harness.result_row(
-            id=f"sb3/{bench}/ppo/train={args.board}/reward={args.reward}/seed={args.seed}",
+            id=harness.row_id(f"sb3/{bench}/ppo", kwargs),
             kind="sb3",
             algo=f"PPO (trained on {args.board})",
             reward=args.reward,
@@ -143,16 +148,16 @@ def main(argv: list[str] | None = None) -> list[dict]:
             report=report,
             env_steps=model.num_timesteps,
             seconds=seconds,
-            kwargs={**harness.as_json_args(args), "obs": "candidate features", "command": harness.command_line()},
+            kwargs=kwargs,
             notes={"model": str(model_path), **progress.summary()},
         )
-        harness.write_row(args.rows_file, row)
+        harness.write_row(rows_file, row)
         rows.append(row)
         ep = report.episodes[0]
         print(
             f"PPO footsteps on the {problem.env_kwargs['board']} board: true return {ep.true_return:.1f} "
             f"(planner {ep.v_star:.1f}), suboptimality {ep.suboptimality:.4f}, crossed={ep.success}, "
-            f"{ep.steps} footsteps; {model.num_timesteps} env steps, {seconds:.1f} s"
+            f"{ep.steps} footsteps; {model.num_timesteps} env steps, {seconds:.1f} s; row -> {rows_file}"
         )
     return rows
 

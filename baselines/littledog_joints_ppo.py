@@ -58,16 +58,19 @@ class Args:
     """Discount factor."""
     seed: int = 0
     """Seed of the agent and the env."""
-    out_dir: str = "runs/sb3"
+    out_dir: str = harness.SCRATCH_DIR
     """Where the model .zip goes."""
-    rows_file: str = "leaderboards/sb3.rows.jsonl"
-    """JSON-lines file the result rows are appended to."""
+    rows_file: str = harness.SCRATCH_ROWS
+    """JSON-lines file the result rows are appended to (scratch; --publish for the committed leaderboard)."""
+    publish: bool = False
+    """Append the rows to the committed leaderboards/sb3.rows.jsonl instead: for results you mean to publish."""
     progress: bool = True
     """Show a progress bar."""
     threads: int = 1
     """torch CPU threads."""
 
     def __post_init__(self) -> None:
+        harness.rows_file_of(self)  # --publish with another --rows-file is refused before training
         if self.total_timesteps < 1:
             raise ValueError(f"--total-timesteps must be >= 1, got {self.total_timesteps}")
         bad = [b for b in self.eval_boards.split(",") if b not in ("flat", "training", "testing")]
@@ -91,6 +94,7 @@ class HoldStance:
 
 def main(argv: list[str] | None = None) -> list[dict]:
     args = harness.parse_args(Args, argv)
+    rows_file = harness.rows_file_of(args)
 
     # --- seeding: everything random below draws from these -------------------------------
     harness.seed_everything(args.seed, args.threads)
@@ -134,8 +138,9 @@ def main(argv: list[str] | None = None) -> list[dict]:
         report = evaluate(model, [problem], success=crossed, seed=args.seed)
         bench = f"littledog joints {board} board"
         seconds = train_seconds + time.perf_counter() - t1
+        kwargs = {**harness.as_json_args(args), "obs": "proprioception + height scan", "command": harness.command_line()}
         row = harness.result_row(
-            id=f"sb3/{bench}/ppo/train={args.board}/seed={args.seed}",
+            id=harness.row_id(f"sb3/{bench}/ppo", kwargs),
             kind="sb3",
             algo=f"PPO joints (trained on {args.board})",
             reward="true",
@@ -143,16 +148,18 @@ def main(argv: list[str] | None = None) -> list[dict]:
             report=report,
             env_steps=model.num_timesteps,
             seconds=seconds,
-            kwargs={**harness.as_json_args(args), "obs": "proprioception + height scan", "command": harness.command_line()},
+            kwargs=kwargs,
             notes={"model": str(model_path), **progress.summary()},
         )
-        harness.write_row(args.rows_file, row)
+        harness.write_row(rows_file, row)
         rows.append(row)
-        # The same evaluator on a scripted policy: what standing still scores on this board.
+        # The same evaluator on a scripted policy: what standing still scores on this board
+        # (its reset noise draws from the seed).
+        ref_kwargs = {"max_episode_steps": args.max_episode_steps, "seed": args.seed, "obs": "-"}
         ref = evaluate(HoldStance(), [problem], success=crossed, seed=args.seed)
-        harness.write_row(args.rows_file, harness.result_row(
-            id=f"scripted/{bench}/hold-stance/steps={args.max_episode_steps}", kind="scripted", algo="hold the stance (scripted)",
-            reward="true", benchmark=bench, report=ref, env_steps=0, seconds=0.0, kwargs={"obs": "-"},
+        harness.write_row(rows_file, harness.result_row(
+            id=harness.row_id(f"scripted/{bench}/hold-stance", ref_kwargs), kind="scripted", algo="hold the stance (scripted)",
+            reward="true", benchmark=bench, report=ref, env_steps=0, seconds=0.0, kwargs=ref_kwargs,
         ))
         ep = report.episodes[0]
         print(

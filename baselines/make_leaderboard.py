@@ -1,4 +1,5 @@
-"""Build leaderboards/sb3.{json,md} from the rows the baseline scripts appended.
+"""Build sb3.{json,md} from the rows the baseline scripts appended: in runs/sb3/ by default
+(the scripts' scratch rows), in leaderboards/ with --publish (the committed rows).
 
 Before building, it adds the planners' rows on the same held-out problems, scored by the same
 evaluator: for every gridworld configuration the SB3 rows name (grid size, step limit, seed,
@@ -8,12 +9,14 @@ with the true weights and with every learned reward file an SB3 footstep row tra
 planner rows are appended to the same rows file (the latest row per id wins), so the table is
 always rebuilt from rows alone.
 
-    python baselines/make_leaderboard.py
+    python baselines/make_leaderboard.py             # runs/sb3/sb3.rows.jsonl -> runs/sb3/sb3.{json,md}
+    python baselines/make_leaderboard.py --publish   # leaderboards/sb3.rows.jsonl -> leaderboards/sb3.{json,md}
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 from hal_learn.experiments import sb3 as harness
 from hal_learn.rewards import LinearReward
@@ -24,16 +27,27 @@ from hal_learn.runner import latest_rows
 class Args:
     """Rebuild the SB3 leaderboard, planner rows included."""
 
-    rows_file: str = "leaderboards/sb3.rows.jsonl"
-    """The rows the baseline scripts appended."""
-    out_dir: str = "leaderboards"
+    rows_file: str = harness.SCRATCH_ROWS
+    """The rows the baseline scripts appended (default: their scratch rows)."""
+    out_dir: str = harness.SCRATCH_DIR
     """Where sb3.json and sb3.md are written."""
+    publish: bool = False
+    """Read and write the committed leaderboard (leaderboards/sb3.rows.jsonl -> leaderboards/sb3.{json,md})."""
     planners: bool = True
     """Add (or refresh) the planner rows before building."""
+
+    def __post_init__(self) -> None:
+        if self.publish:
+            if (self.rows_file, self.out_dir) not in ((harness.SCRATCH_ROWS, harness.SCRATCH_DIR), (harness.PUBLISHED_ROWS, harness.PUBLISHED_DIR)):
+                raise ValueError("--publish reads leaderboards/sb3.rows.jsonl and writes leaderboards/; it takes no --rows-file or --out-dir")
+            self.rows_file, self.out_dir = harness.PUBLISHED_ROWS, harness.PUBLISHED_DIR
 
 
 def main(argv: list[str] | None = None) -> dict:
     args = harness.parse_args(Args, argv)
+    if not Path(args.rows_file).exists():
+        raise SystemExit(f"make_leaderboard: no rows file {args.rows_file}: run a baseline script first"
+                         + ("" if args.publish else " (or pass --publish for the committed leaderboard)"))
     rows = [r for r in latest_rows(args.rows_file).values() if r.get("kind") == "sb3" and r.get("status") == "ok"]
 
     if args.planners:

@@ -4,15 +4,20 @@
     hal gridworld fig2b [--quick]      Figure 2(b): HAL vs. flat AL over training examples
     hal gridworld fig2c [--quick]      Figure 2(c): HAL vs. single-level constraints over MDPs
                                        (both: --learners hal,flat,maxent,projection,bc, --rooms-per-side, --room-size)
-    hal quadruped advice               collect the expert's training advice into advice/quadruped/
+    hal quadruped advice               collect the synthetic expert's training advice
     hal quadruped table1 [--quick]     Table 1 + Figure 5: four conditions crossing boards in MuJoCo
-    hal leaderboard NAME               rebuild leaderboards/NAME.{json,md,png} from its rows
+    hal quadruped video                an MP4 of a crossing in MuJoCo
+    hal leaderboard NAME               rebuild NAME.{json,md,png} from its rows
     hal studio                         the advice studio: a local web page to give HAL advice
 
 Sweeps run through :mod:`hal_learn.runner`: ``--workers`` processes (default: all cores),
-``--backend ray`` for Ray, ``--resume`` to finish an interrupted sweep. Full-protocol results go
-to ``leaderboards/``; ``--quick`` results go to ``leaderboards/quick/`` so a quick run never
-overwrites the committed evidence.
+``--backend ray`` for Ray, ``--resume`` to finish an interrupted sweep.
+
+Scratch by default: every command writes under ``runs/`` (gitignored; a sweep's rows and
+tables in ``runs/<benchmark>/``, a quick profile's in ``runs/quick/<benchmark>/``), and only
+``--publish`` writes the committed ``leaderboards/`` (and ``hal quadruped advice --publish``
+the shipped advice), so a committed result changes only when someone means it. ``--out DIR``
+writes anywhere else. A quick profile cannot be published.
 """
 
 from __future__ import annotations
@@ -25,7 +30,24 @@ from pathlib import Path
 
 __all__ = ["main"]
 
-DEFAULT_OUT = Path("leaderboards")
+#: Where commands write by default (gitignored scratch, like cleanrl's runs/).
+RUNS = Path("runs")
+#: The committed leaderboards: written only with --publish.
+PUBLISHED = Path("leaderboards")
+
+
+def _out_dir(args: argparse.Namespace, name: str) -> Path:
+    """The folder a sweep or rebuild writes: --out, leaderboards/ with --publish, else scratch."""
+    publish, quick = getattr(args, "publish", False), getattr(args, "quick", False)
+    if publish and quick:
+        raise SystemExit("hal: error: --publish writes the committed full-protocol leaderboards; a --quick profile is never published")
+    if publish and args.out is not None and Path(args.out).resolve() != PUBLISHED.resolve():
+        raise SystemExit(f"hal: error: --publish writes {PUBLISHED}/; it takes no other --out (got {args.out})")
+    if publish:
+        return PUBLISHED
+    if args.out is not None:
+        return Path(args.out)
+    return RUNS / "quick" / name if quick else RUNS / name
 
 
 def _seed_type(text: str) -> int:
@@ -44,12 +66,8 @@ def _add_sweep_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--runs", type=int, default=None, help="independent runs (paper: 10)")
     p.add_argument("--holdout", type=int, default=None, help="held-out MDPs per run (paper: 25)")
     p.add_argument("--seed", type=_seed_type, default=0, help="base seed, >= 0 (default 0)")
-    p.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
-    p.add_argument("--backend", choices=("inline", "process", "ray"), default="process")
-    p.add_argument("--address", default=None, help="Ray cluster address (with --backend ray)")
-    p.add_argument("--resume", action="store_true", help="run only jobs missing from the rows file")
-    p.add_argument("--out", type=Path, default=None, help="output folder (default leaderboards/, or leaderboards/quick/ with --quick)")
-    p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    _add_runner_args(p)
+    _add_out_args(p, "runs/<benchmark>/ (runs/quick/<benchmark>/ with --quick)")
     p.add_argument(
         "--room-advice",
         choices=("optimal", "trajectory"),
@@ -60,6 +78,20 @@ def _add_sweep_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--learners", default=None, help="comma-separated learners: hal,flat,maxent,projection,bc (2c also high,low); default: the paper's")
     p.add_argument("--rooms-per-side", type=int, default=None, help="rooms per side of the grid (paper: 10)")
     p.add_argument("--room-size", type=int, default=None, help="cells per side of a room (paper: 10)")
+
+
+def _add_runner_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
+    p.add_argument("--backend", choices=("inline", "process", "ray"), default="process",
+                   help="where jobs run: inline (this process), process (a local pool, default) or ray")
+    p.add_argument("--address", default=None, help="Ray cluster address (with --backend ray; default: a local Ray)")
+    p.add_argument("--resume", action="store_true", help="run only jobs missing from the rows file (finish an interrupted sweep)")
+    p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+
+
+def _add_out_args(p: argparse.ArgumentParser, default: str) -> None:
+    p.add_argument("--out", type=Path, default=None, help=f"output folder (default: scratch, {default})")
+    p.add_argument("--publish", action="store_true", help="write the committed leaderboards/ instead of scratch (full protocol only)")
 
 
 def _positive(name: str, value: int | None) -> None:
@@ -100,7 +132,7 @@ def _run_fig2(name: str, args: argparse.Namespace) -> int:
         name = f"{name}-signfree"
     if proto.grid:
         name = f"{name}-grid{proto.rooms_per_side}x{proto.room_size}"
-    out = args.out if args.out is not None else (DEFAULT_OUT / "quick" if args.quick else DEFAULT_OUT)
+    out = _out_dir(args, name)
     out.mkdir(parents=True, exist_ok=True)
     path = rows_path(out, name)
     t0 = time.perf_counter()
@@ -170,11 +202,82 @@ def _gridworld_demo(args: argparse.Namespace) -> int:
 def _quadruped_advice(args: argparse.Namespace) -> int:
     from hal_learn.experiments import quadruped as q
 
+    if args.publish and args.out is not None:
+        raise SystemExit(f"hal: error: --publish rewrites the shipped advice in {q.SHIPPED_ADVICE_DIR}; it takes no --out")
+    if args.corrections < 1:
+        raise SystemExit(f"hal: error: --corrections must be >= 1, got {args.corrections}")
+    out = q.SHIPPED_ADVICE_DIR if args.publish else (args.out if args.out is not None else q.SCRATCH_ADVICE_DIR)
     data = q.collect_training_data(args.corrections)
-    body, feet = q.save_training_data(data, args.out)
+    body, feet = q.save_training_data(data, out)
     print(f"body-path demonstration: {data.body_demo.n_actions} actions over {data.body_demo.low_level_steps} footsteps -> {body}")
     print(f"footstep corrections: {len(data.corrections)} -> {feet}")
     return 0
+
+
+def _quadruped_video(args: argparse.Namespace) -> int:
+    """Run a crossing in MuJoCo with a camera and write it as an MP4 that plays in real time."""
+    from hal_envs._gl import render_error
+    from hal_envs.quadruped.boards import get_board
+    from hal_envs.quadruped.littledog import LittleDogSim, run_plan
+    from hal_envs.quadruped.littledog.render import LittleDogRenderer
+    from hal_envs.video import save_mp4
+
+    if not (args.fps > 0 and args.fps <= 200):
+        raise SystemExit(f"hal: error: --fps must lie in (0, 200], got {args.fps}")
+    if args.width < 16 or args.height < 16 or args.width % 2 or args.height % 2:
+        raise SystemExit(f"hal: error: --width and --height must be even and >= 16, got {args.width} x {args.height}")
+    try:
+        board = get_board(args.board)
+    except ValueError as exc:
+        raise SystemExit(f"hal: error: --board: {exc}") from None
+    what = args.plan if args.weights is None else Path(args.weights).stem
+    out = Path(args.out) if args.out is not None else RUNS / "quadruped-video" / f"{board.name}-{what}.mp4"
+    if out.suffix.lower() != ".mp4":
+        raise SystemExit(f"hal: error: --out must name an .mp4 file, got {out}")
+    plan = _crossing_plan(board, args.plan, args.weights)
+    sim = LittleDogSim(board)
+    try:  # GL trouble shows at the first frame: say which MUJOCO_GL to set
+        renderer = LittleDogRenderer(sim, args.width, args.height)
+        renderer.render()
+    except Exception as exc:  # noqa: BLE001 - every failure here is the GL backend's
+        raise SystemExit(f"hal: error: {render_error(exc)}") from None
+    try:
+        result = run_plan(board, plan, sim=sim, render=True, frame_every=1.0 / args.fps, renderer=renderer)
+    finally:
+        renderer.close()
+    save_mp4(result.frames, out, args.fps)
+    outcome = (f"crossed in {result.crossing_time:.1f} s" if result.success else
+               f"fell ({result.fall_reason})" if result.falls else "stopped short of the goal line")
+    print(f"{board.name} / {what}: {outcome}, {result.footsteps_done} footsteps, {result.sim_time:.1f} s simulated; "
+          f"{len(result.frames)} frames at {args.fps:g} fps = {len(result.frames) / args.fps:.1f} s of video -> {out}")
+    return 0
+
+
+def _crossing_plan(board, plan: str, weights: Path | None):
+    """The footsteps a video runs: the synthetic expert's, the planner's (default or given
+    weights), or the blind nominal crawl."""
+    if weights is not None:
+        from hal_envs.quadruped.features import FOOTSTEP_FEATURE_NAMES
+        from hal_envs.quadruped.planner import plan_crossing
+        from hal_learn.rewards import LinearReward
+
+        try:
+            reward = LinearReward.load(weights)
+            reward.check_names(FOOTSTEP_FEATURE_NAMES, where="the footstep features")
+        except (ValueError, FileNotFoundError) as exc:
+            raise SystemExit(f"hal: error: --weights: {exc}") from None
+        return plan_crossing(board, reward.w)
+    if plan == "expert":
+        from hal_envs.quadruped.expert import expert_crossing
+
+        return expert_crossing(board)
+    if plan == "default":
+        from hal_envs.quadruped.planner import plan_crossing
+
+        return plan_crossing(board)
+    from hal_envs.quadruped.littledog import nominal_footsteps
+
+    return nominal_footsteps(board)
 
 
 def _quadruped_table1(args: argparse.Namespace) -> int:
@@ -184,9 +287,7 @@ def _quadruped_table1(args: argparse.Namespace) -> int:
     _positive("workers", args.workers)
     if args.heldout is not None and args.heldout < 0:
         raise SystemExit(f"hal: error: --heldout must be >= 0, got {args.heldout}")
-    if args.body_demo is None and args.footstep_advice is None and not (q.DEFAULT_ADVICE_DIR / q.BODY_DEMO_FILE).exists():
-        print(f"collecting the expert's advice into {q.DEFAULT_ADVICE_DIR}/ (first run)")
-        q.save_training_data(q.collect_training_data())
+    out = _out_dir(args, "littledog-table1")
     try:
         data = q.load_training_data(args.body_demo, args.footstep_advice)
     except (ValueError, FileNotFoundError) as exc:
@@ -198,7 +299,6 @@ def _quadruped_table1(args: argparse.Namespace) -> int:
     n_held = args.heldout if args.heldout is not None else (2 if args.quick else len(q.HELDOUT_SEEDS))
     boards = ["training", "testing"] + [f"procedural-{s}" for s in q.HELDOUT_SEEDS[:n_held]]
     jobs = q.table1_jobs(weights, boards)
-    out = args.out if args.out is not None else (DEFAULT_OUT / "quick" if args.quick else DEFAULT_OUT)
     out.mkdir(parents=True, exist_ok=True)
     path = out / "littledog-table1.rows.jsonl"
     t0 = time.perf_counter()
@@ -218,20 +318,25 @@ def _leaderboard(args: argparse.Namespace) -> int:
         check_benchmark_name(args.name)
     except ValueError as exc:
         raise SystemExit(f"hal: error: {exc}") from None
-    if args.name == "sb3":
-        raise SystemExit("hal: error: the sb3 leaderboard is rebuilt by `python baselines/make_leaderboard.py`")
-    out = args.out
-    if args.name == "littledog-table1":
-        from hal_learn.experiments.quadruped import build_table1
-        from hal_learn.runner import latest_rows
+    out = _out_dir(args, args.name)
+    rows = out / f"{args.name}.rows.jsonl"
+    if not rows.exists():
+        hint = "" if args.publish or args.out is not None else " (--publish rebuilds the committed leaderboards/ one)"
+        raise SystemExit(f"hal: error: no rows file {rows}: run the experiment first{hint}")
+    try:
+        if args.name == "sb3":
+            from hal_learn.experiments.sb3 import build_leaderboard
 
-        path = out / "littledog-table1.rows.jsonl"
-        if not path.exists():
-            raise SystemExit(f"hal: error: no rows file {path}: run `hal quadruped table1` first")
-        build_table1(latest_rows(path), out, command=f"hal leaderboard {args.name}")
-        print((out / f"{args.name}.md").read_text())
-        return 0
-    rebuild(args.name, out, command=f"hal leaderboard {args.name}")
+            build_leaderboard(rows, out)  # the planner rows: python baselines/make_leaderboard.py
+        elif args.name == "littledog-table1":
+            from hal_learn.experiments.quadruped import build_table1
+            from hal_learn.runner import latest_rows
+
+            build_table1(latest_rows(rows), out, command=f"hal leaderboard {args.name}")
+        else:
+            rebuild(args.name, out, command=f"hal leaderboard {args.name}")
+    except ValueError as exc:
+        raise SystemExit(f"hal: error: {exc}") from None
     print((out / f"{args.name}.md").read_text())
     return 0
 
@@ -242,36 +347,44 @@ def build_parser() -> argparse.ArgumentParser:
     grid = sub.add_parser("gridworld", help="the multi-room gridworld (paper Section 4.1)")
     gsub = grid.add_subparsers(dest="command", required=True)
     demo = gsub.add_parser("demo", help="build a gridworld, plan on it, print a summary and save a picture")
-    demo.add_argument("--seed", type=_seed_type, default=0)
-    demo.add_argument("--out", default="leaderboards/quick/gridworld-demo.png")
+    demo.add_argument("--seed", type=_seed_type, default=0, help="seed of the world and of its true weights, >= 0 (default 0)")
+    demo.add_argument("--out", type=Path, default=RUNS / "gridworld-demo" / "gridworld-demo.png",
+                      help="picture to write (default: runs/gridworld-demo/gridworld-demo.png)")
     for fig in ("fig2b", "fig2c"):
         p = gsub.add_parser(fig, help=f"Figure 2({fig[-1]}) of the paper")
         _add_sweep_args(p)
     quad = sub.add_parser("quadruped", help="LittleDog on terrain boards (paper Section 4.2)")
     qsub = quad.add_subparsers(dest="command", required=True)
     adv = qsub.add_parser("advice", help="collect the synthetic expert's training advice (body path + corrections)")
-    adv.add_argument("--out", type=Path, default=Path("advice/quadruped"))
+    adv.add_argument("--out", type=Path, default=None, help="folder to write (default: scratch, runs/quadruped-advice/)")
+    adv.add_argument("--publish", action="store_true", help="rewrite the shipped advice (package data) that table1 reads by default")
     adv.add_argument("--corrections", type=int, default=20, help="footstep corrections (paper: 20)")
     t1 = qsub.add_parser("table1", help="Table 1 and Figure 5 of the paper, in MuJoCo")
     t1.add_argument("--quick", action="store_true", help="training + testing + 2 held-out boards")
     t1.add_argument("--heldout", type=int, default=None, help="held-out procedural boards (default 20; 2 with --quick)")
-    t1.add_argument("--body-demo", type=Path, default=None, help="body-path demonstration (.npz)")
-    t1.add_argument("--footstep-advice", type=Path, default=None, help="footstep corrections (.json)")
-    t1.add_argument("--workers", type=int, default=None)
-    t1.add_argument("--backend", choices=("inline", "process", "ray"), default="process")
-    t1.add_argument("--address", default=None)
-    t1.add_argument("--resume", action="store_true")
-    t1.add_argument("--out", type=Path, default=None)
-    t1.add_argument("--no-progress", action="store_true")
+    t1.add_argument("--body-demo", type=Path, default=None, help="body-path demonstration (.npz; default: the shipped advice)")
+    t1.add_argument("--footstep-advice", type=Path, default=None, help="footstep corrections (.json; default: the shipped advice)")
+    _add_runner_args(t1)
+    _add_out_args(t1, "runs/littledog-table1/ (runs/quick/littledog-table1/ with --quick)")
+    vid = qsub.add_parser("video", help="an MP4 of a LittleDog crossing in MuJoCo, playing in real time")
+    vid.add_argument("--board", default="training", help="flat, training, testing, procedural-<seed> or procedural-<seed>-<difficulty>")
+    vid.add_argument("--plan", choices=("expert", "default", "nominal"), default="expert",
+                     help="whose footsteps: the synthetic expert's, the planner's with the default weights, or the blind nominal crawl")
+    vid.add_argument("--weights", type=Path, default=None, help="plan with this LinearReward JSON's weights instead (e.g. a learned reward)")
+    vid.add_argument("--fps", type=float, default=25.0, help="frames per simulated second (default 25; the video plays in real time)")
+    vid.add_argument("--width", type=int, default=480, help="frame width in pixels, even (default 480)")
+    vid.add_argument("--height", type=int, default=360, help="frame height in pixels, even (default 360)")
+    vid.add_argument("--out", type=Path, default=None, help="MP4 file to write (default: runs/quadruped-video/<board>-<plan>.mp4)")
     st = sub.add_parser("studio", help="the advice studio: a local web page where a person gives HAL advice (Figure 3)")
     st.add_argument("--port", type=int, default=8765, help="port on 127.0.0.1 (default 8765; 0: any free port)")
-    st.add_argument("--advice-dir", type=Path, default=Path("advice/studio"), help="advice files read and written (default advice/studio/)")
+    st.add_argument("--advice-dir", type=Path, default=Path("runs/studio"), help="advice files read and written (default: scratch, runs/studio/)")
     st.add_argument("--board", default="training", help="terrain board shown first: training, testing or procedural-<seed>")
     st.add_argument("--grid-seed", type=int, default=0, help="gridworld seed shown first")
     st.add_argument("--reward-seed", type=int, default=0, help="seed of the gridworld's true weights")
     lb = sub.add_parser("leaderboard", help="rebuild a leaderboard from its rows file")
-    lb.add_argument("name", help="e.g. gridworld-fig2b")
-    lb.add_argument("--out", type=Path, default=DEFAULT_OUT)
+    lb.add_argument("name", help="the benchmark: gridworld-fig2b, gridworld-fig2c (with -trajectory-advice, -signfree, -grid<R>x<S>), littledog-table1 or sb3")
+    lb.add_argument("--out", type=Path, default=None, help="folder holding NAME.rows.jsonl, where the tables are written (default: runs/NAME/)")
+    lb.add_argument("--publish", action="store_true", help="rebuild the committed leaderboards/NAME from leaderboards/NAME.rows.jsonl")
     return parser
 
 
@@ -282,7 +395,7 @@ def main(argv: list[str] | None = None) -> int:
             return _gridworld_demo(args)
         return _run_fig2(f"gridworld-{args.command}", args)
     if args.domain == "quadruped":
-        return _quadruped_advice(args) if args.command == "advice" else _quadruped_table1(args)
+        return {"advice": _quadruped_advice, "table1": _quadruped_table1, "video": _quadruped_video}[args.command](args)
     if args.domain == "leaderboard":
         return _leaderboard(args)
     if args.domain == "studio":

@@ -36,7 +36,7 @@ STATIC = Path(__file__).with_name("static")
 DEFAULT_PORT = 8765
 #: Where the studio keeps a person's advice unless told otherwise (not the committed
 #: synthetic expert's advice/quadruped/, which a session would overwrite).
-DEFAULT_ADVICE_DIR = Path("advice/studio")
+DEFAULT_ADVICE_DIR = Path("runs/studio")
 #: Largest request body accepted (bytes): a stroke of MAX_POINTS points is about 150 kB.
 MAX_BODY = 1_000_000
 

@@ -9,8 +9,10 @@ reads top to bottom and the numbers stay comparable with the Figure 2 leaderboar
   the PPO and DQN scripts share, the planners' rows);
 - :mod:`.footstep`: ``hal/Footstep-v0`` (learned reward from ``info["features"]``, the boards
   as problems, the receding-horizon planner's rows);
-- :mod:`.leaderboard`: result rows and ``leaderboards/sb3.{json,md}``;
-- :mod:`.scripts`: argparse from a dataclass, seeding, the progress callback, row writing.
+- :mod:`.leaderboard`: result rows and ``sb3.{json,md}`` (in ``runs/sb3/`` by default,
+  ``leaderboards/`` with ``--publish``);
+- :mod:`.scripts`: argparse from a dataclass, seeding, the progress callback, row writing,
+  row ids that name every setting, and scratch-by-default rows files.
 
 The training-env wrappers are public in :mod:`hal_envs.wrappers` (``MdpPool``,
 ``DistanceShaping``, ``NeighbourFeatures``) and the learned reward in :mod:`hal_learn.rewards`
@@ -50,7 +52,24 @@ from .gridworld import (
     training_mdp_seeds,
 )
 from .leaderboard import build_leaderboard, markdown, result_row
-from .scripts import as_json_args, command_line, parse_args, progress_callback, save_model, seed_everything, write_row
+from .scripts import (
+    NON_RESULT_SETTINGS,
+    PUBLISHED_DIR,
+    PUBLISHED_ROWS,
+    REPLICATE_SETTINGS,
+    SCRATCH_DIR,
+    SCRATCH_ROWS,
+    as_json_args,
+    command_line,
+    parse_args,
+    progress_callback,
+    result_settings,
+    row_id,
+    rows_file_of,
+    save_model,
+    seed_everything,
+    write_row,
+)
 
 from . import footstep, gridworld, leaderboard, scripts  # the parts, for their __all__
 

@@ -36,7 +36,18 @@ from hal_learn.experiments.gridworld import fig2b_job, holdout_mdp_seeds, reward
 from hal_learn.rewards import LearnedRewardWrapper, LinearReward
 
 from .leaderboard import result_row
-from .scripts import as_json_args, command_line, progress_callback, save_model, seed_everything, write_row
+from .scripts import (
+    SCRATCH_DIR,
+    SCRATCH_ROWS,
+    as_json_args,
+    command_line,
+    progress_callback,
+    row_id,
+    rows_file_of,
+    save_model,
+    seed_everything,
+    write_row,
+)
 
 __all__ = [
     "GRID_ENV_ID",
@@ -268,16 +279,19 @@ class GridworldArgs:
     """Seed of the agent, the env pool and the Figure 2 seed blocks."""
     run: int = 0
     """Figure 2 run index: picks the true weights w* and the training / held-out MDPs."""
-    out_dir: str = "runs/sb3"
+    out_dir: str = SCRATCH_DIR
     """Where the model .zip (and the reward JSON) go."""
-    rows_file: str = "leaderboards/sb3.rows.jsonl"
-    """JSON-lines file the result row is appended to."""
+    rows_file: str = SCRATCH_ROWS
+    """JSON-lines file the result row is appended to (scratch; --publish for the committed leaderboard)."""
+    publish: bool = False
+    """Append the row to the committed leaderboards/sb3.rows.jsonl instead: for a result you mean to publish."""
     progress: bool = True
     """Show a progress bar."""
     threads: int = 1
     """torch CPU threads."""
 
     def __post_init__(self) -> None:
+        rows_file_of(self)  # --publish with another --rows-file is refused here, before training
         if self.total_timesteps < 1:
             raise ValueError(f"--total-timesteps must be >= 1, got {self.total_timesteps}")
         if self.train_mdps < 1 or self.holdout < 1:
@@ -286,6 +300,8 @@ class GridworldArgs:
             raise ValueError(f"--reward-scale must be > 0, got {self.reward_scale}")
         if self.shaping < 0:
             raise ValueError(f"--shaping must be >= 0 (0 turns it off), got {self.shaping}")
+        if self.max_episode_steps < 1:
+            raise ValueError(f"--max-episode-steps must be >= 1, got {self.max_episode_steps}")
         if self.reward_file is not None and self.reward == "true":
             raise ValueError("--reward-file gives a learned reward: pass --reward hal or --reward flat with it")
 
@@ -293,18 +309,27 @@ class GridworldArgs:
 def train_gridworld_agent(args: GridworldArgs, *, algo: str, make_model: Callable[[gym.Env], Any]) -> dict:
     """Train an agent on the task ``args`` describes, score it under the TRUE reward, record it.
 
-    In order: seeding, the reward (w*, or learned by HAL / flat AL from Figure 2's training data,
-    or loaded from ``args.reward_file``; saved beside the model), the training env
-    (:func:`make_gridworld_env`), ``make_model(env)`` (the script's SB3 algorithm, seeded with
-    ``args.seed``), training, a model file, scoring on Figure 2's held-out MDPs at this grid size,
-    and one result row appended to ``args.rows_file`` (returned). ``algo`` ("ppo", "dqn") names
-    the row, the files and, upper-cased, the table's agent column.
+    In order: the held-out problems (built first, so that a step limit no policy could arrive
+    within is refused before any training), seeding, the reward (w*, or learned by HAL / flat
+    AL from Figure 2's training data, or loaded from ``args.reward_file``; saved beside the
+    model), the training env (:func:`make_gridworld_env`), ``make_model(env)`` (the script's SB3
+    algorithm, seeded with ``args.seed``), training, a model file, scoring on Figure 2's
+    held-out MDPs at this grid size, and one result row appended to ``rows_file_of(args)``
+    (scratch unless ``--publish``; returned). ``algo`` ("ppo", "dqn") names the row, the files
+    and, upper-cased, the table's agent column; the row's id names every setting.
     """
+    grid = grid_kwargs(args.rooms_per_side, args.room_size)
+    grid_name = grid_label(args.rooms_per_side, args.room_size)
+    rows_file = rows_file_of(args)
+    # --- held-out problems first: gridworld_problems refuses a step limit shorter than an
+    # optimal path (e.g. the default 200 on the 111 x 111 grid), and that must not wait for training.
+    problems = gridworld_problems(
+        seed=args.seed, run=args.run, holdout=args.holdout, grid=grid, obs_mode=args.obs,
+        max_episode_steps=args.max_episode_steps,
+    )
     seed_everything(args.seed, args.threads)
 
     t0 = time.perf_counter()
-    grid = grid_kwargs(args.rooms_per_side, args.room_size)
-    grid_name = grid_label(args.rooms_per_side, args.room_size)
     tag = f"gridworld_{algo}_{args.rooms_per_side}x{args.room_size}_{args.reward}_{args.obs}_shaping{args.shaping}_run{args.run}_seed{args.seed}"
     out = Path(args.out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -337,15 +362,12 @@ def train_gridworld_agent(args: GridworldArgs, *, algo: str, make_model: Callabl
     model_path = save_model(model, out / f"{tag}.zip")
 
     # --- score under the true reward on held-out MDPs -----------------------------------
-    problems = gridworld_problems(
-        seed=args.seed, run=args.run, holdout=args.holdout, grid=grid, obs_mode=args.obs,
-        max_episode_steps=args.max_episode_steps,
-    )
     report = evaluate(policy_for(model, args.obs), problems)
     seconds = time.perf_counter() - t0
     label = algo.upper()
+    kwargs = {**as_json_args(args), "command": command_line()}
     row = result_row(
-        id=f"sb3/{grid_name}/{algo}/reward={args.reward}/obs={args.obs}/shaping={args.shaping}/run={args.run}/seed={args.seed}",
+        id=row_id(f"sb3/{grid_name}/{algo}", kwargs),
         kind="sb3",
         algo=label + (" (shaped)" if args.shaping > 0 else ""),
         reward=args.reward,
@@ -353,15 +375,15 @@ def train_gridworld_agent(args: GridworldArgs, *, algo: str, make_model: Callabl
         report=report,
         env_steps=model.num_timesteps,
         seconds=seconds,
-        kwargs={**as_json_args(args), "command": command_line()},
+        kwargs=kwargs,
         notes={"model": str(model_path), "reward_info": reward_info, **progress.summary()},
     )
-    write_row(args.rows_file, row)
+    write_row(rows_file, row)
     print(
         f"{label} reward={args.reward} grid={grid_name}: suboptimality {report.suboptimality:.4f}, "
         f"success {100 * report.success_rate:.0f}% on {len(problems)} held-out MDPs, "
         f"{model.num_timesteps} env steps ({progress.summary()['train_success_rate']:.0%} of "
-        f"{progress.episodes} training episodes reached the goal), {seconds:.1f} s; model {model_path}"
+        f"{progress.episodes} training episodes reached the goal), {seconds:.1f} s; model {model_path}; row -> {rows_file}"
     )
     return row
 

@@ -2,8 +2,12 @@
 
 Every row (an SB3 agent's, a planner's, a scripted policy's) has the runner's shape (id, kwargs,
 status, result, seconds) and an :class:`~hal_learn.evaluate.EvalReport` in its result, so one
-table compares them; :func:`build_leaderboard` groups rows by benchmark, kind, algorithm, reward
-and observation, and reports mean +- standard error over the group's runs.
+table compares them; :func:`build_leaderboard` groups rows by benchmark, kind, algorithm, reward,
+observation and every other setting that changes a result (the rows' kwargs but where files
+went, :data:`~.scripts.NON_RESULT_SETTINGS`), and reports mean +- standard error over the
+group's replicates (its runs and seeds, :data:`~.scripts.REPLICATE_SETTINGS`). Rows that differ
+in a setting are never averaged together: a 256-step smoke run is its own line, labelled with
+the settings that tell it from its neighbours.
 """
 
 from __future__ import annotations
@@ -17,6 +21,8 @@ import numpy as np
 from hal_learn._io import atomic_write_bytes
 from hal_learn.evaluate import EvalReport
 from hal_learn.runner import latest_rows
+
+from .scripts import REPLICATE_SETTINGS, result_settings
 
 __all__ = ["result_row", "build_leaderboard", "markdown"]
 
@@ -54,6 +60,22 @@ def result_row(
     }
 
 
+def group_settings(row: Mapping[str, Any]) -> dict[str, Any]:
+    """The settings a leaderboard line shares: the row's result settings but its replicate
+    indices (run, seed), names sorted."""
+    return {k: v for k, v in sorted(result_settings(row.get("kwargs", {})).items()) if k not in REPLICATE_SETTINGS}
+
+
+def _settings_key(settings: Mapping[str, Any]) -> str:
+    import json
+
+    return json.dumps(settings, sort_keys=True)
+
+
+def _entry_key(e: Mapping[str, Any]) -> tuple:
+    return (e["benchmark"], e["kind"], e["algo"], e["reward"], e["obs"], _settings_key(e.get("settings", {})))
+
+
 _REWARD_LABEL = {"none": "-", "true": "true w*", "hal": "HAL w", "flat": "flat AL w", "feet": "feet-only w", "path": "path-only w"}
 
 
@@ -68,10 +90,10 @@ def build_leaderboard(rows_file: str | Path, out_dir: str | Path, *, name: str =
     groups: dict[tuple, list[dict]] = {}
     for r in rows:
         res, kw = r["result"], r.get("kwargs", {})
-        key = (res["benchmark"], r.get("kind", "sb3"), res["algo"], res["reward"], kw.get("obs", ""))
+        key = (res["benchmark"], r.get("kind", "sb3"), res["algo"], res["reward"], kw.get("obs", ""), _settings_key(group_settings(r)))
         groups.setdefault(key, []).append(r)
     entries = []
-    for (bench, kind, algo, reward, obs), g in groups.items():
+    for (bench, kind, algo, reward, obs, _), g in groups.items():
         subs = [r["result"]["suboptimality"] for r in g]
         sub_mean, sub_se = (None, None) if any(v is None for v in subs) else _mean_se(subs)
         tr = [r["result"].get("train_success_rate") for r in g]
@@ -82,6 +104,7 @@ def build_leaderboard(rows_file: str | Path, out_dir: str | Path, *, name: str =
                 "algo": algo,
                 "reward": reward,
                 "obs": obs,
+                "settings": group_settings(g[0]),
                 "seeds": len(g),
                 "ids": sorted(r["id"] for r in g),
                 "suboptimality": None if sub_mean is None else round(sub_mean, 6),
@@ -95,12 +118,12 @@ def build_leaderboard(rows_file: str | Path, out_dir: str | Path, *, name: str =
                 "command": sorted({r.get("kwargs", {}).get("command", "") for r in g} - {""}),
             }
         )
-    entries.sort(key=lambda e: (e["benchmark"], e["kind"] == "sb3", e["algo"], e["reward"], e["obs"]))
+    entries.sort(key=lambda e: (e["benchmark"], e["kind"] == "sb3", e["algo"], e["reward"], e["obs"], _settings_key(e["settings"])))
     # Wall times depend on the machine and its load: they go to <name>.timings.json and the
     # markdown, never into <name>.json, which the same rows rebuild byte for byte.
     timings = [
-        {**{k: e[k] for k in ("benchmark", "kind", "algo", "reward", "obs")},
-         "wall_seconds": round(float(np.mean([r["result"]["wall_seconds"] for r in groups[(e["benchmark"], e["kind"], e["algo"], e["reward"], e["obs"])]])), 1)}
+        {**{k: e[k] for k in ("benchmark", "kind", "algo", "reward", "obs", "settings")},
+         "wall_seconds": round(float(np.mean([r["result"]["wall_seconds"] for r in groups[_entry_key(e)]])), 1)}
         for e in entries
     ]
     doc = {
@@ -139,6 +162,26 @@ def _failure_rule(rows: Sequence[Mapping[str, Any]]) -> str:
     )
 
 
+def _distinguishing(entries: Sequence[Mapping[str, Any]]) -> dict[int, str]:
+    """For lines that share agent, reward and observation but not their settings, the settings
+    that tell them apart (`` [total_timesteps=256]``), keyed by ``id(entry)``; '' elsewhere."""
+    import json
+
+    families: dict[tuple, list[Mapping[str, Any]]] = {}
+    for e in entries:
+        families.setdefault((e["kind"], e["algo"], e["reward"], e["obs"]), []).append(e)
+    out: dict[int, str] = {}
+    for fam in families.values():
+        if len(fam) < 2:
+            continue
+        keys = sorted({k for e in fam for k in e.get("settings", {})})
+        differ = [k for k in keys if len({json.dumps(e.get("settings", {}).get(k)) for e in fam}) > 1]
+        for e in fam:
+            st = e.get("settings", {})
+            out[id(e)] = " [" + ", ".join(f"{k}={st.get(k)}" for k in differ) + "]"
+    return out
+
+
 def _mean_se(values: Sequence[float]) -> tuple[float, float]:
     v = np.asarray(values, dtype=np.float64)
     return float(v.mean()), (float(v.std(ddof=1) / np.sqrt(v.size)) if v.size > 1 else 0.0)
@@ -150,7 +193,7 @@ def _fmt(v: float | None, spec: str) -> str:
 
 def markdown(doc: dict, timings: Sequence[Mapping[str, Any]] = ()) -> str:
     """The leaderboard page; ``timings`` (from ``<name>.timings.json``) fill the wall-time column."""
-    wall = {tuple(t[k] for k in ("benchmark", "kind", "algo", "reward", "obs")): t["wall_seconds"] for t in timings}
+    wall = {_entry_key(t): t["wall_seconds"] for t in timings}
     lines = [
         "# Model-free agents (Stable-Baselines3) vs. planners on learned rewards",
         "",
@@ -172,15 +215,16 @@ def markdown(doc: dict, timings: Sequence[Mapping[str, Any]] = ()) -> str:
             "| agent | reward | obs | suboptimality | success | mean true return | problems | runs | env steps | wall time (s) | train reached |",
             "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|",
         ]
+        apart = _distinguishing(rows)
         for e in rows:
             tr = e.get("train_success_rate")
             sub = _fmt(e["suboptimality"], ".4f")
             if e["suboptimality"] is not None and e["seeds"] > 1:
                 sub += f" ± {e['suboptimality_se']:.4f}"
             lines.append(
-                f"| {e['algo']} | {_REWARD_LABEL.get(e['reward'], e['reward'])} | {e['obs'] or '-'} | "
+                f"| {e['algo']}{apart.get(id(e), '')} | {_REWARD_LABEL.get(e['reward'], e['reward'])} | {e['obs'] or '-'} | "
                 f"{sub} | {100 * e['success_rate']:.0f}% | {_fmt(e.get('mean_return'), '.1f')} | "
-                f"{e['problems']} | {e['seeds']} | {e['env_steps']:,} | {_fmt(wall.get(tuple(e[k] for k in ('benchmark', 'kind', 'algo', 'reward', 'obs'))), '.1f')} | "
+                f"{e['problems']} | {e['seeds']} | {e['env_steps']:,} | {_fmt(wall.get(_entry_key(e)), '.1f')} | "
                 f"{'-' if tr is None else f'{100 * tr:.0f}%'} |"
             )
         if any(e["success_rate"] < 1 for e in rows):

@@ -6,7 +6,13 @@
 - :func:`progress_callback`: a tqdm bar as an SB3 callback (SB3's own needs ``rich``) that also
   counts how many training episodes succeeded;
 - :func:`save_model`: an SB3 model saved atomically;
-- :func:`command_line`, :func:`as_json_args`, :func:`write_row`: what a result row records.
+- :func:`command_line`, :func:`as_json_args`, :func:`write_row`: what a result row records;
+- :func:`result_settings`, :func:`row_id`, :func:`rows_file_of`: scratch by default. A script
+  appends its row to ``runs/sb3/sb3.rows.jsonl`` (gitignored) unless ``--publish`` sends it to
+  the committed ``leaderboards/sb3.rows.jsonl``, and the row's id names every setting that
+  changes its result (all the script's arguments but where files go and how progress
+  shows), so a 256-step smoke run can never share an id, or a leaderboard line, with the
+  published 100 000-step one.
 
 Nothing here imports torch or SB3 at module level.
 """
@@ -23,7 +29,35 @@ from typing import Any, Callable, Mapping, Sequence
 
 from hal_learn.runner import append_row
 
-__all__ = ["parse_args", "seed_everything", "progress_callback", "save_model", "command_line", "write_row", "as_json_args"]
+__all__ = [
+    "parse_args",
+    "seed_everything",
+    "progress_callback",
+    "save_model",
+    "command_line",
+    "write_row",
+    "as_json_args",
+    "SCRATCH_DIR",
+    "SCRATCH_ROWS",
+    "PUBLISHED_DIR",
+    "PUBLISHED_ROWS",
+    "NON_RESULT_SETTINGS",
+    "REPLICATE_SETTINGS",
+    "result_settings",
+    "row_id",
+    "rows_file_of",
+]
+
+#: Where the scripts write by default: models, rewards and rows (gitignored, like cleanrl's runs/).
+SCRATCH_DIR = "runs/sb3"
+SCRATCH_ROWS = "runs/sb3/sb3.rows.jsonl"
+#: The committed leaderboard: written only with ``--publish``.
+PUBLISHED_DIR = "leaderboards"
+PUBLISHED_ROWS = "leaderboards/sb3.rows.jsonl"
+#: Row kwargs that never change a result: where files go, how progress shows, the command line.
+NON_RESULT_SETTINGS = frozenset({"out_dir", "rows_file", "progress", "publish", "command"})
+#: Settings a leaderboard line averages over (independent replicates of the same experiment).
+REPLICATE_SETTINGS = frozenset({"run", "seed"})
 
 
 def parse_args(cls: type, argv: Sequence[str] | None = None, *, description: str | None = None) -> Any:
@@ -160,3 +194,34 @@ def write_row(rows_file: str | Path, row: Mapping[str, Any]) -> None:
 
 def as_json_args(args: Any) -> dict[str, Any]:
     return {k: v for k, v in dataclasses.asdict(args).items()}
+
+
+def result_settings(kwargs: Mapping[str, Any]) -> dict[str, Any]:
+    """The settings of a row that change its result: its kwargs but NON_RESULT_SETTINGS, in order."""
+    return {k: v for k, v in kwargs.items() if k not in NON_RESULT_SETTINGS}
+
+
+def _id_value(v: Any) -> str:
+    import json
+
+    return v if isinstance(v, str) else json.dumps(v)
+
+
+def row_id(prefix: str, kwargs: Mapping[str, Any]) -> str:
+    """``prefix`` then ``/name=value`` for every result setting of ``kwargs``, names sorted.
+
+    Two rows share an id exactly when they ran the same experiment (prefix: what and where it
+    was scored) with the same settings, whatever order the settings were recorded in; the
+    latest of them wins in a rows file. Values are JSON (``null``, ``0.0003``), strings bare.
+    """
+    return "/".join([prefix, *(f"{k}={_id_value(v)}" for k, v in sorted(result_settings(kwargs).items()))])
+
+
+def rows_file_of(args: Any) -> str:
+    """The rows file a script appends to: ``--rows-file`` (default: scratch), or the committed
+    one with ``--publish`` (which then refuses another ``--rows-file``)."""
+    if getattr(args, "publish", False):
+        if args.rows_file not in (SCRATCH_ROWS, PUBLISHED_ROWS):
+            raise ValueError(f"--publish appends to {PUBLISHED_ROWS}; it takes no other --rows-file (got {args.rows_file})")
+        return PUBLISHED_ROWS
+    return args.rows_file
