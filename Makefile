@@ -25,7 +25,7 @@ $(BIN)/python:
 # torch is pinned in the 'baselines' extra to the CPU build (torch==2.13.0); an unpinned
 # torch would pull a multi-GB CUDA wheel.
 $(VENV)/.installed: pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e '.[test,studio,baselines,ray,video]'
+	$(BIN)/python -m pip install --quiet -e '.[test,studio,baselines,ray,video,datasets]'
 	touch $@
 
 # The studio's browser tests drive Debian's Chromium (Playwright never downloads one here).
@@ -59,13 +59,13 @@ census: install
 	$(BIN)/python tests/doors/census.py
 
 full: install
-	$(BIN)/hal gridworld fig2b --learners $(LEARNERS_2B) --workers $(WORKERS)
-	$(BIN)/hal gridworld fig2c --learners $(LEARNERS_2C) --workers $(WORKERS)
-	$(BIN)/hal gridworld fig2b --sign-free --learners $(LEARNERS_2B) --workers $(WORKERS)
-	$(BIN)/hal gridworld fig2c --sign-free --learners $(LEARNERS_2C) --workers $(WORKERS)
-	$(BIN)/hal gridworld fig2b --room-advice trajectory --workers $(WORKERS)
-	$(BIN)/hal gridworld fig2c --room-advice trajectory --workers $(WORKERS)
-	$(BIN)/hal quadruped table1 --workers $(WORKERS)
+	$(BIN)/hal gridworld fig2b --publish --learners $(LEARNERS_2B) --workers $(WORKERS)
+	$(BIN)/hal gridworld fig2c --publish --learners $(LEARNERS_2C) --workers $(WORKERS)
+	$(BIN)/hal gridworld fig2b --publish --sign-free --learners $(LEARNERS_2B) --workers $(WORKERS)
+	$(BIN)/hal gridworld fig2c --publish --sign-free --learners $(LEARNERS_2C) --workers $(WORKERS)
+	$(BIN)/hal gridworld fig2b --publish --room-advice trajectory --workers $(WORKERS)
+	$(BIN)/hal gridworld fig2c --publish --room-advice trajectory --workers $(WORKERS)
+	$(BIN)/hal quadruped table1 --publish --workers $(WORKERS)
 	$(BIN)/python benchmarks/bench_gait_boards.py --workers $(WORKERS)
 
 bench: install

@@ -43,6 +43,17 @@ class Args:
             self.rows_file, self.out_dir = harness.PUBLISHED_ROWS, harness.PUBLISHED_DIR
 
 
+def _reward_file(recorded: str) -> Path:
+    """The reward file a row trained on. Rows recorded before the shipped advice became package
+    data name ``advice/quadruped/<file>``; that file now lives in ``SHIPPED_ADVICE_DIR``."""
+    path = Path(recorded)
+    if not path.exists() and path.parent.as_posix() == "advice/quadruped":
+        from hal_learn.experiments.quadruped import SHIPPED_ADVICE_DIR
+
+        return SHIPPED_ADVICE_DIR / path.name
+    return path
+
+
 def main(argv: list[str] | None = None) -> dict:
     args = harness.parse_args(Args, argv)
     if not Path(args.rows_file).exists():
@@ -75,7 +86,7 @@ def main(argv: list[str] | None = None) -> dict:
             weights = {"true": harness.footstep_true_reward()}
             for r in foot:
                 if r["kwargs"].get("reward_file"):
-                    weights[r["kwargs"]["reward"]] = LinearReward.load(r["kwargs"]["reward_file"])
+                    weights[r["kwargs"]["reward"]] = LinearReward.load(_reward_file(r["kwargs"]["reward_file"]))
             for row in harness.footstep_planner_rows(weights, harness.footstep_problems(("training", "testing"))):
                 harness.write_row(args.rows_file, {**row, "kwargs": {"obs": "full board"}})
                 print(f"{row['result']['benchmark']}: footstep planner with {row['result']['reward']} w: true return {row['result']['mean_return']:.1f}")
