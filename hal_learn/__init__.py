@@ -10,40 +10,24 @@ The public names below are imported on first use (PEP 562), so ``import hal_lear
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
-#: Public name -> the submodule that defines it.
-_EXPORTS: dict[str, str] = {
-    "HAL": "hal",
-    "FitResult": "hal",
-    "FlatApprenticeship": "flat",
-    "GreedyAdvice": "advice",
-    "PathDemo": "advice",
-    "load_greedy_advice": "advice",
-    "save_greedy_advice": "advice",
-    "solve_margin_qp": "qp",
-    "LearnedRewardWrapper": "rewards",
-    "LinearReward": "rewards",
-    "MaxEntIRL": "maxent",
-    "BehaviourCloning": "bc",
-    "RewardLearner": "learner",
+import lazy_loader
+
+#: Submodule -> the public names it defines (lazy_loader.attach, as scipy and scikit-image do:
+#: a name is imported from its submodule on first access).
+_SUBMOD_ATTRS: dict[str, list[str]] = {
+    "hal": ["HAL", "FitResult"],
+    "flat": ["FlatApprenticeship"],
+    "advice": ["GreedyAdvice", "PathDemo", "load_greedy_advice", "save_greedy_advice"],
+    "qp": ["solve_margin_qp"],
+    "rewards": ["LearnedRewardWrapper", "LinearReward"],
+    "maxent": ["MaxEntIRL"],
+    "bc": ["BehaviourCloning"],
+    "learner": ["RewardLearner"],
 }
 
-__all__ = sorted(_EXPORTS)
-
-
-def __getattr__(name: str) -> Any:
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
-    globals()[name] = value  # later look-ups skip this hook
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__, __all__ = lazy_loader.attach(__name__, submod_attrs=_SUBMOD_ATTRS)
 
 
 if TYPE_CHECKING:  # what type checkers and IDEs see

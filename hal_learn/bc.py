@@ -24,6 +24,7 @@ from typing import Iterable
 import numpy as np
 
 from hal_envs.tabular import TabularMDP, check_weights, reachable_states
+from hal_learn._fitted import FittedWeights
 from hal_learn.advice import GreedyAdvice, PathDemo
 from hal_learn.maxent import ChoiceSet, LikelihoodFitResult, choice_nll, minimise_lbfgs
 from hal_learn.rewards import LinearReward
@@ -42,7 +43,7 @@ def demo_choices(demo: PathDemo) -> list[np.ndarray]:
     return out
 
 
-class BehaviourCloning:
+class BehaviourCloning(FittedWeights):
     """Behaviour cloning with a policy linear in successor features (module docstring).
 
     Args:
@@ -87,12 +88,6 @@ class BehaviourCloning:
 
         self.result_ = minimise_lbfgs(fun, n, nonpositive=self.nonpositive, tol=self.tol * (1 + cset.n_choices), max_iter=self.max_iter)
         return reward_from(self.result_.w, demos)
-
-    @property
-    def w_(self) -> np.ndarray:
-        if self.result_ is None:
-            raise RuntimeError("call fit() first")
-        return self.result_.w
 
 
 def greedy_rollout(mdp: TabularMDP, w: np.ndarray, *, start: int | None = None, max_steps: int) -> np.ndarray:

@@ -36,6 +36,7 @@ from typing import Iterable, Literal
 
 import numpy as np
 
+from hal_learn._fitted import FittedWeights
 from hal_learn.advice import GreedyAdvice, MarginPlanner, PathDemo
 from hal_learn.hal import HAL, FitResult, IterationRecord
 from hal_learn.learner import reward_from, split_advice
@@ -47,7 +48,7 @@ METHODS = ("mmp", "projection")
 __all__ = ["FlatApprenticeship", "projection", "METHODS"]
 
 
-class FlatApprenticeship:
+class FlatApprenticeship(FittedWeights):
     """Max-margin planning (Ratliff et al. 2006) or Abbeel & Ng's projection method (2004)
     on full low-level demonstrations.
 
@@ -115,12 +116,6 @@ class FlatApprenticeship:
             self._learner.fit(demos)
             self.result_ = self._learner.result_
         return reward_from(self.result_.w, demos)
-
-    @property
-    def w_(self) -> np.ndarray:
-        if self.result_ is None:
-            raise RuntimeError("call fit() first")
-        return self.result_.w
 
 
 def _plan_counts(demos: list[PathDemo], w: np.ndarray) -> tuple[np.ndarray, bytes]:

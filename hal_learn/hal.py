@@ -24,6 +24,7 @@ from typing import Iterable, Literal, Sequence
 
 import numpy as np
 
+from hal_learn._fitted import FittedWeights
 from hal_learn.advice import GreedyAdvice, MarginPlanner, PathDemo
 from hal_learn.qp import DEFAULT_SOLVER, ConstraintBlock, check_solver, solve_margin_qp
 from hal_learn.learner import reward_from, split_advice
@@ -208,7 +209,7 @@ def constraint_generation(
     )
 
 
-class HAL:
+class HAL(FittedWeights):
     """Hierarchical apprenticeship learning (Kolter, Abbeel & Ng 2007, Section 3).
 
     Args:
@@ -335,9 +336,3 @@ class HAL:
             margin=self.margin_used,
         )
         return reward_from(self.result_.w, demos)
-
-    @property
-    def w_(self) -> np.ndarray:
-        if self.result_ is None:
-            raise RuntimeError("call fit() first")
-        return self.result_.w

@@ -14,10 +14,11 @@ from __future__ import annotations
 
 from typing import Any, Iterable, Protocol, Sequence, runtime_checkable
 
+from hal_learn._fitted import FittedWeights
 from hal_learn.advice import GreedyAdvice, PathDemo
 from hal_learn.rewards import LinearReward
 
-__all__ = ["RewardLearner", "Advice", "split_advice", "reward_from"]
+__all__ = ["RewardLearner", "FittedWeights", "Advice", "split_advice", "reward_from"]
 
 #: One piece of advice.
 Advice = PathDemo | GreedyAdvice

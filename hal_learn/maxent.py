@@ -68,6 +68,7 @@ import scipy.sparse as sp
 from scipy.sparse import linalg as spla
 
 from hal_envs.tabular import HORIZON_FACTOR, TabularMDP, check_reward, check_weights, planning_horizon
+from hal_learn._fitted import FittedWeights
 from hal_learn.advice import GreedyAdvice, PathDemo
 from hal_learn.rewards import LinearReward
 
@@ -772,7 +773,7 @@ def choice_nll(w: np.ndarray, choices: ChoiceSet) -> tuple[float, np.ndarray]:
     return nll, grad
 
 
-class MaxEntIRL:
+class MaxEntIRL(FittedWeights):
     """Maximum causal entropy IRL (Ziebart et al. 2008, 2010) on TabularMDPs.
 
     Learns w of R(s) = w . phi(s) so that the MaxEnt policy's feature counts match the
@@ -857,9 +858,3 @@ class MaxEntIRL:
 
         self.result_ = minimise_lbfgs(fun, n, nonpositive=self.nonpositive, tol=self.tol * scale, max_iter=self.max_iter)
         return reward_from(self.result_.w, demos)
-
-    @property
-    def w_(self) -> np.ndarray:
-        if self.result_ is None:
-            raise RuntimeError("call fit() first")
-        return self.result_.w

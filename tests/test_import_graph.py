@@ -232,5 +232,6 @@ def test_every_public_name_resolves(package):
     for name in pkg.__all__:
         assert getattr(pkg, name) is not None, name
         assert name in dir(pkg)
-    with pytest.raises(AttributeError, match="no attribute 'nope'"):
+    # an AttributeError naming the missing name (lazy_loader words it "No <pkg> attribute nope")
+    with pytest.raises(AttributeError, match="nope"):
         pkg.nope  # noqa: B018

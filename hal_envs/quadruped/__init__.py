@@ -13,54 +13,23 @@ hal_envs.quadruped.terrain`` loads the terrain alone, not the planners and the e
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
-#: Public name -> the submodule that defines it.
-_EXPORTS: dict[str, str] = {
-    "Board": "terrain",
-    "training_board": "terrain",
-    "testing_board": "terrain",
-    "procedural_board": "terrain",
-    "flat_board": "terrain",
-    "get_board": "boards",
-    "BOARD_NAMES": "boards",
-    "terrain_features": "features",
-    "FOOTSTEP_FEATURE_NAMES": "features",
-    "N_FEATURES": "features",
-    "DEFAULT_WEIGHTS": "features",
-    "BodyAction": "bodypath",
-    "BodyPathModel": "bodypath",
-    "body_path_model": "bodypath",
-    "plan_body_path": "bodypath",
-    "FootstepProblem": "footstep",
-    "make_problem": "footstep",
-    "candidate_features": "footstep",
-    "foothold_features": "footstep",
-    "plan_footsteps": "footstep",
-    "CrossingPlan": "planner",
-    "plan_crossing": "planner",
-    "plan_from_body_path": "planner",
-    "FootstepCorrection": "expert",
-    "expert_body_path": "expert",
-    "expert_crossing": "expert",
-    "footstep_corrections": "expert",
+import lazy_loader
+
+#: Submodule -> the public names it defines (lazy_loader.attach, as scipy and scikit-image do:
+#: a name is imported from its submodule on first access).
+_SUBMOD_ATTRS: dict[str, list[str]] = {
+    "terrain": ["Board", "training_board", "testing_board", "procedural_board", "flat_board"],
+    "boards": ["get_board", "BOARD_NAMES"],
+    "features": ["terrain_features", "FOOTSTEP_FEATURE_NAMES", "N_FEATURES", "DEFAULT_WEIGHTS"],
+    "bodypath": ["BodyAction", "BodyPathModel", "body_path_model", "plan_body_path"],
+    "footstep": ["FootstepProblem", "make_problem", "candidate_features", "foothold_features", "plan_footsteps"],
+    "planner": ["CrossingPlan", "plan_crossing", "plan_from_body_path"],
+    "expert": ["FootstepCorrection", "expert_body_path", "expert_crossing", "footstep_corrections"],
 }
 
-__all__ = list(_EXPORTS)
-
-
-def __getattr__(name: str) -> Any:
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
-    globals()[name] = value  # later look-ups skip this hook
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__, __all__ = lazy_loader.attach(__name__, submod_attrs=_SUBMOD_ATTRS)
 
 
 if TYPE_CHECKING:  # what type checkers and IDEs see
