@@ -356,6 +356,43 @@ def test_stance_check_and_features_match_the_reference(testing_plan):
     assert 0.2 * n_pairs < n_feasible < 0.95 * n_pairs  # both answers are exercised
 
 
+def test_compiled_stance_check_equals_the_numpy_one(testing_plan):
+    """The numba kernel (_stance_kernel.pair_feasible) gives the numpy _pair_feasible's answer
+    on every (stance, feasible candidate) pair of every step of the plan, from the plan's stance
+    and from perturbed ones (feet moved by a few cm); both answers occur."""
+    from hal_envs.quadruped import footstep as fs
+
+    assert fs._kernel() is not None  # numba is a dependency
+    problem = testing_plan.problem
+    rng = np.random.default_rng(11)
+    n_pairs = n_feasible = 0
+    for k in range(problem.n_steps):
+        ctx = fs._step_context(problem, k)
+        base = testing_plan.footstep_plan.stances[k]
+        noise = [np.concatenate([rng.normal(0, 0.03, (4, 2)), rng.normal(0, 0.01, (4, 1))], axis=1) for _ in range(2)]
+        feet = np.repeat(np.stack([base] + [base + e for e in noise]), len(ctx.idx), axis=0)
+        cand = np.tile(ctx.cand, (3, 1))
+        sg = fs._swing_line_ground(problem.board, feet[::len(ctx.idx), ctx.leg, :2], ctx.cand_xy).ravel()
+        got = fs._pair_feasible(problem, k, ctx, feet, cand, sg)
+        want = fs._pair_feasible_numpy(problem, k, ctx, feet, cand, sg)
+        np.testing.assert_array_equal(got, want, err_msg=f"step {k}")
+        n_pairs += got.size
+        n_feasible += int(got.sum())
+    assert 0.2 * n_pairs < n_feasible < 0.95 * n_pairs
+
+
+def test_planner_without_numba_gives_the_same_plan(testing_plan, monkeypatch):
+    """Where numba is missing the numpy stance check runs, and plans the same footholds."""
+    from hal_envs.quadruped import footstep as fs
+
+    monkeypatch.setattr(fs, "_KERNEL", [None])
+    board = hard_board()
+    problem = make_problem(board, testing_plan.body_path)
+    plan = fs.plan_footsteps(problem)
+    np.testing.assert_array_equal(plan.footholds, testing_plan.footstep_plan.footholds)
+    np.testing.assert_array_equal(plan.features, testing_plan.footstep_plan.features)
+
+
 def test_block_candidates_match_per_step_candidates(testing_plan):
     from hal_envs.quadruped.footstep import _step_candidates
 

@@ -346,8 +346,10 @@ def plan_body_path(
     per-state ``reward``), by the tabular core: exact Dijkstra when R <= 0, else finite-horizon
     value iteration. Ties go to the shorter path (a TIE_BREAK_COST per state). Where some
     rewards are positive the optimum may wander to collect them (the horizon is the number of
-    states), so learners that want goal-directed paths keep w . phi <= 0."""
-    model = body_path_model(board)
+    states), so learners that want goal-directed paths keep w . phi <= 0. ``model`` is the
+    board's model if already built (``reference_body_path_model`` for the reference path)."""
+    if model is None:
+        model = body_path_model(board)
     if reward is None:
         w = tabular.check_weights(weights, N_FEATURES, "weights", default=DEFAULT_WEIGHTS)
         r = model.mdp.features @ w

@@ -28,10 +28,15 @@ it asks feasibility down the ranking until the beam is full (:func:`_beam_select
 depends only on the step is computed once per step (:class:`_StepContext`, candidates a block
 of steps at a time), what depends on the stance once per (step, stance) (:class:`_StanceTable`),
 and every reach question of a batch of pairs goes through one vectorised IK pass
-(:func:`_pair_feasible`). Every quantity is computed with the same floating-point operations as
-the straightforward implementation kept in :mod:`._reference`, so both give the same plans bit
-for bit (exact ties included: :func:`_lookahead`); ``planner.plan_crossing(...,
-reference=True)`` runs that one, and ``benchmarks/bench_quadruped.py`` times the two.
+(:func:`_pair_feasible`: a compiled numba kernel, :mod:`._stance_kernel`, that stops each pair at
+its first failing condition; the numpy version without numba). Every quantity is computed with
+the same floating-point operations as the straightforward implementation kept in
+:mod:`._reference`, so both give the same plans (exact ties included: :func:`_lookahead`), bit
+for bit but for the kernel's C-library atan2/acos, which may differ from numpy's SIMD ones in
+the last bit (an answer changes only for a joint angle within ~1e-16 rad of its limit; the
+tests compare every answer and the footholds of three boards with the reference's).
+``planner.plan_crossing(..., reference=True)`` runs the reference, and
+``benchmarks/bench_quadruped.py`` times the two.
 """
 
 from __future__ import annotations
@@ -931,7 +936,61 @@ def _reach_queries(leg: int, own_legs: tuple[int, ...], next_legs: tuple[int, ..
     return tuple(np.array(v, dtype=np.int64) for v in (qf, qleg, qt, qz))
 
 
+_KERNEL: list = []
+
+
+def _kernel():
+    """The compiled stance check (:mod:`._stance_kernel`, numba; loaded on first use so that
+    importing the envs does not import numba), or None where numba is missing."""
+    if not _KERNEL:
+        try:
+            from . import _stance_kernel
+        except ImportError:  # numba is a dependency; without it the numpy version runs
+            _stance_kernel = None
+        _KERNEL.append(_stance_kernel)
+    return _KERNEL[0]
+
+
+def _kernel_constants() -> tuple:
+    """The leg and gait constants of _stance_kernel.pair_feasible, computed by the numpy
+    version's Python arithmetic (so the same doubles)."""
+    l1, l2, off = kin.UPPER_LEG_LENGTH, kin.LOWER_LEG_LENGTH, kin.HIP_LATERAL_OFFSET
+    k = np.array([l1, l2, off, l1 + l2 - STANCE_REACH_MARGIN, abs(l1 - l2) + STANCE_REACH_MARGIN, l1 * l1, l2 * l2, 2.0 * l1 * l2])
+    legs = np.arange(4)
+    c = _LegConstants.of(legs)
+    hip = np.ascontiguousarray(kin.HIP_POSITIONS, dtype=np.float64)
+    lo = np.ascontiguousarray(np.stack(c.lo, axis=1))
+    hi = np.ascontiguousarray(np.stack(c.hi, axis=1))
+    return (
+        _DROPS, np.ascontiguousarray(_TRUNK_T), float(kin.FOOT_RADIUS), float(GAIT.min_swing_clearance), float(GAIT.max_leg_lift),
+        float(MIN_FOOT_SPACING), float(STANCE_MARGIN), hip, c.lateral, c.knee, c.lower_knee, lo, hi, k,
+    )
+
+
+_KERNEL_CONSTANTS = _kernel_constants()
+
+
 def _pair_feasible(problem: FootstepProblem, k: int, ctx: _StepContext, feet: np.ndarray, cand: np.ndarray, sg: np.ndarray) -> np.ndarray:
+    """(P,) stance feasibility of the pairs (stance feet[p] (4, 3), candidate cand[p] (3,)):
+    the test of :func:`stance_feasibility`, by the compiled kernel (:mod:`._stance_kernel`:
+    each pair stops at its first failing condition) where numba is present, else by
+    :func:`_pair_feasible_numpy`. ``sg`` (P,) is the swing-line ground from the old foot to the
+    candidate."""
+    kern = _kernel()
+    if kern is None or len(cand) == 0:
+        return _pair_feasible_numpy(problem, k, ctx, feet, cand, sg)
+    after = feet.copy()
+    after[:, ctx.leg] = cand
+    z, pitch = _gait_attitude_fast(after)  # numpy's arctan2, as the reference
+    return kern.pair_feasible(
+        np.ascontiguousarray(feet, dtype=np.float64), np.ascontiguousarray(cand, dtype=np.float64), z, np.cos(pitch), np.sin(pitch),
+        np.ascontiguousarray(sg, dtype=np.float64), ctx.leg, ctx.partner, ctx.own_legs[:3].copy(), ctx.a, ctx.b,
+        np.ascontiguousarray(ctx.p_k, dtype=np.float64), np.ascontiguousarray(ctx.p_k1, dtype=np.float64),
+        np.ascontiguousarray(ctx.later, dtype=np.float64), float(ctx.lowered_floor), bool(ctx.has_next), *_KERNEL_CONSTANTS,
+    )
+
+
+def _pair_feasible_numpy(problem: FootstepProblem, k: int, ctx: _StepContext, feet: np.ndarray, cand: np.ndarray, sg: np.ndarray) -> np.ndarray:
     """(P,) stance feasibility of the pairs (stance feet[p] (4, 3), candidate cand[p] (3,)):
     the test of :func:`stance_feasibility` (``_reference.stance_checks`` on a grid), asked pair
     by pair. ``sg`` (P,) is the swing-line ground from the old foot to the candidate.
