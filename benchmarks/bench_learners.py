@@ -10,9 +10,11 @@ Rows:
   Ray with 2 CPUs; beside them the same sweep on 2 workers by the code from before issue 14 (the
   reference: ``hal_envs`` and ``hal_learn`` of commit REFERENCE_COMMIT, unpacked from git into a
   temporary folder and run in a child process; it gives the same rows). The target of issue 14
-  (the full protocol on 2 workers within 30 s) is printed with met or MISSED.
+  (the full protocol on 2 workers within 30 s) is printed with met or MISSED. With
+  ``--all-learners`` also the protocol with every learner of the harness (the Makefile's
+  LEARNERS_2B / LEARNERS_2C) on 2 workers, without a target.
 
-    python benchmarks/bench_learners.py [--protocol] [--no-reference] [--out leaderboards/perf-learners.md]
+    python benchmarks/bench_learners.py [--protocol [--all-learners]] [--no-reference] [--out leaderboards/perf-learners.md]
 """
 
 from __future__ import annotations
@@ -138,13 +140,21 @@ def _replayed_problem(learner: HAL, demos, advice):
     return (n, low, high), kw, rows
 
 
-def _jobs():
+#: The learners of the all-learner protocol (the Makefile's LEARNERS_2B / LEARNERS_2C: the
+#: paper's and the IRL baselines').
+ALL_LEARNERS_2B = ("hal", "flat", "maxent", "projection", "bc")
+ALL_LEARNERS_2C = ("hal", "high", "low", "flat", "maxent", "projection", "bc")
+
+
+def _jobs(all_learners: bool = False):
     # Both figures share their reference jobs (same ids): run each once.
-    return list({j.id: j for j in gw.fig2b_jobs(gw.FIG2B_FULL) + gw.fig2c_jobs(gw.FIG2C_FULL)}.values())
+    b = gw.fig2b_jobs(gw.FIG2B_FULL, ALL_LEARNERS_2B if all_learners else None)
+    c = gw.fig2c_jobs(gw.FIG2C_FULL, ALL_LEARNERS_2C if all_learners else None)
+    return list({j.id: j for j in b + c}.values())
 
 
-def _sweep_seconds(backend: str, workers: int) -> float:
-    jobs = _jobs()
+def _sweep_seconds(backend: str, workers: int, all_learners: bool = False) -> float:
+    jobs = _jobs(all_learners)
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
         res = run_sweep(jobs, Path(tmp) / "rows.jsonl", backend=backend, workers=workers, progress=False)
@@ -178,7 +188,7 @@ def _reference_sweep_seconds(workers: int) -> float | str:
     return float(report["seconds"])
 
 
-def _protocol_rows(reference: bool) -> tuple[list[tuple[str, str, str]], str]:
+def _protocol_rows(reference: bool, all_learners: bool = False) -> tuple[list[tuple[str, str, str]], str]:
     rows = []
     n = len(_jobs())
     t1 = _sweep_seconds("process", 1)
@@ -193,6 +203,10 @@ def _protocol_rows(reference: bool) -> tuple[list[tuple[str, str, str]], str]:
                      f"this tree is {t_ref / t2:.2f}x faster"))
     else:
         rows.append((f"the same on 2 workers, code before issue 14 (commit {REFERENCE_COMMIT})", "-", t_ref))
+    if all_learners:
+        ta = _sweep_seconds("process", 2, all_learners=True)
+        rows.append((f"the full protocol with every learner ({len(_jobs(True))} jobs: 2(b) {','.join(ALL_LEARNERS_2B)}; "
+                     f"2(c) {','.join(ALL_LEARNERS_2C)}), 2 workers", f"{ta:.1f} s", "no target (issue 14's is for the default learners)"))
     if importlib.util.find_spec("ray") is not None:
         tr = _sweep_seconds("ray", 2)
         rows.append(("Figure 2(b) + 2(c) full protocol, local Ray (2 CPUs, start-up included)", f"{tr:.1f} s", f"speed-up {t1 / tr:.2f}x"))
@@ -208,6 +222,9 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--protocol", action="store_true", help="also time the full Figure 2 sweeps (several minutes)")
     ap.add_argument("--no-reference", action="store_true", help="with --protocol: skip the sweep by the code before issue 14")
+    ap.add_argument("--all-learners", action="store_true",
+                    help="with --protocol: also time the protocol with every learner (Figure 2(b) " + ",".join(ALL_LEARNERS_2B)
+                    + "; 2(c) " + ",".join(ALL_LEARNERS_2C) + "), 2 workers")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--out", type=Path, default=Path("leaderboards/perf-learners.md"))
     args = ap.parse_args()
@@ -215,7 +232,7 @@ def main() -> int:
     rows = _fit_rows(args.repeats)
     verdict = ""
     if args.protocol:
-        more, verdict = _protocol_rows(reference=not args.no_reference)
+        more, verdict = _protocol_rows(reference=not args.no_reference, all_learners=args.all_learners)
         rows += more
     lines = [
         "## Learner performance (`benchmarks/bench_learners.py" + (" --protocol" if args.protocol else "") + "`)",

@@ -381,6 +381,23 @@ def test_compiled_stance_check_equals_the_numpy_one(testing_plan):
     assert 0.2 * n_pairs < n_feasible < 0.95 * n_pairs
 
 
+def test_compiled_support_deficits_equal_the_numpy_ones(testing_plan):
+    """_stance_kernel.support_deficits (area, inradius and stability deficits) equals the numpy
+    version bit for bit on every step's candidates from the plan's and perturbed stances."""
+    from hal_envs.quadruped import footstep as fs
+
+    problem = testing_plan.problem
+    rng = np.random.default_rng(5)
+    for k in range(0, problem.n_steps, 2):
+        ctx = fs._step_context(problem, k)
+        base = testing_plan.footstep_plan.stances[k]
+        feet = np.stack([base] + [base + np.concatenate([rng.normal(0, 0.03, (4, 2)), rng.normal(0, 0.01, (4, 1))], axis=1) for _ in range(3)])
+        want = np.empty((len(feet), len(ctx.cand_xy), 5))
+        fs._support_deficits_numpy(problem, k, feet, ctx.cand_xy, ctx.a, ctx.b, want)
+        got = fs._support(problem, k, feet, ctx.cand_xy)
+        np.testing.assert_array_equal(got[..., :3], want[..., :3], err_msg=f"step {k}")
+
+
 def test_planner_without_numba_gives_the_same_plan(testing_plan, monkeypatch):
     """Where numba is missing the numpy stance check runs, and plans the same footholds."""
     from hal_envs.quadruped import footstep as fs

@@ -1,4 +1,6 @@
-"""Compiled (numba) kernel of the footstep planner's per-pair stance check (issue 14).
+"""Compiled (numba) kernels of the footstep planner (issue 14): the per-pair stance check
+(:func:`pair_feasible`) and the support and stability deficits of the stance features
+(:func:`support_deficits`, arithmetic only, so bit for bit numpy's values).
 
 The reference is ``footstep._pair_feasible`` (numpy; itself equal to ``_reference.stance_checks``
 asked pair by pair): for a (stance, candidate) pair, the static gait can put the foot there iff
@@ -197,3 +199,38 @@ def pair_feasible(
                 continue
         out[p] = True
     return out
+
+
+@njit(cache=True, nogil=True)
+def support_deficits(feet_a, feet_b, cand_xy, com, area_ref, inradius_ref, cm, stability_ref_cm, out):
+    """The first three stance features of ``footstep._support`` into out (B, C, >= 3), by its
+    operations: for the triangle (candidate c, partner foot a, partner foot b) of each stance
+    row (feet_a, feet_b (B, >= 2)) and candidate (cand_xy (C, 2)), the area deficit
+    max(0, 1 - area / area_ref), the inradius deficit max(0, 1 - r / inradius_ref) with
+    r = 2 area / perimeter (features.support_features), and the stability deficit
+    max(0, 1 - margin / stability_ref_cm) of the next pose's centre of mass com (2,) in it
+    (margin: its signed distance inside the triangle, cm; footstep.triangle_margins).
+    Arithmetic and square roots only: the numpy version's values bit for bit."""
+    B, C = feet_a.shape[0], cand_xy.shape[0]
+    tri = np.empty((3, 2))
+    for i in range(B):
+        ax, ay, bx, by = feet_a[i, 0], feet_a[i, 1], feet_b[i, 0], feet_b[i, 1]
+        tri[1, 0], tri[1, 1], tri[2, 0], tri[2, 1] = ax, ay, bx, by
+        for j in range(C):
+            cx, cy = cand_xy[j, 0], cand_xy[j, 1]
+            abx, aby = ax - cx, ay - cy
+            acx, acy = bx - cx, by - cy
+            area = 0.5 * abs(abx * acy - aby * acx)
+            dx, dy = ax - bx, ay - by
+            la = math.sqrt(dx * dx + dy * dy)
+            dx, dy = cx - bx, cy - by
+            lb = math.sqrt(dx * dx + dy * dy)
+            dx, dy = cx - ax, cy - ay
+            lc = math.sqrt(dx * dx + dy * dy)
+            perim = la + lb + lc
+            r = 2.0 * area / max(perim, 1e-300) if perim > 0 else 0.0
+            out[i, j, 0] = max(0.0, 1.0 - area / area_ref)
+            out[i, j, 1] = max(0.0, 1.0 - r / inradius_ref)
+            tri[0, 0], tri[0, 1] = cx, cy
+            margin = _margin(tri, com[0], com[1]) * cm
+            out[i, j, 2] = max(0.0, 1.0 - margin / stability_ref_cm)

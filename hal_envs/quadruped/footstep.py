@@ -778,11 +778,34 @@ def _support(
     if cand_key is None:
         cand_key = cand_xy.tobytes()
     B, C = feet.shape[0], cand_xy.shape[0]
+    out = np.empty((B, C, 5))
+    kern = _kernel()
+    if kern is not None:
+        # The support and stability deficits by the compiled loop (same operations, one pass).
+        kern.support_deficits(
+            np.ascontiguousarray(feet[:, a, :2]), np.ascontiguousarray(feet[:, b, :2]), np.ascontiguousarray(cand_xy, dtype=np.float64),
+            np.ascontiguousarray(problem.poses[min(k + 1, n), :2]), SUPPORT_AREA_REF, SUPPORT_INRADIUS_REF, CM, STABILITY_REF_CM, out,
+        )
+    else:
+        _support_deficits_numpy(problem, k, feet, cand_xy, a, b, out)
+    # Swing obstacle: terrain under the straight swing line above its higher end (cm).
+    start = feet[:, leg, :]
+    if sg is None:
+        sg = _swing_rows(problem, k, start, cand_xy, cand_key)
+    out[..., 3] = np.maximum(0.0, sg - np.maximum(start[:, None, 2], cand_z[None, :])) * CM
+    # Leg stretch at landing and at the last pose the foot supports (stance-independent, cached).
+    out[..., 4] = _stretch(problem, k, cand_xy, cand_z, cand_key)[None, :]
+    return out
+
+
+def _support_deficits_numpy(problem: FootstepProblem, k: int, feet: np.ndarray, cand_xy: np.ndarray, a: int, b: int, out: np.ndarray) -> None:
+    """out[..., :3] of _support (the support and stability deficits) by numpy."""
+    n = problem.n_steps
+    B, C = feet.shape[0], cand_xy.shape[0]
     # Vertices: the candidate (1, C) and the two partner feet (B, 1).
     cx, cy = cand_xy[None, :, 0], cand_xy[None, :, 1]
     ax, ay = feet[:, a, 0][:, None], feet[:, a, 1][:, None]
     bx, by = feet[:, b, 0][:, None], feet[:, b, 1][:, None]
-    out = np.empty((B, C, 5))
     # Support deficits (features.support_features of the triangle (candidate, a, b)).
     abx, aby = ax - cx, ay - cy
     acx, acy = bx - cx, by - cy
@@ -804,14 +827,6 @@ def _support(
     tri[:, :, 2] = feet[:, None, b, :2]
     margin = _triangle_margins_fast(tri, problem.poses[min(k + 1, n), None, :2])[..., 0] * CM
     out[..., 2] = np.maximum(0.0, 1.0 - margin / STABILITY_REF_CM)
-    # Swing obstacle: terrain under the straight swing line above its higher end (cm).
-    start = feet[:, leg, :]
-    if sg is None:
-        sg = _swing_rows(problem, k, start, cand_xy, cand_key)
-    out[..., 3] = np.maximum(0.0, sg - np.maximum(start[:, None, 2], cand_z[None, :])) * CM
-    # Leg stretch at landing and at the last pose the foot supports (stance-independent, cached).
-    out[..., 4] = _stretch(problem, k, cand_xy, cand_z, cand_key)[None, :]
-    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -979,15 +994,19 @@ def _pair_feasible(problem: FootstepProblem, k: int, ctx: _StepContext, feet: np
     kern = _kernel()
     if kern is None or len(cand) == 0:
         return _pair_feasible_numpy(problem, k, ctx, feet, cand, sg)
+    feet = np.ascontiguousarray(feet, dtype=np.float64)
+    cand = np.ascontiguousarray(cand, dtype=np.float64)
     after = feet.copy()
     after[:, ctx.leg] = cand
     z, pitch = _gait_attitude_fast(after)  # numpy's arctan2, as the reference
-    return kern.pair_feasible(
-        np.ascontiguousarray(feet, dtype=np.float64), np.ascontiguousarray(cand, dtype=np.float64), z, np.cos(pitch), np.sin(pitch),
-        np.ascontiguousarray(sg, dtype=np.float64), ctx.leg, ctx.partner, ctx.own_legs[:3].copy(), ctx.a, ctx.b,
-        np.ascontiguousarray(ctx.p_k, dtype=np.float64), np.ascontiguousarray(ctx.p_k1, dtype=np.float64),
-        np.ascontiguousarray(ctx.later, dtype=np.float64), float(ctx.lowered_floor), bool(ctx.has_next), *_KERNEL_CONSTANTS,
-    )
+    args = ctx.table.kernel_args
+    if args is None:
+        args = ctx.table.kernel_args = (
+            ctx.leg, ctx.partner, ctx.own_legs[:3].copy(), ctx.a, ctx.b, np.ascontiguousarray(ctx.p_k, dtype=np.float64),
+            np.ascontiguousarray(ctx.p_k1, dtype=np.float64), np.ascontiguousarray(ctx.later, dtype=np.float64),
+            float(ctx.lowered_floor), bool(ctx.has_next), *_KERNEL_CONSTANTS,
+        )
+    return kern.pair_feasible(feet, cand, z, np.cos(pitch), np.sin(pitch), np.ascontiguousarray(sg, dtype=np.float64), *args)
 
 
 def _pair_feasible_numpy(problem: FootstepProblem, k: int, ctx: _StepContext, feet: np.ndarray, cand: np.ndarray, sg: np.ndarray) -> np.ndarray:
@@ -1070,6 +1089,7 @@ class _StanceTable:
         self.support = np.empty((16, n_candidates, 5))
         self.swing = np.empty((16, n_candidates))
         self.feasible = np.full((16, n_candidates), -1, dtype=np.int8)
+        self.kernel_args: tuple | None = None  # the step's arguments of the compiled stance check
 
     def lookup(self, problem: FootstepProblem, k: int, ctx: "_StepContext", feet: np.ndarray) -> np.ndarray:
         """(B,) row of each stance feet (B, 4, 3), adding the missing ones in one batch."""
