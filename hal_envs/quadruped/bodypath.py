@@ -13,7 +13,7 @@ those of the all-feet-at-home stance (the swing obstacle from one gait cycle beh
 aggregated candidate), and the body level alone sets the trunk features of the pose
 (``features.BODY_FEATURE_NAMES``: clearance deficit, tilt, barrier under the trunk). Cells where the trunk would hit the terrain
 or a home foot is out of reach are not states; moves into them leave the body where it is. The
-MDP is a deterministic :class:`hal_envs.tabular.TabularMDP` planned to the goal line by value
+MDP is a deterministic :class:`hal_envs.tabular.TabularMDP` planned to ``GOAL_OVERSHOOT`` past the goal line by value
 iteration (exactly, by the tabular core's Dijkstra solver when all rewards are <= 0).
 """
 
@@ -36,6 +36,7 @@ from .terrain import Board
 __all__ = [
     "BODY_GRID",
     "AGGREGATE_RADIUS",
+    "GOAL_OVERSHOOT",
     "BodyAction",
     "BodyPathModel",
     "body_path_model",
@@ -54,6 +55,12 @@ AGGREGATE_RADIUS = 0.03
 # safety margin (robot.BODY_PATH_TRUNK, 13 x 6 x 3 cm half extents), its underside
 # robot.BODY_PATH_TRUNK_CLEARANCE above every terrain cell beneath it.
 _BOX = robot.BODY_PATH_TRUNK
+# Terminal states lie this far past the goal line (m): the crawl gait's trunk ends centred over
+# its last four footholds, on average FOOT_LEAD - 2.5 STEP_ADVANCE = 1.25 cm behind the end of
+# the body path, so a path ending at the line would leave the robot short of it. Half a gait
+# cycle (FOOT_LEAD, 5 cm) past the line carries the trunk over it (tests/test_littledog.py:
+# every planned crossing of the flat board passes the goal line).
+GOAL_OVERSHOOT = 2 * STEP_ADVANCE
 # Per-state cost added when planning so that ties between equally good paths go to the shorter.
 TIE_BREAK_COST = 1e-6
 
@@ -238,9 +245,10 @@ def build_body_path_model(board: Board, *, reference: bool = False) -> BodyPathM
         target = np.full(keep.size, -1, dtype=np.int64)
         target[inside] = state_index[cx[inside], cy[inside]]
         nxt[:, a] = np.where(target >= 0, target, np.arange(keep.size))
-    terminal = positions[:, 0] >= board.goal_x
+    terminal = positions[:, 0] >= board.goal_x + GOAL_OVERSHOOT - 1e-9
     if not terminal.any():
-        raise ValueError(f"board {board.name!r}: no feasible body position lies past goal_x = {board.goal_x}")
+        raise ValueError(f"board {board.name!r}: no feasible body position lies GOAL_OVERSHOOT = {GOAL_OVERSHOOT} m "
+                         f"past goal_x = {board.goal_x}")
     start = int(np.argmin(np.sum((positions - np.array([board.start_x, 0.0])) ** 2, axis=1)))
     mdp = tabular.TabularMDP.from_next_states(
         nxt, phi, start, terminal, feature_names=FOOTSTEP_FEATURE_NAMES, action_names=[a.name for a in BodyAction]

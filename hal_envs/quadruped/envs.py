@@ -21,9 +21,10 @@ from hal_envs._contract import NOT_RESET, check_reset_options, check_running, di
 
 from ..tabular import check_weights
 from .boards import get_board
-from .bodypath import BodyAction, body_path_model, plan_body_path
+from .bodypath import BodyAction, body_path_model
 from .features import DEFAULT_WEIGHTS, FOOTSTEP_FEATURE_NAMES, N_FEATURES
-from .footstep import N_CANDIDATES, FootstepProblem, apply_footstep, candidate_features, make_problem
+from .footstep import N_CANDIDATES, FootstepProblem, apply_footstep, candidate_features
+from .planner import footstep_problem
 from .render import render_rgb
 from .terrain import Board, procedural_board
 
@@ -204,10 +205,9 @@ class FootstepEnv(gym.Env):
         self._end: str | None = NOT_RESET  # why step() may not run now; None while an episode runs
 
     def _make_problem(self, board: Board) -> FootstepProblem:
-        if self._body_path_arg is not None:
-            return make_problem(board, self._body_path_arg)
-        states = plan_body_path(board, self.weights)
-        return make_problem(board, body_path_model(board).path_xy(states))
+        # The one constructor (planner.footstep_problem), shared with plan_crossing and
+        # hal/LittleDogCrossing-v0: same board and weights (or body path), same candidates.
+        return footstep_problem(board, self.weights, body_path=self._body_path_arg)
 
     @property
     def board(self) -> Board:

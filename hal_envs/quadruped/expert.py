@@ -251,9 +251,11 @@ def expert_crossing(board: Board) -> CrossingPlan:
     """The expert's own crossing: its body path and its greedy footholds along it. The plan's
     ``weights`` (the defaults) only score the steps in ``footstep_plan.rewards``; they chose
     nothing."""
+    from .planner import footstep_problem  # the one constructor, shared with the envs (cached per board)
+
     states = expert_body_path(board)
     xy = body_path_model(board).path_xy(states)
-    problem = make_problem(board, xy)
+    problem = footstep_problem(board, body_path=xy)
     w = check_weights(None, N_FEATURES, "weights", default=DEFAULT_WEIGHTS)
     K = problem.n_steps
     legs = np.empty(K, dtype=np.int64)

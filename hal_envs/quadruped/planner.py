@@ -5,22 +5,69 @@ policy for the body path planner, and a five-step lookahead receding horizon sea
 good set of footsteps for the footstep planner." :func:`plan_crossing` does exactly that with
 one weight vector w shared by both levels (the body-path features aggregate the footstep
 features), and returns a :class:`CrossingPlan` that the LittleDog controller executes.
+
+:func:`footstep_problem` is the one way a crossing's footstep MDP is made: the planners here,
+the expert, ``hal/Footstep-v0`` and ``hal/LittleDogCrossing-v0`` all take it from there, so the
+same board, weights (or body path) and footholds give the same candidates and the same mask
+everywhere, and :attr:`CrossingPlan.actions` are actions of both envs.
 """
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
 
+from ..cache import per_object
 from ..tabular import check_weights
 from ._reference import plan_footsteps_reference
 from .bodypath import body_path_model, plan_body_path, reference_body_path_model
 from .features import DEFAULT_WEIGHTS, N_FEATURES
-from .footstep import BEAM_WIDTH, LOOKAHEAD, FootstepPlan, FootstepProblem, make_problem, plan_footsteps
+from .footstep import BEAM_WIDTH, HOME_CANDIDATE, LOOKAHEAD, FootstepPlan, FootstepProblem, make_problem, plan_footsteps
 from .terrain import Board
 
-__all__ = ["CrossingPlan", "plan_crossing", "plan_from_body_path"]
+__all__ = ["CrossingPlan", "plan_crossing", "plan_from_body_path", "footstep_problem", "plan_body_xy"]
+
+#: Footstep problems kept per board (one per body path; each holds its candidates' caches).
+PROBLEMS_PER_BOARD = 8
+
+
+@per_object
+def _problems(board: Board) -> OrderedDict:
+    return OrderedDict()
+
+
+def plan_body_xy(board: Board, weights: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The body path plan_crossing follows under w: (state ids, (T, 2) x, y in metres)."""
+    w = check_weights(weights, N_FEATURES, "weights", default=DEFAULT_WEIGHTS)
+    states = plan_body_path(board, w)
+    return states, body_path_model(board).path_xy(states)
+
+
+def footstep_problem(board: Board, weights: np.ndarray | None = None, *, body_path: np.ndarray | None = None) -> FootstepProblem:
+    """The footstep MDP of a crossing of ``board``: along ``body_path`` ((P, 2) x, y in metres)
+    if given, else along the body path planned under ``weights`` (:func:`plan_body_xy`, as
+    :func:`plan_crossing` plans it; None: DEFAULT_WEIGHTS).
+
+    The one constructor every planner and env uses: problems are kept per board (the last
+    PROBLEMS_PER_BOARD body paths), so a plan and an env stepping it share one problem and its
+    cached candidates. Raises ValueError for a malformed path or one that leaves the board.
+    """
+    if body_path is None:
+        body_path = plan_body_xy(board, weights)[1]
+    p = np.ascontiguousarray(body_path, dtype=np.float64)
+    key = (p.shape, p.tobytes())
+    cache = _problems(board)
+    problem = cache.get(key)
+    if problem is None:
+        problem = make_problem(board, p)
+        cache[key] = problem
+        while len(cache) > PROBLEMS_PER_BOARD:
+            cache.popitem(last=False)
+    else:
+        cache.move_to_end(key)
+    return problem
 
 
 @dataclass(frozen=True, eq=False)
@@ -63,6 +110,25 @@ class CrossingPlan:
         """Total footstep reward sum_k w . phi_k."""
         return float(self.footstep_plan.rewards.sum())
 
+    @property
+    def actions(self) -> np.ndarray:
+        """The plan as actions of ``hal/LittleDogCrossing-v0`` and ``hal/Footstep-v0`` (K,):
+        the candidate index of each footstep (``footstep_plan.actions``), with a step where no
+        candidate was feasible (-1 there) given as ``HOME_CANDIDATE``, the foothold the plan
+        puts that foot on. Step an env made with the plan's weights (or its ``body_path``) on
+        the plan's board with these and it walks exactly these footholds::
+
+            plan = plan_crossing(board, w)
+            env = gym.make("hal/LittleDogCrossing-v0", board=board, weights=w)
+            env.reset()
+            for a in plan.actions:
+                obs, r, terminated, truncated, info = env.step(a)
+                if terminated or truncated:
+                    break
+        """
+        a = np.asarray(self.footstep_plan.actions, dtype=np.int64)
+        return np.where(a < 0, HOME_CANDIDATE, a)
+
 
 def plan_from_body_path(
     board: Board,
@@ -77,7 +143,8 @@ def plan_from_body_path(
     """Footsteps along a given body path ((T, 2) points) under w (``reference``: see
     :func:`plan_crossing`)."""
     w = check_weights(weights, N_FEATURES, "weights", default=DEFAULT_WEIGHTS)
-    problem = make_problem(board, body_path)
+    # The reference planner gets a problem of its own (its caches are not the fast planner's).
+    problem = make_problem(board, body_path) if reference else footstep_problem(board, body_path=body_path)
     plan = plan_footsteps_reference if reference else plan_footsteps
     fp = plan(problem, w, lookahead=lookahead, beam=beam)
     steps = [(int(l), float(x), float(y), float(z)) for l, (x, y, z) in zip(fp.legs, fp.footholds)]

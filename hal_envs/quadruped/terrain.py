@@ -31,16 +31,31 @@ __all__ = [
     "BOARD_RESOLUTION",
     "MAX_OBSTACLE_HEIGHT",
     "TESTING_DIFFICULTY",
+    "GOAL_X",
+    "GOAL_RUNOUT",
 ]
 
 # Metres per height-map cell: the paper's features work at 5-21 cm, so 1 cm resolves them.
 BOARD_RESOLUTION = 0.01
-# Total board length along x (m): 0.3 m start zone + 2.0 m course + 0.3 m goal zone.
-BOARD_LENGTH = 2.6
+# Length of the flat start zone (m); the course of obstacles follows it.
+ZONE_LENGTH = 0.3
+# Length of the course of obstacles along x (m), from ZONE_LENGTH to COURSE_END.
+COURSE_LENGTH = 2.0
+COURSE_END = ZONE_LENGTH + COURSE_LENGTH
+# The goal line (m): the crossing is complete when the trunk centre passes it, half a zone into
+# the flat goal zone after the course.
+GOAL_X = round(COURSE_END + ZONE_LENGTH / 2, 9)
+# Flat board beyond the goal line (m): at least one LittleDog body length (its trunk is 22 cm
+# long, its home feet 20 cm apart front to hind and its candidate footholds reach 6 cm further),
+# so that a plan can carry the whole robot past the line and a plan walked to its end without a
+# fall passes it (tests/test_robot.py ties this to the robot description). Until issue 11 the
+# boards ended 15 cm after the line and plans stopped a few millimetres short of it.
+GOAL_RUNOUT = 0.3
+# Total board length along x (m): 0.3 m start zone + 2.0 m course + 0.15 m to the goal line +
+# GOAL_RUNOUT after it.
+BOARD_LENGTH = round(GOAL_X + GOAL_RUNOUT, 9)
 # Board width along y (m): wide enough for route choices around obstacles.
 BOARD_WIDTH = 1.0
-# Length of the flat start and goal zones (m).
-ZONE_LENGTH = 0.3
 # Height of the flat base level (m): gaps are troughs cut below it, down to 0.
 BASE_HEIGHT = 0.03
 # Highest terrain the generators build (m), as on the LittleDog boards.
@@ -267,16 +282,18 @@ def compose(
         inside = (X >= x0) & (X < x1) & (Y >= y0) & (Y < y1)
         h = np.where(inside, np.maximum(BASE_HEIGHT - depth, 0.0), h)
     # Start and goal zones are flat at the base level whatever the obstacles did.
-    zone = (X < ZONE_LENGTH) | (X > length - ZONE_LENGTH)
+    goal_x = round(length - GOAL_RUNOUT, 9)
+    zone = (X < ZONE_LENGTH) | (X > goal_x - ZONE_LENGTH / 2)
     h = np.where(zone, BASE_HEIGHT, h)
     h = np.clip(h, 0.0, MAX_OBSTACLE_HEIGHT)
-    return Board(name=name, heights=h, resolution=resolution, start_x=ZONE_LENGTH / 2, goal_x=length - ZONE_LENGTH / 2)
+    return Board(name=name, heights=h, resolution=resolution, start_x=ZONE_LENGTH / 2, goal_x=goal_x)
 
 
 def flat_board(name: str = "flat", height: float = BASE_HEIGHT, length: float = BOARD_LENGTH, width: float = BOARD_WIDTH) -> Board:
-    """A perfectly flat board (a test fixture and the gait's sanity check)."""
+    """A perfectly flat board (a test fixture and the gait's sanity check); its goal line is
+    GOAL_RUNOUT before its end, as on every board."""
     X, _ = _grid(length, width, BOARD_RESOLUTION)
-    return Board(name=name, heights=np.full(X.shape, height), start_x=ZONE_LENGTH / 2, goal_x=length - ZONE_LENGTH / 2)
+    return Board(name=name, heights=np.full(X.shape, height), start_x=ZONE_LENGTH / 2, goal_x=round(length - GOAL_RUNOUT, 9))
 
 
 def _rock_field(rng: np.random.Generator, n: int, x0: float, x1: float, y0: float, y1: float,
@@ -343,7 +360,7 @@ def procedural_board(seed: int, difficulty: float) -> Board:
     hmax = 0.01 + 0.08 * difficulty  # tallest obstacle above the base (m)
     raised: list[HeightField] = []
     gaps: list[tuple[float, float, float, float, float]] = []
-    edges = np.linspace(ZONE_LENGTH + 0.05, BOARD_LENGTH - ZONE_LENGTH - 0.05, 5)
+    edges = np.linspace(ZONE_LENGTH + 0.05, COURSE_END - 0.05, 5)
     kinds = ("rocks", "steps", "logs", "slopes", "gaps")
     for x0, x1 in zip(edges[:-1], edges[1:]):
         kind = kinds[int(rng.integers(len(kinds)))]

@@ -24,27 +24,27 @@ from hal_envs._contract import NOT_RESET, box_action, check_reset_options, check
 from hal_envs._gl import render_error
 from hal_envs.quadruped import kinematics as K
 from hal_envs.quadruped.boards import get_board
-from hal_envs.quadruped.robot import GAIT
+from hal_envs.quadruped.features import DEFAULT_WEIGHTS, N_FEATURES
+from hal_envs.quadruped.footstep import (
+    CANDIDATE_OFFSETS,
+    HOME_CANDIDATE,
+    N_CANDIDATES,
+    FootstepProblem,
+    apply_footstep,
+    candidate_features,
+)
+from hal_envs.quadruped.planner import footstep_problem
+from hal_envs.tabular import check_weights
 
 from .controller import FALL_TILT, CrawlController, Footstep, GaitParams, fall_reason, nominal_footsteps
 from .model import BoardLike, LittleDogSim
 from .render import LittleDogRenderer
 
-__all__ = ["LittleDogCrossingEnv", "LittleDogJointsEnv", "CANDIDATE_OFFSETS", "resolve_board"]
+__all__ = ["LittleDogCrossingEnv", "LittleDogJointsEnv", "CANDIDATE_OFFSETS", "HOME_CANDIDATE", "resolve_board"]
 
-try:  # share the footstep MDP's candidate grid when the planning module provides it
-    from hal_envs.quadruped.footstep import CANDIDATE_OFFSETS as _PLANNER_OFFSETS
+#: The home candidate (offset 0): the name the first release used.
+NOMINAL_CANDIDATE = HOME_CANDIDATE
 
-    CANDIDATE_OFFSETS = np.asarray(_PLANNER_OFFSETS, dtype=float).reshape(-1, 2)
-except Exception:  # pragma: no cover - planner module absent or changed
-    _g = np.arange(-3, 4) * 0.02  # 7 x 7 offsets at 2 cm, +-6 cm, row-major in (dx, dy)
-    CANDIDATE_OFFSETS = np.stack(np.meshgrid(_g, _g, indexing="ij"), axis=-1).reshape(-1, 2)
-N_CANDIDATES = len(CANDIDATE_OFFSETS)
-NOMINAL_CANDIDATE = int(np.argmin(np.linalg.norm(CANDIDATE_OFFSETS, axis=1)))
-
-STRIDE = 0.1  # m per crawl cycle of the candidate reference (each footstep advances a quarter)
-REACH_MARGIN = 0.01  # m kept from full leg stretch when masking candidates
-BOARD_EDGE_MARGIN = 0.02  # m candidates keep from the board's edge
 STEP_TIME_LIMIT = 6.0  # Crossing: simulated s one footstep may take before the episode is truncated
 HEIGHT_SCAN = np.arange(-2, 3) * 0.05  # 5 x 5 scan at 5 cm around the trunk (Joints observation)
 FALL_PENALTY = 1.0  # Crossing: reward lost on a fall (about 1 m of progress)
@@ -149,60 +149,83 @@ class _LittleDogBase(gym.Env):
 
 
 class LittleDogCrossingEnv(_LittleDogBase):
-    """Cross a terrain board by choosing footholds for LittleDog's static crawl gait.
+    """Cross a terrain board by choosing footholds for LittleDog's crawl gait: the HAL task in physics.
 
     ## Description
-    The footstep level of Kolter, Abbeel and Ng (NIPS 2007), Section 4.2, executed in MuJoCo.
-    The legs move in the fixed crawl order HR, FR, HL, FL. Each step the agent picks the next
-    foothold for the next leg among ``N_CANDIDATES`` candidates (a 7 x 7 grid at 2 cm, shared with
-    ``hal/Footstep-v0``) centred on the leg's home position for a reference trunk one stride
-    fraction ahead of the current feet. The static-gait controller then shifts the trunk into the
-    support triangle, swings the foot over the terrain and lowers it until touchdown.
+    The footstep level of Kolter, Abbeel and Ng (NIPS 2007), Section 4.2, executed in MuJoCo:
+    the footstep MDP of ``hal/Footstep-v0`` (one definition, ``planner.footstep_problem``)
+    with the crawl-gait controller carrying out each chosen foothold. At reset the body path is
+    planned under ``weights`` on the body-path MDP (or taken from ``body_path``), exactly as
+    ``plan_crossing`` and ``hal/Footstep-v0`` plan it; the legs move in the fixed crawl order
+    HR, FR, HL, FL, and at step k the agent picks where the swinging leg lands among the
+    ``N_CANDIDATES`` = 49 candidates of ``footstep.candidate_features(problem, feet, k)``, with
+    ``feet`` the footholds commanded so far. So the same actions give the same candidates, the
+    same mask and the same features here and in ``hal/Footstep-v0``; physics decides whether
+    the robot gets across.
+
+    A planner's crossing is a sequence of actions: ``plan_crossing(board, w).actions``
+    (``CrossingPlan.actions``, the candidate indices of ``footstep_plan.actions``) stepped in
+    ``gym.make("hal/LittleDogCrossing-v0", board=board, weights=w)`` walks exactly the plan's
+    footholds and gives the crossing ``littledog.run_plan(board, plan)`` gives (the same
+    touchdowns, outcome and crossing time; ``tests/test_littledog.py``). The expert's plan runs
+    the same way with ``body_path=expert_crossing(board).body_path``. The Table 1 harness
+    (``hal quadruped table1``) runs every crossing so.
 
     ## Action Space
-    ``Discrete(N_CANDIDATES)``: index into ``CANDIDATE_OFFSETS`` (dx, dy) in metres around the
-    nominal foothold. ``info["action_mask"]`` marks the feasible candidates (on the board,
-    reachable with a 1 cm margin from the reference trunk pose, no leg-terrain collision); the
-    nominal candidate is always allowed. Infeasible actions are executed anyway and flagged.
-    Anything but an integer in 0..N_CANDIDATES-1 (a Python or NumPy int, or a 0-d integer
-    array) raises a ValueError naming the action space: ``1.7``, ``True``, ``'1'``.
+    ``Discrete(49)``: candidate index i is the offset ``footstep.CANDIDATE_OFFSETS[i]`` (m) from
+    the leg's aimed home position; ``HOME_CANDIDATE`` (24) is the home position itself.
+    ``info["action_mask"]`` (np.int8, 1 = feasible) is ``hal/Footstep-v0``'s mask: off the
+    board, leg-terrain collision, or a stance on which the static gait cannot stand
+    (``footstep.stance_feasibility``). A masked action is executed anyway (physics judges it)
+    and flagged in ``info["infeasible_action"]``; when no candidate is feasible
+    (``info["stuck"]``) the planners put the foot at ``HOME_CANDIDATE``. Anything but an integer
+    in 0..48 (a Python or NumPy int, or a 0-d integer array) raises a ValueError naming the
+    action space: ``1.7``, ``True``, ``'1'``.
 
     ## Observation Space
     ``Box(-1000, 1000, (71,), float32)``: goal distance ``goal_x - x``, trunk y, trunk height above
     the terrain, roll, pitch, yaw (6); the four foot positions relative to the trunk centre in the
     world frame (12); one-hot of the next leg (4); terrain height at every candidate minus the
-    height at the nominal foothold (49).
+    height at the home candidate (49). After the last footstep of the body path the last 53
+    entries are 0.
 
     ## Rewards
     ``reward = (x_after - x_before) - time_cost * dt - fall_penalty * fell`` with x the trunk
-    centre (m), dt the simulated seconds of the step, ``time_cost = 0.01`` and
-    ``fall_penalty = 1`` by default. The terms are ``info["reward_progress"]``,
-    ``info["reward_time"]`` and ``info["reward_fall"]``.
+    centre and dt the simulated seconds of the step (defaults ``TIME_COST = 0.01``,
+    ``FALL_PENALTY = 1``). The terms are in ``info["reward_progress"]``, ``info["reward_time"]``,
+    ``info["reward_fall"]``; the learned reward of the step under ``weights``, w . phi of the
+    chosen foothold, is ``info["reward_weights"]`` (``phi`` is ``info["features"]``, so
+    ``hal_learn.LearnedRewardWrapper(env, reward, features=info_features())`` trains on it).
 
     ## Starting State
     The nominal stance at the board's start (``board.start_x``, y = 0) facing +x, feet on the
-    terrain. Deterministic.
+    terrain at their home positions (``problem.initial_feet``). Deterministic.
 
     ## Episode End
-    Terminated when the trunk centre passes ``board.goal_x`` (``info["success"]``) or on a fall:
-    trunk tilt above ``fall_tilt`` (0.6 rad), the trunk touching the terrain, or the trunk centre
-    less than 5 cm above the mean foot centre (legs collapsed; nominal 13 cm). Truncated when the episode exceeds
-    ``time_limit`` simulated seconds, a single footstep takes more than ``step_time_limit``, or by
-    the registry's ``max_episode_steps`` (400 footsteps). Once the episode has terminated or
-    the env has truncated it, ``step`` raises ``gymnasium.error.ResetNeeded`` until ``reset``;
-    so does a ``step`` before the first ``reset`` (on the raw class too).
+    Terminated when the trunk centre passes ``board.goal_x`` (``info["success"]``), on a fall
+    (trunk tilt above ``fall_tilt`` (0.6 rad), the trunk touching the terrain, or the trunk
+    centre less than 5 cm above the mean foot centre: legs collapsed; nominal 13 cm), or at the
+    end of the body path: after its last footstep the robot settles (as ``run_plan`` lets it)
+    and the episode ends there, crossed or not. Truncated when the simulated time exceeds
+    ``time_limit``, a single footstep takes more than ``step_time_limit``, or by the
+    registry's ``max_episode_steps`` (400 footsteps; a crossing takes 90-130). Once the
+    episode has terminated or the env has truncated it, ``step`` raises
+    ``gymnasium.error.ResetNeeded`` until ``reset``; so does a ``step`` before the first
+    ``reset`` (on the raw class too).
 
     ## Arguments
     ```python
-    gym.make("hal/LittleDogCrossing-v0", board="training", time_limit=240.0, gait=GaitParams(),
-             fall_penalty=1.0, time_cost=0.01, fall_tilt=0.6, step_time_limit=6.0,
-             render_mode=None, width=320, height=240)
+    gym.make("hal/LittleDogCrossing-v0", board="training", weights=None, body_path=None,
+             time_limit=None, gait=GaitParams(), fall_penalty=1.0, time_cost=0.01,
+             fall_tilt=0.6, step_time_limit=6.0, render_mode=None, width=320, height=240)
     ```
 
     | Parameter | Type | Default | Description |
     |---|---|---|---|
     | `board` | **str or Board** | `"training"` | A ``Board`` or a name of the board registry (``hal_envs.quadruped.boards``: "flat", "training", "testing", "procedural-<seed>", "procedural-<seed>-<difficulty>") |
-    | `time_limit` | **float** | `240.0` | Simulated seconds of an episode at most (finite, > 0) |
+    | `weights` | **array or None** | `None` | (40,) w of R = w . phi: plans the body path (as ``plan_crossing`` does) and prices ``info["reward_weights"]``; None: ``features.DEFAULT_WEIGHTS`` |
+    | `body_path` | **array or None** | `None` | (P, 2) body positions (m) to follow on this board instead of the path planned under ``weights`` (e.g. ``expert_crossing(board).body_path``) |
+    | `time_limit` | **float or None** | `None` | Simulated seconds of an episode at most (finite, > 0); None: ``run_plan``'s limit, 2 s per footstep of the body path plus 10 s |
     | `gait` | **GaitParams** | `GaitParams()` | Timings of the crawl-gait controller (``GaitParams.profile(name)`` for a named one) |
     | `fall_penalty` | **float** | `1.0` | Reward lost on a fall (``FALL_PENALTY``; about 1 m of progress) |
     | `time_cost` | **float** | `0.01` | Reward lost per simulated second (``TIME_COST``; prefers faster crossings) |
@@ -212,9 +235,10 @@ class LittleDogCrossingEnv(_LittleDogBase):
     | `width` | **int** | `320` | Width of rendered frames (px) |
     | `height` | **int** | `240` | Height of rendered frames (px) |
 
-    ``reset(options={"board": ...})`` swaps the board; any other option key raises a
-    ValueError. An action is a whole footstep (0.5-1.5 s of simulation), so under
-    ``gymnasium.wrappers.RecordVideo`` a video holds one frame per footstep, and
+    ``reset(options={"board": ..., "body_path": ...})`` swaps the board (its body path then
+    comes from ``weights`` unless ``body_path`` is given too) or the body path; any other
+    option key raises a ValueError. An action is a whole footstep (0.3-1.5 s of simulation),
+    so under ``gymnasium.wrappers.RecordVideo`` a video holds one frame per footstep, and
     ``metadata["render_fps"]`` is the gait's nominal footstep rate (one over the mean footstep
     time of its crawl on the flat board, measured once per gait): such a video plays at about
     real time, exactly so only where every footstep takes the nominal time. For a video in
@@ -223,174 +247,212 @@ class LittleDogCrossingEnv(_LittleDogBase):
     ``MUJOCO_GL``.
 
     ## Information
-    ``reset`` and ``step`` return the same keys; the step's own terms are 0.0 / False at reset.
+    ``reset`` and ``step`` return the same keys; the step's own terms are None / 0.0 / False at reset.
 
+    - ``step``: footsteps chosen so far (k)
+    - ``leg``: the leg that swings next (``Leg``: 0 FL, 1 FR, 2 HL, 3 HR; -1 after the body path's last footstep)
+    - ``next_leg``: the same as ``leg`` (the first release's name)
+    - ``feet``: (4, 3) the footholds commanded so far (rows FL, FR, HL, HR)
+    - ``body_pose``: (6,) the planned trunk pose x, y, z, yaw, pitch, roll before step k
+    - ``action_mask``: (49,) np.int8, 1 for the feasible candidates of the next footstep (``hal/Footstep-v0``'s mask; zeros at the end)
+    - ``candidate_positions``: (49, 3) ground points of the next footstep's candidates (zeros at the end)
+    - ``candidate_features``: (49, 40) phi of the next footstep's candidates (zeros at the end)
+    - ``stuck``: True when no candidate of the next footstep is feasible
+    - ``foothold``: (3,) the foothold this step chose (None at reset)
+    - ``features``: (40,) phi of the foothold this step chose (None at reset)
+    - ``reward_weights``: w . phi of the foothold this step chose under ``weights`` (None at reset)
+    - ``infeasible_action``: True if this step's candidate was masked (it is executed anyway)
+    - ``reward_progress``: this step's forward progress of the trunk (m)
+    - ``reward_time``: ``-time_cost * dt`` of this step
+    - ``reward_fall``: ``-fall_penalty`` if this step fell, else 0.0; the three terms add up to the reward
     - ``sim_time``: simulated seconds since reset
+    - ``footsteps``: touchdowns completed so far
     - ``falls``: 1 once the robot has fallen, else 0
     - ``fall_reason``: why it fell ("" if it has not)
     - ``slips``: stance feet that slid from their touchdown point so far
     - ``missed_touchdowns``: swings that found no ground within the search depth so far
-    - ``crossing_time``: simulated seconds at which the trunk passed the goal line (None until then)
     - ``success``: True once the trunk has passed the goal line
-    - ``footsteps``: touchdowns completed so far
-    - ``next_leg``: the leg the next action moves (``Leg``: 0 FL, 1 FR, 2 HL, 3 HR)
-    - ``action_mask``: (N_CANDIDATES,) np.int8, 1 for the feasible candidates of the next footstep
-    - ``reward_progress``: this step's forward progress of the trunk (m)
-    - ``reward_time``: ``-time_cost * dt`` of this step
-    - ``reward_fall``: ``-fall_penalty`` if this step fell, else 0.0; the three terms add up to the reward
-    - ``infeasible_action``: True if this step's candidate was masked (it is executed anyway)
+    - ``crossing_time``: simulated seconds at which the trunk passed the goal line (None until then)
 
     ## Version History
-    * v0: initial version.
+    * v0: initial version. Issue 11: the candidates, mask and body path of ``hal/Footstep-v0``
+      (before: a grid around a reference trunk of its own), ``weights``, ``body_path`` and the
+      candidates' features in ``info``.
     """
 
     # About one footstep a second; with a render mode, the gait's measured rate (see Arguments).
     metadata = {"render_modes": ["rgb_array"], "render_fps": 1.0}
 
-    def __init__(self, board: Union[str, BoardLike] = "training", time_limit: float = 240.0,
+    def __init__(self, board: Union[str, BoardLike] = "training", weights: Optional[np.ndarray] = None,
+                 body_path: Optional[np.ndarray] = None, time_limit: Optional[float] = None,
                  gait: GaitParams = GaitParams(), fall_penalty: float = FALL_PENALTY, time_cost: float = TIME_COST,
                  fall_tilt: float = FALL_TILT, step_time_limit: float = STEP_TIME_LIMIT,
                  render_mode: Optional[str] = None, width: int = 320, height: int = 240):
-        if isinstance(time_limit, bool) or not isinstance(time_limit, (int, float, np.integer, np.floating)) \
-                or not math.isfinite(time_limit) or time_limit <= 0:
-            raise ValueError(f"time_limit must be a finite number of seconds > 0, got {time_limit!r}")
+        if time_limit is not None and (not _finite(time_limit) or time_limit <= 0):
+            raise ValueError(f"time_limit must be a finite number of seconds > 0 or None, got {time_limit!r}")
         if not isinstance(gait, GaitParams):
             raise ValueError(f"gait must be a GaitParams, got {type(gait).__name__}")
         self.fall_penalty = _number(fall_penalty, "fall_penalty")
         self.time_cost = _number(time_cost, "time_cost")
         self.step_time_limit = _number(step_time_limit, "step_time_limit", low=1e-9, what="a finite number of seconds > 0")
         super().__init__(board, render_mode, width, height, fall_tilt)
-        self.time_limit = float(time_limit)
+        self.weights = check_weights(weights, N_FEATURES, "weights", default=DEFAULT_WEIGHTS)
+        self.time_limit = None if time_limit is None else float(time_limit)
         self.gait = gait
         if render_mode is not None:
             # One frame per action, and an action is a footstep: play at the nominal footstep rate
             # (measured in physics, so only when frames are asked for).
             self.metadata = {**self.metadata, "render_fps": 1.0 / nominal_footstep_time(gait)}
+        self._body_path = None if body_path is None else np.asarray(body_path, dtype=np.float64)
+        if self._body_path is not None:  # checked now (shape, finite, on the board), not at the first reset
+            footstep_problem(self.board, self.weights, body_path=self._body_path)
         self.action_space = spaces.Discrete(N_CANDIDATES)
         self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, shape=(6 + 12 + 4 + N_CANDIDATES,), dtype=np.float32)
         self.controller: Optional[CrawlController] = None
+        self.problem: Optional[FootstepProblem] = None
         self._k = 0
-        self._mask: Optional[np.ndarray] = None
+        self._limit = math.inf
 
-    # --- candidates --------------------------------------------------------------------------
+    # --- the footstep MDP ----------------------------------------------------------------------
     @property
     def next_leg(self) -> int:
-        return int(K.CRAWL_ORDER[self._k % 4])
+        """The leg that swings at the next step (-1 after the body path's last footstep)."""
+        return int(self.problem.leg(self._k)) if self._k < self.problem.n_steps else -1
 
-    def _reference_pose(self) -> K.BodyPose:
-        feet = self.controller.feet
-        j = self._k % 4
-        cx, cy = feet[:, :2].mean(axis=0)
-        return K.BodyPose(float(cx + STRIDE * (1.0 - j / 4.0)), float(cy), float(self.controller.body[2]))
+    def _update_candidates(self) -> None:
+        if self._k < self.problem.n_steps:
+            self._phi, self._pos, self._mask = candidate_features(self.problem, self._feet, self._k)
+        else:
+            self._phi = np.zeros((N_CANDIDATES, N_FEATURES))
+            self._pos = np.zeros((N_CANDIDATES, 3))
+            self._mask = np.zeros(N_CANDIDATES, dtype=np.int8)
 
     def candidates(self) -> np.ndarray:
-        """World ground points (N_CANDIDATES, 3) of the next leg's candidate footholds."""
-        pose = self._reference_pose()
-        home = K.body_to_world(K.BodyPose(pose.x, pose.y, 0.0), K.HOME_FOOT_POSITIONS[self.next_leg])
-        xy = home[:2] + CANDIDATE_OFFSETS
-        z = K.terrain_height(self.board, xy[:, 0], xy[:, 1])
-        return np.column_stack([xy, z])
+        """World ground points (N_CANDIDATES, 3) of the next step's candidate footholds."""
+        return self._pos.copy()
 
     def action_mask(self) -> np.ndarray:
-        """Feasible candidates as int8 (1 = feasible); see the class docstring. Cached per step."""
-        if self._mask is not None:
-            return self._mask
-        leg = self.next_leg
-        cand = self.candidates()
-        ref = self._reference_pose()
-        foot = cand + np.array([0.0, 0.0, K.FOOT_RADIUS])
-        half = float(self.board.width) / 2.0 - BOARD_EDGE_MARGIN
-        length = (np.shape(self.board.heights)[0] - 1) * float(self.board.resolution)
-        on = (cand[:, 0] >= BOARD_EDGE_MARGIN) & (cand[:, 0] <= length - BOARD_EDGE_MARGIN) & (np.abs(cand[:, 1]) <= half)
-        # trunk height the controller would command with the nominal foothold down
-        feet = self.controller.feet
-        z_body = float((feet[:, 2].sum() - feet[leg, 2] + foot[NOMINAL_CANDIDATE, 2]) / 4.0 + GAIT.body_height)
-        pose = K.BodyPose(ref.x, ref.y, z_body)
-        reach = K.is_reachable(leg, K.world_to_body(pose, foot), reach_margin=REACH_MARGIN)
-        hit = K.leg_terrain_collision(self.board, pose, leg, foot)
-        ok = on & reach & ~hit
-        ok[NOMINAL_CANDIDATE] = True
-        self._mask = ok.astype(np.int8)
-        return self._mask
+        """The next step's feasible candidates as int8 (1 = feasible), ``hal/Footstep-v0``'s mask."""
+        return self._mask.copy()
 
-    # --- gym API -----------------------------------------------------------------------------
+    # --- gym API -------------------------------------------------------------------------------
     def _observe(self) -> np.ndarray:
         sim = self.sim
         pos = sim.data.qpos[:3]
         roll, pitch, yaw = sim.body_rpy()
         feet = sim.foot_positions() - pos
         onehot = np.zeros(4)
-        onehot[self.next_leg] = 1.0
-        cand = self.candidates()
-        rel = cand[:, 2] - cand[NOMINAL_CANDIDATE, 2]
+        rel = np.zeros(N_CANDIDATES)
+        if self.next_leg >= 0:
+            onehot[self.next_leg] = 1.0
+            rel = self._pos[:, 2] - self._pos[HOME_CANDIDATE, 2]
         obs = np.concatenate([[self.board.goal_x - pos[0], pos[1], self._clearance(), roll, pitch, yaw], feet.ravel(), onehot, rel])
         return np.clip(np.nan_to_num(obs, nan=0.0), -OBS_BOUND, OBS_BOUND).astype(np.float32)
 
     def _info(self) -> dict[str, Any]:
         ev = self.controller.events
         return {
+            "step": self._k,
+            "leg": self.next_leg,
+            "next_leg": self.next_leg,
+            "feet": self._feet.copy(),
+            "body_pose": self.problem.poses[min(self._k, self.problem.n_steps)].copy(),
+            "action_mask": self._mask.copy(),
+            "candidate_positions": self._pos.copy(),
+            "candidate_features": self._phi.copy(),
+            "stuck": bool(self.next_leg >= 0 and not self._mask.any()),
+            "foothold": None,
+            "features": None,
+            "reward_weights": None,
+            "infeasible_action": False,
+            "reward_progress": 0.0,
+            "reward_time": 0.0,
+            "reward_fall": 0.0,
             "sim_time": self.sim.time,
+            "footsteps": self.controller.footsteps_done,
             "falls": ev.falls,
             "fall_reason": ev.fall_reason,
             "slips": ev.slips,
             "missed_touchdowns": ev.missed_touchdowns,
-            "crossing_time": self._crossing_time if math.isfinite(self._crossing_time) else None,
             "success": bool(math.isfinite(self._crossing_time)),
-            "footsteps": self.controller.footsteps_done,
-            "next_leg": self.next_leg,
-            "action_mask": self.action_mask(),
-            "reward_progress": 0.0,
-            "reward_time": 0.0,
-            "reward_fall": 0.0,
-            "infeasible_action": False,
+            "crossing_time": self._crossing_time if math.isfinite(self._crossing_time) else None,
         }
 
     def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
         super().reset(seed=seed)
-        self._reset_sim(options)
+        options = check_reset_options(options, ("board", "body_path"), type(self).__name__)
+        board = resolve_board(options["board"]) if "board" in options else self.board
+        body = None if "board" in options else self._body_path  # a body path belongs to its board
+        if options.get("body_path") is not None:
+            body = np.asarray(options["body_path"], dtype=np.float64)
+        # The footstep MDP first: a bad body path raises before the episode state changes.
+        self.problem = footstep_problem(board, self.weights, body_path=body)
+        self._body_path = body
+        self._reset_sim({"board": board} if "board" in options else None)
+        self._limit = self.time_limit if self.time_limit is not None else 2.0 * self.problem.n_steps + 10.0
         self.controller = CrawlController(self.sim, (), self.gait)
         self.controller.fall_tilt = self.fall_tilt
         self._k = 0
-        self._mask = None
+        self._feet = self.problem.initial_feet.copy()
         self._crossing_time = math.nan
+        self._update_candidates()
         return self._observe(), self._info()
 
     def step(self, action):
         check_running(self._end, type(self).__name__)
         a = discrete_action(action, self.action_space, type(self).__name__)
-        mask = self.action_mask()
-        target = self.candidates()[a]
+        problem, k = self.problem, self._k
+        if k >= problem.n_steps:  # pragma: no cover - the episode ends with the path's last footstep
+            raise RuntimeError("no footstep left on the body path")
+        leg = problem.leg(k)
+        infeasible = not bool(self._mask[a])
+        target, phi = self._pos[a].copy(), self._phi[a].copy()
         sim, ctrl = self.sim, self.controller
         x0, t0 = float(sim.data.qpos[0]), sim.time
         done_before = ctrl.footsteps_done
-        ctrl.push([Footstep(self.next_leg, *target.tolist())])
+        # The plan's trunk pose of this step is the controller's reference, as run_plan passes it.
+        pose = problem.poses[k]
+        ctrl.push([Footstep(leg, float(target[0]), float(target[1]), float(target[2]), float(pose[0]), float(pose[1]))])
+        last = k + 1 >= problem.n_steps
         terminated = truncated = False
+        why = ""
+        settled_since = None
+        # run_plan's loop, one footstep at a time: stop at a fall, at the goal line, at the
+        # touchdown (the next action's turn) or, after the last footstep, once the trunk has
+        # settled for 0.5 s (the end of the body path); the time limit truncates.
         while True:
+            if sim.time >= self._limit:
+                truncated, why = True, "time limit"
+                break
             ctrl.tick()
             if ctrl.fallen:
-                terminated = True
+                terminated, why = True, "fell"
                 break
             if sim.data.qpos[0] > self.board.goal_x:
                 self._crossing_time = sim.time
-                terminated = True
+                terminated, why = True, "the goal line was passed"
                 break
-            if ctrl.footsteps_done > done_before:
+            if not last and ctrl.footsteps_done > done_before:
                 break
-            if sim.time - t0 > self.step_time_limit or sim.time > self.time_limit:
-                truncated = True
+            if not last and sim.time - t0 > self.step_time_limit:
+                truncated, why = True, "step time limit"
                 break
-        if sim.time > self.time_limit:
-            truncated = not terminated
+            if last and ctrl.idle:
+                settled_since = sim.time if settled_since is None else settled_since
+                if sim.time - settled_since > 0.5:
+                    terminated, why = True, "the end of the body path (short of the goal line)"
+                    break
+        self._feet = apply_footstep(self._feet, leg, target)
         self._k += 1
-        self._mask = None
+        self._update_candidates()
         dt = sim.time - t0
         progress = float(np.nan_to_num(sim.data.qpos[0] - x0))
         r_fall = -self.fall_penalty if ctrl.fallen else 0.0
         reward = progress - self.time_cost * dt + r_fall
         info = self._info()
-        info.update(reward_progress=progress, reward_time=-self.time_cost * dt, reward_fall=r_fall,
-                    infeasible_action=not bool(mask[a]))
-        self._end = ended(terminated, truncated, "fell" if ctrl.fallen else "")
+        info.update(foothold=target, features=phi, reward_weights=float(self.weights @ phi), infeasible_action=infeasible,
+                    reward_progress=progress, reward_time=-self.time_cost * dt, reward_fall=r_fall)
+        self._end = ended(terminated, truncated, why)
         return self._observe(), float(reward), terminated, truncated, info
 
 
