@@ -5,7 +5,8 @@
     hal gridworld fig2c [--quick]      Figure 2(c): HAL vs. single-level constraints over MDPs
                                        (both: --learners hal,flat,maxent,projection,bc, --rooms-per-side, --room-size)
     hal quadruped advice               collect the synthetic expert's training advice
-    hal quadruped table1 [--quick]     Table 1 + Figure 5: four conditions crossing boards in MuJoCo
+    hal quadruped table1 [--quick]     Table 1 + Figure 5: six conditions and the expert crossing 152 boards in MuJoCo
+    hal quadruped why                  why HAL trails: slack per level, margins, corrections (development boards)
     hal quadruped video                an MP4 of a crossing in MuJoCo
     hal leaderboard NAME               rebuild NAME.{json,md,png} from its rows
     hal studio                         the advice studio: a local web page to give HAL advice
@@ -284,20 +285,29 @@ def _quadruped_table1(args: argparse.Namespace) -> int:
     from hal_learn.experiments import quadruped as q
     from hal_learn.runner import run_sweep
 
+    t_command = time.perf_counter()
     _positive("workers", args.workers)
-    if args.heldout is not None and args.heldout < 0:
-        raise SystemExit(f"hal: error: --heldout must be >= 0, got {args.heldout}")
+    for name in ("heldout", "heldout_hard"):
+        v = getattr(args, name)
+        if v is not None and v < 0:
+            raise SystemExit(f"hal: error: --{name.replace('_', '-')} must be >= 0, got {v}")
     out = _out_dir(args, "littledog-table1")
     try:
         data = q.load_training_data(args.body_demo, args.footstep_advice)
     except (ValueError, FileNotFoundError) as exc:
         raise SystemExit(f"hal: error: {exc}") from None
+    t0 = time.perf_counter()
     weights = q.learn_all(data)
+    t_learn = time.perf_counter() - t0
     for c, info in weights.items():
         if info["iterations"] is not None:
-            print(f"{q.LABELS[c]:12s} learned in {info['iterations']} QP iterations (converged: {info['converged']})")
-    n_held = args.heldout if args.heldout is not None else (2 if args.quick else len(q.HELDOUT_SEEDS))
-    boards = ["training", "testing"] + [f"procedural-{s}" for s in q.HELDOUT_SEEDS[:n_held]]
+            print(f"{q.LABELS[c]:20s} learned in {info['iterations']} iterations (converged: {info['converged']})")
+    n_test = args.heldout if args.heldout is not None else (2 if args.quick else len(q.HELDOUT_SEEDS))
+    n_hard = args.heldout_hard if args.heldout_hard is not None else (1 if args.quick else len(q.HARD_SEEDS))
+    try:
+        boards = q.table1_boards(n_test, n_hard)
+    except ValueError as exc:
+        raise SystemExit(f"hal: error: {exc}") from None
     jobs = q.table1_jobs(weights, boards)
     out.mkdir(parents=True, exist_ok=True)
     path = out / "littledog-table1.rows.jsonl"
@@ -305,10 +315,42 @@ def _quadruped_table1(args: argparse.Namespace) -> int:
     result = run_sweep(jobs, path, backend=args.backend, workers=args.workers, resume=args.resume,
                        address=args.address, progress=not args.no_progress, desc="littledog-table1")
     wall = time.perf_counter() - t0
-    return _publish(
+    rc = _publish(
         jobs, result, path, wall, lambda rows, command: q.build_table1(rows, out, command=command),
         out / "littledog-table1.md", f"wrote {out}/littledog-table1.{{json,md}}, littledog-plans.png",
     )
+    if not result.failures:
+        q.write_perf_table1(out, command=("hal " + " ".join(shlex.quote(a) for a in sys.argv[1:])).strip(),
+                            learn_seconds=t_learn, sweep_seconds=wall, total_seconds=time.perf_counter() - t_command,
+                            workers=args.workers, n_boards=len(boards), resumed=result.n_skipped)
+    return rc
+
+
+def _quadruped_why(args: argparse.Namespace) -> int:
+    from hal_learn.experiments import quadruped as q
+    from hal_learn.experiments import quadruped_why as why
+    from hal_learn.runner import latest_rows, run_sweep
+
+    _positive("workers", args.workers)
+    out = _out_dir(args, "littledog-table1")
+    try:
+        data = q.load_training_data(args.body_demo, args.footstep_advice)
+        weights, fits = why.learn_everything(data)
+        jobs = why.why_jobs(weights, args.boards if args.boards is not None else why.ANALYSIS_BOARDS)
+    except (ValueError, FileNotFoundError) as exc:
+        raise SystemExit(f"hal: error: {exc}") from None
+    census = why.correction_census(data)
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "littledog-table1-analysis.rows.jsonl"
+    result = run_sweep(jobs, path, backend=args.backend, workers=args.workers, resume=args.resume,
+                       address=args.address, progress=not args.no_progress, desc="littledog-table1-analysis")
+    ids = {j.id for j in jobs}
+    rows = {k: v for k, v in latest_rows(path).items() if k in ids}
+    why.build_analysis(rows, fits, census, out, command=("hal " + " ".join(shlex.quote(a) for a in sys.argv[1:])).strip())
+    print((out / "littledog-table1-analysis.md").read_text())
+    print(f"wrote {out}/littledog-table1-analysis.{{json,md}}; `hal leaderboard littledog-table1` (same folder) puts its "
+          "notes into Table 1")
+    return 1 if result.failures else 0
 
 
 def _leaderboard(args: argparse.Namespace) -> int:
@@ -360,12 +402,21 @@ def build_parser() -> argparse.ArgumentParser:
     adv.add_argument("--publish", action="store_true", help="rewrite the shipped advice (package data) that table1 reads by default")
     adv.add_argument("--corrections", type=int, default=20, help="footstep corrections (paper: 20)")
     t1 = qsub.add_parser("table1", help="Table 1 and Figure 5 of the paper, in MuJoCo")
-    t1.add_argument("--quick", action="store_true", help="training + testing + 2 held-out boards")
-    t1.add_argument("--heldout", type=int, default=None, help="held-out procedural boards (default 20; 2 with --quick)")
+    t1.add_argument("--quick", action="store_true", help="training + testing + 3 held-out boards (2 at the testing difficulty, 1 at 1.0)")
+    t1.add_argument("--heldout", type=int, default=None,
+                    help="held-out procedural boards at the testing difficulty, seeds 5000.. (default 100; 2 with --quick)")
+    t1.add_argument("--heldout-hard", type=int, default=None,
+                    help="held-out procedural boards at difficulty 1.0, seeds 6000.. (default 50; 1 with --quick)")
     t1.add_argument("--body-demo", type=Path, default=None, help="body-path demonstration (.npz; default: the shipped advice)")
     t1.add_argument("--footstep-advice", type=Path, default=None, help="footstep corrections (.json; default: the shipped advice)")
     _add_runner_args(t1)
     _add_out_args(t1, "runs/littledog-table1/ (runs/quick/littledog-table1/ with --quick)")
+    wh = qsub.add_parser("why", help="why HAL trails in Table 1: slack per level, margins, C_h/C_l, where the corrections are (development boards)")
+    wh.add_argument("--boards", type=int, default=None, help="development boards crossed, seeds 3000.. (default 20)")
+    wh.add_argument("--body-demo", type=Path, default=None, help="body-path demonstration (.npz; default: the shipped advice)")
+    wh.add_argument("--footstep-advice", type=Path, default=None, help="footstep corrections (.json; default: the shipped advice)")
+    _add_runner_args(wh)
+    _add_out_args(wh, "runs/littledog-table1/, beside Table 1's rows")
     vid = qsub.add_parser("video", help="an MP4 of a LittleDog crossing in MuJoCo, playing in real time")
     vid.add_argument("--board", default="training", help="flat, training, testing, procedural-<seed> or procedural-<seed>-<difficulty>")
     vid.add_argument("--plan", choices=("expert", "default", "nominal"), default="expert",
@@ -395,7 +446,8 @@ def main(argv: list[str] | None = None) -> int:
             return _gridworld_demo(args)
         return _run_fig2(f"gridworld-{args.command}", args)
     if args.domain == "quadruped":
-        return {"advice": _quadruped_advice, "table1": _quadruped_table1, "video": _quadruped_video}[args.command](args)
+        return {"advice": _quadruped_advice, "table1": _quadruped_table1, "video": _quadruped_video,
+                "why": _quadruped_why}[args.command](args)
     if args.domain == "leaderboard":
         return _leaderboard(args)
     if args.domain == "studio":

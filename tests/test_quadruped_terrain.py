@@ -14,6 +14,8 @@ from hal_envs.quadruped.features import (
     triangle_inradius,
 )
 from hal_envs.quadruped.terrain import (
+    BOARD_LENGTH,
+    GOAL_RUNOUT,
     MAX_OBSTACLE_HEIGHT,
     Board,
     flat_board,
@@ -38,7 +40,8 @@ def _ramp(a, b, nx=80, ny=60, res=0.01):
 def test_named_boards_shape_and_heights():
     for b in (training_board(), hard_board()):
         assert b.heights.min() >= 0 and b.heights.max() <= MAX_OBSTACLE_HEIGHT + 1e-12
-        assert b.length == pytest.approx(2.6) and b.width == pytest.approx(1.0)
+        assert b.length == pytest.approx(BOARD_LENGTH) and b.width == pytest.approx(1.0)
+        assert b.length - b.goal_x == pytest.approx(GOAL_RUNOUT)
         assert 1.9 <= b.goal_x - b.start_x <= 2.5
         # Flat start and goal zones.
         assert np.ptp(b.heights[:30]) == 0 and np.ptp(b.heights[-30:]) == 0

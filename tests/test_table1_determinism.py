@@ -15,34 +15,54 @@ from hal_learn.experiments import quadruped as q
 
 
 def _table1_rows() -> dict:
+    """Finished rows of a small Table 1 sweep (one job per board, every column on it)."""
     rows = {}
-    for b in ("training", "testing", "procedural-1000"):
-        for c in q.CONDITIONS:
-            rid = f"table1/board={b}/condition={c}"
-            rows[rid] = {
-                "id": rid, "status": "ok", "kwargs": {"condition": c, "board": b, "w": [-1.0] * 40},
-                "result": {
-                    "board": b, "condition": c, "success": c != "path", "crossing_time": 90.5, "falls": int(c == "path"),
-                    "slips": 0, "fall_reason": "tilt" if c == "path" else "", "footsteps_planned": 100,
-                    "footsteps_done": 100, "stuck_steps": 0, "body_path_length_m": 2.1, "sim_time": 90.5,
-                    "final_trunk_x": 2.31, "goal_x": 2.3, "wall_time": 4.25,
-                },
+    boards = [("training", "training"), ("testing", "testing")] + [(f"procedural-{s}", q.GROUP_TESTING) for s in q.HELDOUT_SEEDS[:3]]
+    boards += [(f"procedural-{s}-1.00", q.GROUP_HARD) for s in q.HARD_SEEDS[:2]]
+    for i, (b, g) in enumerate(boards):
+        rid = f"table1/board={b}"
+        cols = {}
+        for j, c in enumerate(q.COLUMNS):
+            ok = (i + j) % 3 != 0
+            cols[c] = {
+                "board": b, "condition": c, "success": ok, "crossing_time": 90.5 + i + j if ok else None,
+                "falls": int(not ok), "slips": j, "fall_reason": "" if ok else "tilt", "footsteps_planned": 100,
+                "footsteps_done": 100 if ok else 40, "actions_taken": 100 if ok else 41, "truncated": False,
+                "missed_touchdowns": 0, "stuck_steps": 0, "body_path_length_m": 2.1, "body_path_distance_cm": 1.5 * j,
+                "expert_agreement": 0.5, "expert_distance_cm": 2.0, "expert_regret": 0.25, "sim_time": 90.5,
+                "final_trunk_x": 2.46, "goal_x": 2.45, "wall_time": 4.25, "plan_seconds": 1.25, "walk_seconds": 3.0,
             }
+        rows[rid] = {"id": rid, "status": "ok", "kwargs": {"board": b, "group": g, "weights": {c: [-1.0] * 40 for c in q.CONDITIONS}},
+                     "result": {"board": b, "group": g, "columns": cols}}
     return rows
+
+
+def _slower(rows: dict, factor: float) -> dict:
+    out = copy.deepcopy(rows)
+    for r in out.values():
+        for col in r["result"]["columns"].values():
+            for k in q.WALL_CLOCK_FIELDS:
+                col[k] *= factor
+    return out
 
 
 def test_table1_json_holds_no_wall_clock_and_is_byte_identical(tmp_path):
     rows = _table1_rows()
-    slower = copy.deepcopy(rows)
-    for r in slower.values():
-        r["result"]["wall_time"] *= 3.7  # another machine, another load
+    slower = _slower(rows, 3.7)  # another machine, another load
     q.build_table1(rows, tmp_path / "a", command="hal quadruped table1 --quick", plans_png=False)
     q.build_table1(slower, tmp_path / "b", command="hal quadruped table1 --quick", plans_png=False)
     a = (tmp_path / "a" / "littledog-table1.json").read_bytes()
     assert a == (tmp_path / "b" / "littledog-table1.json").read_bytes()
-    assert b"wall" not in a
+    assert b"wall" not in a and b"seconds" not in a
     timings = json.loads((tmp_path / "b" / "littledog-table1.timings.json").read_text())
-    assert timings["wall_time"]["training/hal"] == pytest.approx(4.25 * 3.7)
+    assert timings["per_board"]["training"]["hal"]["wall_time"] == pytest.approx(4.25 * 3.7)
+    # the bootstrap intervals are seeded: the same rows give the same intervals, and they hold the median
+    doc = json.loads(a)
+    for g, cols in doc["summary"].items():
+        for c, s in cols.items():
+            if s["crossing_time_median"] is not None:
+                lo, hi = s["crossing_time_median_ci95"]
+                assert lo <= s["crossing_time_median"] <= hi
 
 
 def test_sb3_json_holds_no_wall_clock(tmp_path):

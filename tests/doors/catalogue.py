@@ -783,10 +783,10 @@ def _table1_twice(tmp: Path) -> object:
 
     from hal_learn.experiments import quadruped as q
 
+    from test_table1_determinism import _slower
+
     rows = _table1_rows()
-    slower = copy.deepcopy(rows)
-    for r in slower.values():
-        r["result"]["wall_time"] *= 3
+    slower = _slower(rows, 3)
     q.build_table1(rows, tmp / "a", plans_png=False)
     q.build_table1(slower, tmp / "b", plans_png=False)
     if (tmp / "a" / "littledog-table1.json").read_bytes() != (tmp / "b" / "littledog-table1.json").read_bytes():
