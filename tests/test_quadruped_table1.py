@@ -1,5 +1,5 @@
-"""Table 1 harness: advice files, conditions, learned weights, the harness end to end on the flat
-board (default suite) and the CLI's quick profile (slow: about 160 s on a quiet machine)."""
+"""Table 1 harness: advice files, conditions, learned weights, the held-out boards, the harness end
+to end on the flat board (default suite) and the CLI's quick profile (slow)."""
 
 from __future__ import annotations
 
@@ -122,25 +122,49 @@ def test_board_names():
 
 
 def test_table1_harness_on_the_flat_board(tmp_path, data):
-    """Learned weights, one crossing job per condition on the flat board (inline runner), and
-    the Table 1 leaderboard built from the rows file, in seconds rather than minutes."""
+    """Learned weights, one board job (every column, each walked through
+    hal/LittleDogCrossing-v0) on the flat board (inline runner), and the Table 1 leaderboard
+    built from the rows file, in seconds rather than minutes."""
     from hal_learn.runner import latest_rows, run_sweep
 
     weights = q.learn_all(data)
-    jobs = q.table1_jobs(weights, ["flat"])
-    assert [j.kwargs["condition"] for j in jobs] == list(q.CONDITIONS)
+    jobs = q.table1_jobs(weights, [("flat", "flat")])
+    assert len(jobs) == 1 and set(jobs[0].kwargs["weights"]) == set(q.CONDITIONS)
     rows_file = tmp_path / "littledog-table1.rows.jsonl"
     result = run_sweep(jobs, rows_file, backend="inline", progress=False)
     assert not result.failures
     doc = q.build_table1(latest_rows(rows_file), tmp_path, command="test", plans_png=False)
     (flat,) = doc["per_board"].values()
-    assert set(flat) == set(q.CONDITIONS) and doc["heldout_boards"] == []
+    assert set(flat) == set(q.COLUMNS) and doc["groups"] == {} and doc["summary"] == {}
     for c, r in flat.items():
         assert r["condition"] == c and r["board"] == "flat" and (r["crossing_time"] is not None) == r["success"]
         assert r["footsteps_done"] <= r["footsteps_planned"]
-    # The default weights' plan walks the flat board to the goal line: the gait's sanity check.
-    assert flat["none"]["success"] and flat["none"]["falls"] == 0
+        # every plan of the flat board, learned or not, is walked across the goal line (issue 11)
+        assert r["success"] and r["falls"] == 0, (c, r["fall_reason"], r["final_trunk_x"])
+    # the expert's plan agrees with the expert; every column's foothold rows are filled in
+    assert flat["expert"]["expert_agreement"] == 1.0 and flat["expert"]["expert_regret"] == 0.0
+    assert all(0.0 <= r["expert_agreement"] <= 1.0 for r in flat.values())
     assert json.loads((tmp_path / "littledog-table1.json").read_text())["per_board"] == doc["per_board"]
+    timings = json.loads((tmp_path / "littledog-table1.timings.json").read_text())
+    assert set(timings["per_board"]["flat"]) == set(q.COLUMNS)
+
+
+def test_table1_boards_are_the_documented_fresh_seeds():
+    boards = q.table1_boards()
+    assert boards[:2] == [("training", "training"), ("testing", "testing")]
+    testing = [b for b, g in boards if g == q.GROUP_TESTING]
+    hard = [b for b, g in boards if g == q.GROUP_HARD]
+    assert len(testing) >= 100 and len(hard) >= 50
+    seeds = {int(b.split("-")[1]) for b in testing + hard}
+    assert len(seeds) == len(testing) + len(hard)
+    used = set()
+    for span in q.DEVELOPMENT_SEEDS:  # disjoint from every development seed range
+        lo, hi = (int(x) for x in span.split("-"))
+        used |= set(range(lo, hi + 1))
+    assert not seeds & used and not seeds & set(q.ANALYSIS_SEEDS) and not seeds & set(q.ANALYSIS_HARD_SEEDS)
+    assert q.board_by_name(hard[0]).name == hard[0]  # difficulty 1.0, named as built
+    with pytest.raises(ValueError, match="at most"):
+        q.table1_boards(101, 0)
 
 
 @pytest.mark.slow
@@ -150,12 +174,15 @@ def test_quick_profile_smoke(tmp_path, capsys, data):
 
     body, feet = q.save_training_data(data, tmp_path / "advice")
     out = tmp_path / "lb"
-    rc = main(["quadruped", "table1", "--quick", "--heldout", "1", "--backend", "inline", "--no-progress",
+    rc = main(["quadruped", "table1", "--quick", "--heldout", "1", "--heldout-hard", "1", "--backend", "inline", "--no-progress",
                "--body-demo", str(body), "--footstep-advice", str(feet), "--out", str(out)])
     assert rc == 0
     doc = json.loads((out / "littledog-table1.json").read_text())
-    assert set(doc["per_board"]) == {"training", "testing", "procedural-1000"}
+    assert set(doc["per_board"]) == {"training", "testing", f"procedural-{q.HELDOUT_SEEDS[0]}", f"procedural-{q.HARD_SEEDS[0]}-1.00"}
+    assert set(doc["summary"]) == {q.GROUP_TESTING, q.GROUP_HARD} and len(doc["pairs"][q.GROUP_TESTING]) == 21
+    assert (out / "perf-table1.md").exists()
     for board in doc["per_board"].values():
+        assert set(board) == set(q.COLUMNS)
         for c, r in board.items():
             assert r["condition"] == c and isinstance(r["success"], bool)
             assert r["falls"] in (0, 1)

@@ -103,7 +103,7 @@ def test_body_path_off_the_board_or_short_of_the_goal_is_refused_and_nothing_sav
     r = post(client, "/api/terrain/body-path", {"points": [[0.2, 0.0], [1.0, 0.7]]})
     assert r.status_code == 400 and "off the board" in r.json()["error"] and "point 1" in r.json()["error"]
     r = post(client, "/api/terrain/body-path", {"points": [[0.2, 0.0], [1.2, 0.0]]})
-    assert r.status_code == 400 and "must reach the goal line x >= 2.45" in r.json()["error"]
+    assert r.status_code == 400 and "must reach x >= 2.50 m, half a gait cycle past the goal line at 2.45 m" in r.json()["error"]
     # Near the side edge a foot would stand off the board: no body position there.
     r = post(client, "/api/terrain/body-path", {"points": [[0.2, 0.0], [0.2, 0.49]]})
     assert r.status_code == 400 and "not a feasible body position" in r.json()["error"]
@@ -393,7 +393,7 @@ def test_hal_quadruped_table1_runs_on_the_advice_a_person_gave(tmp_path, expert)
             assert post(c, "/api/terrain/correction", {"plan_id": s["plan_id"], "step": int(k.step), "foothold": k.expert_position[:2].tolist()}).status_code == 200
         files = terrain_state(c)["files"]
     cmd = [sys.executable, "-m", "hal_learn.cli", "quadruped", "table1", "--body-demo", files["body_demo"], "--footstep-advice", files["corrections"],
-           "--heldout", "0", "--workers", "2", "--out", str(tmp_path / "out"), "--no-progress"]
+           "--heldout", "0", "--heldout-hard", "0", "--workers", "2", "--out", str(tmp_path / "out"), "--no-progress"]
     out = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=1800)
     assert out.returncode == 0, out.stderr[-2000:]
     doc = json.loads((tmp_path / "out" / "littledog-table1.json").read_text())

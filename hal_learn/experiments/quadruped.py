@@ -604,10 +604,13 @@ def build_table1(rows: dict[str, dict], out_dir: str | os.PathLike, *, command: 
 
 
 def _board_order(b: str) -> tuple:
+    """Training, testing, other named boards, then procedural boards by difficulty and seed."""
     if b in ("training", "testing"):
-        return (0, b != "training", 0, 0.0)
+        return (0, b != "training", 0.0, 0, "")
     parts = b.split("-")
-    return (1, float(parts[2]) if len(parts) > 2 else TESTING_DIFFICULTY, int(parts[1]), 0.0)
+    if parts[0] != "procedural" or len(parts) < 2:
+        return (1, 0, 0.0, 0, b)
+    return (2, 0, float(parts[2]) if len(parts) > 2 else TESTING_DIFFICULTY, int(parts[1]), b)
 
 
 def _json_default(o):

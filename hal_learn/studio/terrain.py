@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 from scipy.sparse import csgraph, csr_array
 
+from hal_envs.quadruped.bodypath import GOAL_OVERSHOOT
 from hal_learn.advice import GreedyAdvice, PathDemo, load_greedy_advice, save_greedy_advice
 from hal_learn.experiments import quadruped as q
 from hal_learn.hal import HAL
@@ -86,7 +87,8 @@ def snap_body_path(model, xy: np.ndarray, *, tolerance: float = SNAP_TOLERANCE) 
     Each point goes to its nearest feasible centre-of-mass cell (refused beyond ``tolerance``),
     consecutive cells are joined by a fewest-moves path, the path is joined to the MDP's start
     state, loops (a stroke that comes back on itself) are cut, and the path ends at the first
-    cell past the goal line. Raises StudioError naming the point or the gap that fails.
+    goal cell of the MDP (``GOAL_OVERSHOOT`` past the goal line; a stroke that reaches the line
+    is carried on there by the fewest moves). Raises StudioError naming the point or the gap that fails.
     """
     board = model.board
     xy = np.asarray(xy, dtype=np.float64)
@@ -144,10 +146,25 @@ def snap_body_path(model, xy: np.ndarray, *, tolerance: float = SNAP_TOLERANCE) 
             where[s] = len(out)
             out.append(s)
     term = model.mdp.terminal[np.asarray(out)]
+    end = model.positions[out[-1]]
+    if not term.any() and end[0] >= board.goal_x - tolerance:
+        # A stroke drawn to the goal line: the body-path MDP's goal lies GOAL_OVERSHOOT past it
+        # (so that the gait's trunk crosses the line); carry the path on by the fewest moves.
+        if graph is None:
+            graph = _adjacency(model)
+        dist, pred = csgraph.shortest_path(graph, unweighted=True, indices=out[-1], return_predecessors=True)
+        goals = np.flatnonzero(model.mdp.terminal & np.isfinite(dist))
+        if goals.size:
+            g = int(goals[np.argmin(dist[goals])])
+            seg = [g]
+            while seg[-1] != out[-1]:
+                seg.append(int(pred[seg[-1]]))
+            out.extend(reversed(seg[:-1]))
+            term = model.mdp.terminal[np.asarray(out)]
     if not term.any():
-        end = model.positions[out[-1]]
         raise StudioError(
-            f"the body path must reach the goal line x >= {board.goal_x:.2f} m; it ends at "
+            f"the body path must reach x >= {board.goal_x + GOAL_OVERSHOOT:.2f} m, half a gait cycle past the goal line "
+            f"at {board.goal_x:.2f} m; it ends at "
             f"({end[0]:.2f}, {end[1]:.2f}) m"
         )
     return np.asarray(out[: int(np.argmax(term)) + 1], dtype=np.int64)
