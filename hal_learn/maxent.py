@@ -663,10 +663,14 @@ class LikelihoodFitResult:
 
 
 def _projected_gradient(w: np.ndarray, g: np.ndarray, nonpositive: bool) -> np.ndarray:
+    """L-BFGS-B's projected gradient (Byrd, Lu, Nocedal and Zhu 1995; scipy's pgtol test):
+    P(w - g) - w with P the projection onto w <= 0. At the bound a negative gradient points out
+    of the feasible set and counts 0; within |g_k| of the bound only the distance to it counts
+    (the first release compared the raw gradient there, so a fit L-BFGS-B had stopped as
+    converged, a weight 1e-3 below 0, read as not converged)."""
     if not nonpositive:
         return g
-    # At the bound w_k = 0 a negative gradient points out of the feasible set: not a descent.
-    return np.where((w >= 0.0) & (g < 0.0), 0.0, g)
+    return np.minimum(w - g, 0.0) - w
 
 
 def minimise_lbfgs(fun, n: int, *, nonpositive: bool, tol: float, max_iter: int, x0: np.ndarray | None = None) -> LikelihoodFitResult:

@@ -191,16 +191,37 @@ def test_quick_profile_smoke(tmp_path, capsys, data):
     assert "Table 1" in capsys.readouterr().out
 
 
-def test_committed_rows_rebuild_even_without_a_newer_condition(tmp_path):
-    """`hal leaderboard littledog-table1` on the committed rows, which predate the MaxEnt column:
-    the table keeps every condition's column and leaves the missing one empty (it crashed)."""
+def test_committed_rows_rebuild_the_committed_leaderboard(tmp_path):
+    """`hal leaderboard littledog-table1` on the committed rows gives the committed JSON byte for
+    byte; rows of the first release's harness (one row per condition, no expert column) are
+    refused with a message that says to rerun, not summarised as if they were comparable."""
     from pathlib import Path
 
     from hal_learn.runner import latest_rows
 
-    rows = latest_rows(Path(__file__).resolve().parents[1] / "leaderboards" / "littledog-table1.rows.jsonl")
-    assert not any(r["kwargs"]["condition"] == "maxent" for r in rows.values())
+    root = Path(__file__).resolve().parents[1] / "leaderboards"
+    rows = latest_rows(root / "littledog-table1.rows.jsonl")
+    if any("columns" not in r["result"] for r in rows.values() if r.get("status") == "ok"):
+        with pytest.raises(ValueError, match="predate the per-board harness.*rerun"):
+            q.build_table1(rows, tmp_path, plans_png=False)
+        return
+    q.build_table1(rows, tmp_path, command=json.loads((root / "littledog-table1.json").read_text())["command"], plans_png=False)
+    assert (tmp_path / "littledog-table1.json").read_bytes() == (root / "littledog-table1.json").read_bytes()
+
+
+def test_a_column_missing_from_the_rows_reads_as_a_dash(tmp_path):
+    """Rows older than a column (e.g. before MaxEnt) keep every column in the table, the missing
+    one empty (it crashed the markdown once)."""
+    rows = {}
+    for i, s in enumerate((7, 8, 9)):
+        cols = {c: {"condition": c, "board": f"procedural-{s}", "success": bool((i + k) % 2), "falls": int(not (i + k) % 2),
+                    "slips": 0, "crossing_time": 40.0 + k if (i + k) % 2 else None, "truncated": False,
+                    "footsteps_done": 10, "footsteps_planned": 10, "goal_x": 2.45, "final_trunk_x": 2.5}
+                for k, c in enumerate(q.COLUMNS) if c != "maxent"}
+        rows[f"table1/board=procedural-{s}"] = {"id": f"table1/board=procedural-{s}", "status": "ok",
+                                               "kwargs": {"weights": {}},
+                                               "result": {"board": f"procedural-{s}", "group": q.GROUP_TESTING, "columns": cols}}
     doc = q.build_table1(rows, tmp_path, plans_png=False)
+    assert doc["summary"][q.GROUP_TESTING]["maxent"]["boards"] == 0
     md = (tmp_path / "littledog-table1.md").read_text()
-    assert q.LABELS["maxent"] in md and doc["heldout"]["maxent"]["boards"] == 0
-    assert "| success rate |" in md and md.count(" - |") >= 1
+    assert q.LABELS["maxent"] in md and "| crossed [Wilson 95%] |" in md and md.count(" - |") >= 1

@@ -117,7 +117,7 @@ ANALYSIS_HARD_SEEDS = tuple(range(3100, 3150))
 #: Seeds that have been looked at while developing, so never held out.
 DEVELOPMENT_SEEDS = {
     "1000-1019": "the first release's held-out boards, looked at while developing",
-    "2000-2099": "the gait's development boards (issue 12)",
+    "2000-2049": "the gait's development boards (issue 12, benchmarks/bench_gait_boards.py)",
     f"{ANALYSIS_SEEDS[0]}-{ANALYSIS_SEEDS[-1]}": f"Table 1's analyses (hal quadruped why) and the expert ceiling's checks at {TESTING_DIFFICULTY}",
     f"{ANALYSIS_HARD_SEEDS[0]}-{ANALYSIS_HARD_SEEDS[-1]}": f"the expert ceiling's checks at difficulty {HARD_DIFFICULTY}",
 }
@@ -379,7 +379,10 @@ def _crossing_row(column: str, board_name: str, board, plan, expert_path, plan_s
         "stuck_steps": int(plan.n_stuck),
         "body_path_length_m": round(float(np.sum(np.linalg.norm(np.diff(plan.body_path, axis=0), axis=1))), 4),
         "body_path_distance_cm": path_distance_cm(plan.body_path, expert_path),
-        **foothold_agreement(plan),
+        # The expert's own plan agrees with the expert by construction: not measured (it cost an
+        # eighth of the whole run's time).
+        **(foothold_agreement(plan) if column != "expert" else
+           {"expert_agreement": None, "expert_distance_cm": None, "expert_regret": None}),
         **walk_plan(board, plan),
         "plan_seconds": plan_seconds,
     }
@@ -545,6 +548,13 @@ def build_table1(rows: dict[str, dict], out_dir: str | os.PathLike, *, command: 
     ok = [r for r in rows.values() if r.get("status") == "ok" and r["id"].startswith("table1/board=")]
     if not ok:
         raise ValueError("no finished Table 1 rows: run `hal quadruped table1` first")
+    # Rows of the first release (one crossing per condition and board, before issue 11's
+    # harness: no expert column, boards ending 15 cm after the goal line, crossings outside the
+    # env) cannot be mixed with these or summarised as these are.
+    old = [r for r in ok if "columns" not in r["result"]]
+    if old:
+        raise ValueError(f"{len(old)} Table 1 rows predate the per-board harness (issue 11; e.g. {old[0]['id']!r}): "
+                         "rerun `hal quadruped table1` to replace them")
     ok.sort(key=lambda r: _board_order(r["result"]["board"]))
     per_board: dict[str, dict] = {}
     groups: dict[str, list[str]] = {}
@@ -644,6 +654,8 @@ def _group_table(doc: dict, g: str) -> list[str]:
 
     def ci(c: str) -> str:
         s = h[c]
+        if not s["boards"]:  # a column the rows do not have (rows older than the column)
+            return "-"
         lo, hi = s["success_wilson95"]
         return f"{s['successes']}/{s['boards']} ({100 * s['success_rate']:.0f}%) [{100 * lo:.0f}, {100 * hi:.0f}]"
 
@@ -696,6 +708,9 @@ def _in_words(doc: dict, g: str) -> list[str]:
     est, not_est, n_other = [], [], 0
     for pr in doc["pairs"][g]:
         a, b = pr["a"], pr["b"]
+        if not pr["boards"]:  # a column without rows
+            n_other += 1
+            continue
         if h[a]["success_rate"] < h[b]["success_rate"]:
             a, b = b, a
         na, nb = (pr["a_only"], pr["b_only"]) if a == pr["a"] else (pr["b_only"], pr["a_only"])
@@ -746,7 +761,7 @@ def _table1_markdown(doc: dict, analysis: dict | None) -> str:
         "past it, so a plan walked to its end without a fall crosses (the row *short of the line* counts any that",
         "did not). Crossing times are medians over the column's own successes, with a percentile bootstrap interval",
         f"({BOOTSTRAP_RESAMPLES} resamples, seeded). The foothold rows compare each plan, step by step in its own",
-        "stances, with the synthetic expert's greedy choice there (the expert's own plan agrees with itself by",
+        "stances, with the synthetic expert's greedy choice there (not measured for the expert's own plan, which agrees with itself by",
         "construction, bar steps where nothing was feasible); the body path row is the mean distance of each",
         "point of the plan's body path from the expert's path on the same board.",
     ]
