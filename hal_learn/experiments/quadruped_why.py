@@ -360,7 +360,7 @@ def _markdown(doc: dict) -> str:
              f"Gait profile **{doc['gait_profile']}**; {len(doc['boards'])} development boards "
              f"({doc['boards'][0] if doc['boards'] else '-'} .. {doc['boards'][-1] if doc['boards'] else '-'}, difficulty "
              f"{q.TESTING_DIFFICULTY}), none of Table 1's held-out seeds. Training data: the shipped advice "
-             "(`advice/quadruped/`).", "", "## Findings", ""] + doc["notes"]
+             "(`hal_learn/data/quadruped/`).", "", "## Findings", ""] + doc["notes"]
     lines += ["", "## The fits (training board's advice)", "",
               "| variant | what it changes | abs(w) | xi (corrections) | eta (body path) | corrections kept (all / clear alternatives) | body path shortfall / abs(w) | dev boards crossed | vs HAL (only this / only HAL, p) |",
               "|---|---|---:|---:|---:|---:|---:|---:|---|"]
