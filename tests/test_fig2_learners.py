@@ -90,8 +90,8 @@ def test_table1_has_a_maxent_column():
     from hal_learn.experiments import quadruped as q
 
     assert "maxent" in q.CONDITIONS and q.LABELS["maxent"]
-    jobs = q.table1_jobs({c: {"w": [0.0]} for c in q.CONDITIONS}, ["training"])
-    assert any(j.kwargs["condition"] == "maxent" for j in jobs)
+    jobs = q.table1_jobs({c: {"w": [0.0]} for c in q.CONDITIONS}, [("training", "training")])
+    assert "maxent" in jobs[0].kwargs["weights"] and "maxent" in q.COLUMNS
 
 
 def test_leaderboard_pairs_learners_by_run(tmp_path):

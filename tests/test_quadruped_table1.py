@@ -141,9 +141,10 @@ def test_table1_harness_on_the_flat_board(tmp_path, data):
         assert r["footsteps_done"] <= r["footsteps_planned"]
         # every plan of the flat board, learned or not, is walked across the goal line (issue 11)
         assert r["success"] and r["falls"] == 0, (c, r["fall_reason"], r["final_trunk_x"])
-    # the expert's plan agrees with the expert; every column's foothold rows are filled in
-    assert flat["expert"]["expert_agreement"] == 1.0 and flat["expert"]["expert_regret"] == 0.0
-    assert all(0.0 <= r["expert_agreement"] <= 1.0 for r in flat.values())
+    # every learned or default column's foothold rows are filled in; the expert's own plan is
+    # not compared with itself (it agrees by construction)
+    assert flat["expert"]["expert_agreement"] is None and flat["expert"]["expert_regret"] is None
+    assert all(0.0 <= r["expert_agreement"] <= 1.0 and r["expert_regret"] >= 0.0 for c, r in flat.items() if c != "expert")
     assert json.loads((tmp_path / "littledog-table1.json").read_text())["per_board"] == doc["per_board"]
     timings = json.loads((tmp_path / "littledog-table1.timings.json").read_text())
     assert set(timings["per_board"]["flat"]) == set(q.COLUMNS)

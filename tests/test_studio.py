@@ -103,7 +103,7 @@ def test_body_path_off_the_board_or_short_of_the_goal_is_refused_and_nothing_sav
     r = post(client, "/api/terrain/body-path", {"points": [[0.2, 0.0], [1.0, 0.7]]})
     assert r.status_code == 400 and "off the board" in r.json()["error"] and "point 1" in r.json()["error"]
     r = post(client, "/api/terrain/body-path", {"points": [[0.2, 0.0], [1.2, 0.0]]})
-    assert r.status_code == 400 and "must reach x >= 2.50 m, half a gait cycle past the goal line at 2.45 m" in r.json()["error"]
+    assert r.status_code == 400 and "must reach the goal line and run on half a gait cycle past it: x >= 2.50 m (the line is at 2.45 m)" in r.json()["error"]
     # Near the side edge a foot would stand off the board: no body position there.
     r = post(client, "/api/terrain/body-path", {"points": [[0.2, 0.0], [0.2, 0.49]]})
     assert r.status_code == 400 and "not a feasible body position" in r.json()["error"]

@@ -163,8 +163,8 @@ def snap_body_path(model, xy: np.ndarray, *, tolerance: float = SNAP_TOLERANCE) 
             term = model.mdp.terminal[np.asarray(out)]
     if not term.any():
         raise StudioError(
-            f"the body path must reach x >= {board.goal_x + GOAL_OVERSHOOT:.2f} m, half a gait cycle past the goal line "
-            f"at {board.goal_x:.2f} m; it ends at "
+            f"the body path must reach the goal line and run on half a gait cycle past it: x >= "
+            f"{board.goal_x + GOAL_OVERSHOOT:.2f} m (the line is at {board.goal_x:.2f} m); it ends at "
             f"({end[0]:.2f}, {end[1]:.2f}) m"
         )
     return np.asarray(out[: int(np.argmax(term)) + 1], dtype=np.int64)
