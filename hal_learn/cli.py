@@ -223,6 +223,8 @@ def _quadruped_video(args: argparse.Namespace) -> int:
     from hal_envs.quadruped.littledog.render import LittleDogRenderer
     from hal_envs.video import save_mp4
 
+    if args.seconds is not None and not args.seconds > 0:
+        raise SystemExit(f"hal: error: --seconds must be > 0, got {args.seconds}")
     if not (args.fps > 0 and args.fps <= 200):
         raise SystemExit(f"hal: error: --fps must lie in (0, 200], got {args.fps}")
     if args.width < 16 or args.height < 16 or args.width % 2 or args.height % 2:
@@ -243,7 +245,8 @@ def _quadruped_video(args: argparse.Namespace) -> int:
     except Exception as exc:  # noqa: BLE001 - every failure here is the GL backend's
         raise SystemExit(f"hal: error: {render_error(exc)}") from None
     try:
-        result = run_plan(board, plan, sim=sim, render=True, frame_every=1.0 / args.fps, renderer=renderer)
+        result = run_plan(board, plan, sim=sim, render=True, frame_every=1.0 / args.fps, renderer=renderer,
+                          time_limit=args.seconds)
     finally:
         renderer.close()
     save_mp4(result.frames, out, args.fps)
@@ -425,6 +428,7 @@ def build_parser() -> argparse.ArgumentParser:
     vid.add_argument("--fps", type=float, default=25.0, help="frames per simulated second (default 25; the video plays in real time)")
     vid.add_argument("--width", type=int, default=480, help="frame width in pixels, even (default 480)")
     vid.add_argument("--height", type=int, default=360, help="frame height in pixels, even (default 360)")
+    vid.add_argument("--seconds", type=float, default=None, help="stop after this many simulated seconds (default: the whole crossing)")
     vid.add_argument("--out", type=Path, default=None, help="MP4 file to write (default: runs/quadruped-video/<board>-<plan>.mp4)")
     st = sub.add_parser("studio", help="the advice studio: a local web page where a person gives HAL advice (Figure 3)")
     st.add_argument("--port", type=int, default=8765, help="port on 127.0.0.1 (default 8765; 0: any free port)")
