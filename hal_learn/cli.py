@@ -5,7 +5,7 @@
     hal gridworld fig2c [--quick]      Figure 2(c): HAL vs. single-level constraints over MDPs
                                        (both: --learners hal,flat,maxent,projection,bc, --rooms-per-side, --room-size)
     hal quadruped advice               collect the synthetic expert's training advice
-    hal quadruped table1 [--quick]     Table 1 + Figure 5: six conditions and the expert crossing 152 boards in MuJoCo
+    hal quadruped table1 [--quick]     Table 1 + Figure 5: five conditions and the expert crossing 152 boards in MuJoCo
     hal quadruped why                  why HAL trails: slack per level, margins, corrections (development boards)
     hal quadruped video                an MP4 of a crossing in MuJoCo
     hal leaderboard NAME               rebuild NAME.{json,md,png} from its rows
