@@ -110,6 +110,9 @@ def test_leaderboard_pairs_learners_by_run(tmp_path):
             }
     build_fig2("gridworld-fig2b", rows, tmp_path)
     md = (tmp_path / "gridworld-fig2b.md").read_text()
+    # The main table marks the cell a cut-short sweep left on fewer runs than the board has.
+    main = next(l for l in md.splitlines() if l.startswith("| 25 |"))
+    assert main.count("[3 of 4 runs]") == 1 and "0.1433 ± 0.0481 (1.0 MDPs) [3 of 4 runs]" in main
     line = next(l for l in md.splitlines() if l.startswith("| 25 |") and "runs)" in l)
     # MaxEnt - HAL over runs 0-2: -0.05, -0.03, -0.09: mean -0.0567, s.e. 0.0176 (more than 2 s.e.).
     d = np.array([-0.05, -0.03, -0.09])

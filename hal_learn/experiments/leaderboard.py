@@ -238,6 +238,9 @@ def _markdown(doc: dict, methods: tuple[str, ...]) -> str:
                 cells.append("")
                 continue
             extra = f" ({p['examples_mean']:.0f} ex.)" if doc["x"] == "n_mdps" else f" ({p['training_mdps_mean']:.1f} MDPs)"
+            # A sweep cut short (finished later with --resume) leaves some cells on fewer runs.
+            if p["runs"] < doc["protocol"]["runs"]:
+                extra += f" [{p['runs']} of {doc['protocol']['runs']} runs]"
             cells.append(f"{p['suboptimality_mean']:.4f} ± {p['suboptimality_se']:.4f}{extra}")
         lines.append(f"| {x} | " + " | ".join(cells) + " |")
     reach = [p for p in doc["points"] if "policy_reached_goal_mean" in p]
