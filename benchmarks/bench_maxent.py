@@ -19,7 +19,9 @@ Targets (issue 18), each computed and marked met / missed here:
    whichever learner ran first would otherwise pay for both); or read from a sweep's rows file
    where both learners ran interleaved under the same load
    (``--rows leaderboards/gridworld-fig2b.rows.jsonl``). ``--runs N`` times the first N runs
-   only (a partial series, labelled so).
+   only (a partial series, labelled so). The timed series also says where each learner's time
+   goes: inside its fit against data and scoring (the same 25 held-out plans for both), and
+   MaxEnt's number of backward + forward passes (evaluations x demonstrations) and their cost.
 
 Also measured: the compiled kernel against the numpy log-space reference on the same
 evaluation (the kernel's speed-up), and the kernel's one-off JIT cost: compiling in a fresh
@@ -162,9 +164,10 @@ def _series_from_rows(path: Path) -> tuple[float, float, int, int]:
     return totals["flat"], totals["maxent"], counts["flat"], counts["maxent"]
 
 
-def _series_timed(runs: int) -> tuple[float, float, int, int, float, float]:
+def _series_timed(runs: int) -> tuple[float, float, int, int, float, float, dict]:
     """Wall and CPU seconds of flat AL's and MaxEnt's Figure 2(b) jobs, interleaved per
-    (run, budget), after building every MDP they read (and the kernel's first call) once."""
+    (run, budget), after building every MDP they read (and the kernel's first call) once; and
+    where each learner's time went (fit against data and scoring; MaxEnt's passes)."""
     from hal_learn.experiments import gridworld as gw
 
     p = gw.FIG2B_FULL
@@ -176,14 +179,21 @@ def _series_timed(runs: int) -> tuple[float, float, int, int, float, float]:
     wall = {"flat": 0.0, "maxent": 0.0}
     cpu = {"flat": 0.0, "maxent": 0.0}
     count = {"flat": 0, "maxent": 0}
+    # fit: wall seconds inside learner.fit; passes: MaxEnt's evaluations x demonstrations (one
+    # backward + forward pass each), iterations: the fit's iterations.
+    split = {m: {"fit": 0.0, "passes": 0, "iterations": 0} for m in wall}
     for j in jobs:
         m = j.kwargs["method"]
         c0, t0 = time.process_time(), time.perf_counter()
-        gw.fig2b_job(**j.kwargs)
+        row = gw.fig2b_job(**j.kwargs)
         wall[m] += time.perf_counter() - t0
         cpu[m] += time.process_time() - c0
         count[m] += 1
-    return wall["flat"], wall["maxent"], count["flat"], count["maxent"], cpu["flat"], cpu["maxent"]
+        split[m]["fit"] += float(row["fit_seconds"])
+        split[m]["iterations"] += int(row["iterations"])
+        if m == "maxent":
+            split[m]["passes"] += int(row["evaluations"]) * int(row["training_mdps"])
+    return wall["flat"], wall["maxent"], count["flat"], count["maxent"], cpu["flat"], cpu["maxent"], split
 
 
 def main() -> int:
@@ -225,11 +235,11 @@ def main() -> int:
     rows.append((f"MaxEntIRL.fit, 111 x 111, one demonstration ({evals} evaluations, {per:.3f} s each)", f"{secs:.2f} s", "-", "-"))
     rows.append(("peak memory of that fit (tracemalloc)", f"{peak:.1f} MB", f"< {MEMORY_TARGET_MB:.0f} MB", "met" if peak < MEMORY_TARGET_MB else "MISSED"))
     rows.append(("dense S x A x S tensor of the same grid (imitation's input)", f"{(s + 1) ** 2 * 4 * 8 / 2**20:.0f} MB", "-", "-"))
-    series = None
+    series, split = None, None
     if args.rows is not None:
         series = _series_from_rows(args.rows) + (f"summed job times in {args.rows.name} (same sweep, interleaved)",)
     elif args.series:
-        wf, wm, nf, nm, cf, cm = _series_timed(args.runs)
+        wf, wm, nf, nm, cf, cm, split = _series_timed(args.runs)
         part = "full series" if args.runs >= 10 else f"first {args.runs} of 10 runs"
         series = (wf, wm, nf, nm, f"{part}, interleaved per (run, budget) in this process; CPU {cf:.1f} s vs {cm:.1f} s, {cm / cf:.2f}x")
     if series is not None:
@@ -238,6 +248,15 @@ def main() -> int:
         rows.append((f"Figure 2(b) series, flat AL ({n_flat} jobs; {how})", f"{t_flat:.1f} s", "-", "-"))
         rows.append((f"Figure 2(b) series, MaxEnt IRL ({n_me} jobs)", f"{t_me:.1f} s", "-", "-"))
         rows.append(("MaxEnt series / flat AL series (wall)", f"{r3:.2f}x", f"<= {SERIES_TARGET:.0f}x", "met" if r3 <= SERIES_TARGET else "MISSED"))
+    if split is not None:
+        # Where the time goes: the same scoring (25 held-out plans) and data for both learners,
+        # so the gap is the fits; MaxEnt's fit is its passes (evaluations x demonstrations).
+        for m, label, wall_m in (("flat", "flat AL", t_flat), ("maxent", "MaxEnt IRL", t_me)):
+            sp = split[m]
+            rows.append((f"  {label}: inside fit / data and scoring", f"{sp['fit']:.1f} s / {wall_m - sp['fit']:.1f} s", "-", f"{sp['iterations']} iterations"))
+        sp = split["maxent"]
+        if sp["passes"]:
+            rows.append(("  MaxEnt IRL: backward + forward passes (evaluations x demonstrations)", f"{sp['passes']}", "-", f"{1e3 * sp['fit'] / sp['passes']:.1f} ms wall each"))
     lines = [
         "## MaxEnt IRL performance (`benchmarks/bench_maxent.py" + (" --series" if args.series else "") + (f" --runs {args.runs}" if args.series and args.runs < 10 else "") + (f" --rows {args.rows}" if args.rows else "") + "`)",
         "",
