@@ -110,8 +110,11 @@ def main() -> int:
         np.savez(src, **arrays)
         subprocess.run([py, str(PEER), "fit", str(src), str(dst)], check=True)
         peer = dict(np.load(dst))
+    flags = "".join(
+        f" --{k} {v}" for k, v, d in (("runs", args.runs, 3), ("mdps", " ".join(map(str, args.mdps)), "1 5"), ("max-iter", args.max_iter, 1000)) if str(v) != str(d)
+    )
     lines = [
-        "## MaxEnt IRL beside imitation's MCEIRL (`benchmarks/compare_imitation.py`)",
+        f"## MaxEnt IRL beside imitation's MCEIRL (`benchmarks/compare_imitation.py{flags}`)",
         "",
         f"19 x 19 gridworld (3 x 3 rooms of 5), expert trajectories of K training MDPs per run, {HOLDOUT} held-out MDPs, "
         "flat controller, Figure 2's suboptimality; mean and standard error over runs. CPU seconds per fit.",
