@@ -203,3 +203,65 @@ def test_render_crossing_writes_a_strip_and_a_gif(tmp_path):
     assert len(gif) == len(result.frames) and gif[0].shape[:2] == (24, 32)
     strip = imageio.imread(tmp_path / "strip.png")
     assert strip.shape[0] == 48 and strip.shape[1] == 3 * 64 + 2 * 4  # three frames and two gaps
+
+
+# --- the compiled per-tick kernels equal their plain-Python references -------------------------------
+def _reference_targets(body, feet, swing_leg, swinging, swing_pos, last):
+    """The joint-target law in plain Python (kinematics.ik_leg_fast and the controller's helpers),
+    as the controller computed it before the kernels: a leg out of reach keeps ``last``."""
+    x, y, z, pitch, yaw = body
+    cy, sy, cp, sp = math.cos(yaw), math.sin(yaw), math.cos(pitch), math.sin(pitch)
+    q, fails = list(last), 0
+    for leg in range(4):
+        fx, fy, fz = swing_pos if (swinging and leg == swing_leg) else feet[leg]
+        dx, dy, dz = fx - x, fy - y, fz - z
+        bx = cy * dx + sy * dy
+        fb = [cp * bx - sp * dz, -sy * dx + cy * dy, sp * bx + cp * dz]
+        if swinging and leg == swing_leg:
+            fb[2] = min(fb[2], C._lift_limit(leg, fb[0], fb[1], robot.GAIT.max_leg_lift))
+        sol = C.K.ik_leg_fast(leg, *fb)
+        if sol is None:
+            fails += 1
+            sol = C._reachable_towards_home(leg, fb) if (swinging and leg == swing_leg) else None
+        if sol is not None:
+            q[3 * leg: 3 * leg + 3] = sol
+    return q, fails
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.lists(st.floats(-1.0, 1.0), min_size=5, max_size=5), st.lists(st.floats(-1.0, 1.0), min_size=12, max_size=12),
+       st.integers(-1, 3), st.booleans(), st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3))
+def test_joint_target_kernel_equals_the_scalar_ik(b, f, swing_leg, swinging, s):
+    from hal_envs.quadruped.littledog import _kernels
+
+    body = [0.03 * b[0], 0.03 * b[1], 0.13 + 0.05 * b[2], 0.3 * b[3], 0.3 * b[4]]
+    feet = C.K.home_foot_world(C.K.BodyPose(0.0, 0.0, 0.0)) + 0.06 * np.array(f).reshape(4, 3)
+    swinging = swinging and swing_leg >= 0
+    swing_pos = (feet[max(swing_leg, 0)] + np.array([0.08 * s[0], 0.08 * s[1], 0.04 + 0.05 * s[2]])).tolist()
+    last = np.linspace(-0.5, 0.5, 12)
+    want, want_fails = _reference_targets(body, feet.tolist(), swing_leg, swinging, swing_pos, last.tolist())
+    q = last.copy()
+    fails = _kernels.joint_targets(*body, feet, swing_leg, swinging, *swing_pos, False, q, np.empty(6))
+    assert fails == want_fails
+    np.testing.assert_allclose(q, want, rtol=0, atol=1e-12)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**31 - 1))
+def test_reach_and_ground_kernels_equal_their_numpy_references(seed):
+    from hal_envs.quadruped.littledog import _kernels
+    from hal_envs.quadruped.terrain import procedural_board
+
+    rng = np.random.default_rng(seed)
+    home = C.K.home_foot_world(C.K.BodyPose(0.0, 0.0, 0.0))
+    legs = rng.permutation(4)[: rng.integers(1, 5)]
+    feet = np.column_stack([legs, home[legs] + rng.normal(0.0, 0.04, (len(legs), 3))])
+    pts = rng.normal(0.0, 0.05, (40, 2))
+    z = 0.13 + rng.normal(0.0, 0.03, 40)
+    pitch, yaw = rng.normal(0.0, 0.2, 2)
+    want = C._all_reachable_reference(feet, pts, z, pitch, yaw)
+    np.testing.assert_array_equal(C._all_reachable(feet, pts, z, pitch, yaw), want)
+    board = procedural_board(int(seed % 7), 0.75)
+    xs, ys = rng.uniform(-0.1, 2.6, 200), rng.uniform(-0.4, 0.4, 200)
+    block, res, width = C._vertex_max(board)
+    assert _kernels.max_ground(block, res, width, xs, ys) == float(np.max(C._ground(board, xs, ys)))

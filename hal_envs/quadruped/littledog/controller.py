@@ -336,7 +336,17 @@ def _edge_margins(tri: np.ndarray, pts: np.ndarray) -> np.ndarray:
     return out
 
 
+def _kernels():
+    """The compiled kernels (``_kernels``, numba), imported on first use so that importing the
+    package does not pay for numba."""
+    from . import _kernels as kernels
+
+    return kernels
+
+
 FEEDBACK_STEP = 0.0005  # m, resolution of the trunk-feedback correction
+REACH_MARGIN = 0.003  # m, reach margin of the trunk placement's reach test (kinematics.is_reachable)
+JOINT_MARGIN = 0.02  # rad, its joint-limit margin
 _REACH_BATCH = 16  # candidate trunk points checked for reach at a time (doubling)
 _GRID = np.arange(-PLACEMENT_RADIUS, PLACEMENT_RADIUS + 1e-9, PLACEMENT_SPACING)
 _PLACEMENT_OFFSETS = np.stack(np.meshgrid(_GRID, _GRID, indexing="ij"), axis=-1).reshape(-1, 2)
@@ -345,13 +355,23 @@ _PLACEMENT_OFFSETS = np.stack(np.meshgrid(_GRID, _GRID, indexing="ij"), axis=-1)
 def _all_reachable(feet: np.ndarray, pts: np.ndarray, z, pitch: float, yaw: float) -> np.ndarray:
     """Whether every foot of ``feet`` (k, 4) rows (leg, x, y, z centre) is in reach of a trunk at
     each of ``pts`` (n, 2), height z (a number or one per point), pitch and yaw: bool (n,)."""
+    pts = np.ascontiguousarray(pts, dtype=float)
+    zs = np.broadcast_to(np.asarray(z, dtype=float), (len(pts),)).copy()
+    ok = np.empty(len(pts), dtype=bool)
+    _kernels().all_reachable(np.ascontiguousarray(feet, dtype=float), pts, zs, float(pitch), float(yaw),
+                             REACH_MARGIN, JOINT_MARGIN, ok)
+    return ok
+
+
+def _all_reachable_reference(feet: np.ndarray, pts: np.ndarray, z, pitch: float, yaw: float) -> np.ndarray:
+    """``_all_reachable`` through ``kinematics.is_reachable`` (numpy): the kernel's reference."""
     ok = np.ones(len(pts), dtype=bool)
     cy, sy, cp, sp = math.cos(yaw), math.sin(yaw), math.cos(pitch), math.sin(pitch)
     for leg, fx, fy, fz in feet.tolist():
         dx, dy, dz = fx - pts[:, 0], fy - pts[:, 1], fz - z
         bx = cy * dx + sy * dy
         fb = np.stack([cp * bx - sp * dz, -sy * dx + cy * dy, sp * bx + cp * dz], axis=1)
-        ok &= K.is_reachable(int(leg), fb, reach_margin=0.003, joint_margin=0.02)
+        ok &= K.is_reachable(int(leg), fb, reach_margin=REACH_MARGIN, joint_margin=JOINT_MARGIN)
     return ok
 
 
@@ -386,9 +406,10 @@ def _max_terrain_along(board: BoardLike, p0: np.ndarray, p1: np.ndarray) -> floa
     t = np.linspace(0.0, 1.0, n)
     xy = p0[:2] + t[:, None] * (p1[:2] - p0[:2])
     r = K.FOOT_RADIUS + 0.005
-    xs = np.concatenate([xy[:, 0] + dx for dx in (-r, 0.0, r)] * 3)
-    ys = np.concatenate([xy[:, 1] + dy for dy in (-r, 0.0, r) for _ in range(3)])
-    return float(np.max(_ground(board, xs, ys)))
+    xs = (xy[:, 0][None, :] + (_STENCIL[:, 0] * r)[:, None]).ravel()  # the 3 x 3 stencil round each point
+    ys = (xy[:, 1][None, :] + (_STENCIL[:, 1] * r)[:, None]).ravel()
+    block, res, width = _vertex_max(board)
+    return float(_kernels().max_ground(block, res, width, xs, ys))
 
 
 # The swing foot's highest body-frame z: under the trunk box it stays -max_leg_lift below the
@@ -491,8 +512,8 @@ class CrawlController:
         self.footsteps_done = 0
         self.feet = sim.foot_positions()  # stance foot-centre targets (world)
         self.feet[:, 2] -= params.preload
-        self._stance_ref = self.feet[:, :2].tolist()  # touchdown xy, for slip detection
-        self._slipped = [False] * 4
+        self._stance_ref = self.feet[:, :2].copy()  # touchdown xy, for slip detection
+        self._slipped = np.zeros(4, dtype=bool)
         self.swing_leg = -1
         self.swing_pos = [0.0, 0.0, 0.0]  # plain lists in the per-tick path: numpy is slower for 3 numbers
         pos = sim.body_position()
@@ -503,7 +524,11 @@ class CrawlController:
         self._last_key = None
         self.phase = Phase.DONE
         self._t0 = 0.0
-        self._last_q = sim.data.ctrl.tolist()
+        self._k = _kernels()
+        self._k_targets = self._k.joint_targets
+        self._q = sim.data.ctrl.astype(float)  # the joint targets, updated in place tick by tick
+        self._q_tmp = np.empty(6)
+        self._bind(sim.data)
         self._dt = sim.model.opt.timestep * params.control_decimation
         self.fallen = False
         # overlapped gait: the trunk's minimum-jerk segments (xy; z, pitch, yaw), None = at rest
@@ -933,7 +958,7 @@ class CrawlController:
         foot[2] -= self.params.preload
         self.feet[leg] = foot
         self._stance_version += 1
-        self._stance_ref[leg] = foot[:2].tolist()
+        self._stance_ref[leg] = foot[:2]
         self._slipped[leg] = False
         self.footsteps_done += 1
         self.swing_leg = -1
@@ -954,60 +979,29 @@ class CrawlController:
             self.phase = Phase.DONE
             self._t0 = self.sim.time
 
-    def joint_targets(self) -> list:
-        """Joint targets (12 floats) for the commanded trunk pose and foot positions."""
+    def joint_targets(self) -> np.ndarray:
+        """Joint targets (12,) for the commanded trunk pose and foot positions (a buffer the
+        controller reuses: copy it to keep it)."""
         x, y, z, pitch, yaw = self.body
         k = self.params.trunk_feedback
         if k > 0.0:  # push the trunk back towards its command against servo compliance
-            ax, ay = self.sim.data.qpos[0], self.sim.data.qpos[1]
+            qpos = self._qpos
             lim = self.params.max_feedback
             # in FEEDBACK_STEP steps, so that a still trunk keeps the joint-target cache
-            x += round(max(-lim, min(lim, k * (x - ax))) / FEEDBACK_STEP) * FEEDBACK_STEP
-            y += round(max(-lim, min(lim, k * (y - ay))) / FEEDBACK_STEP) * FEEDBACK_STEP
+            x += round(max(-lim, min(lim, k * (x - qpos[0]))) / FEEDBACK_STEP) * FEEDBACK_STEP
+            y += round(max(-lim, min(lim, k * (y - qpos[1]))) / FEEDBACK_STEP) * FEEDBACK_STEP
         swinging = self.swing_leg >= 0 and self.phase != Phase.SHIFT
         key = (x, y, z, pitch, yaw, self._stance_version, self.swing_leg)
-        # world -> body: R^T (p - c) with R = Rz(yaw) Ry(pitch), scalar for speed
-        cy, sy, cp, sp = math.cos(yaw), math.sin(yaw), math.cos(pitch), math.sin(pitch)
-
-        def to_body(fx, fy, fz):
-            dx, dy, dz = fx - x, fy - y, fz - z
-            bx = cy * dx + sy * dy
-            return [cp * bx - sp * dz, -sy * dx + cy * dy, sp * bx + cp * dz]
-
-        last = self._last_q
-        if swinging and key == self._last_key:
-            # trunk and stance unchanged since the last tick: only the swing leg moves
-            leg = self.swing_leg
-            fb_sw = to_body(*self.swing_pos)
-            fb_sw[2] = min(fb_sw[2], _lift_limit(leg, fb_sw[0], fb_sw[1], GAIT.max_leg_lift))
-            sol = K.ik_leg_fast(leg, *fb_sw)
-            if sol is None:
-                self.events.ik_failures += 1
-                sol = _reachable_towards_home(leg, fb_sw)
-            q = list(last)
-            if sol is not None:
-                q[3 * leg : 3 * leg + 3] = sol
-            self._last_q = q
-            return q
-        self._last_key = key
-        feet = self.feet.tolist()
-        if swinging:
-            feet[self.swing_leg] = list(self.swing_pos)
-        fb = [to_body(*f) for f in feet]
-        if self.swing_leg >= 0:
-            sw = fb[self.swing_leg]
-            if swinging:
-                sw[2] = min(sw[2], _lift_limit(self.swing_leg, sw[0], sw[1], GAIT.max_leg_lift))
-        q = K.ik_legs_fast(fb)
-        for leg in range(4):
-            if q[3 * leg] != q[3 * leg]:  # NaN: out of reach
-                self.events.ik_failures += 1
-                # a swing foot in the air is pulled towards its home point; a foot on the ground
-                # (stance, or the swing foot while the trunk shifts) holds its angles
-                sol = _reachable_towards_home(leg, fb[leg]) if leg == self.swing_leg and swinging else None
-                q[3 * leg : 3 * leg + 3] = sol if sol is not None else last[3 * leg : 3 * leg + 3]
-        self._last_q = q
-        return q
+        # Trunk and stance unchanged since the last tick: only the swing leg moves. Otherwise
+        # all four legs are solved; a leg out of reach keeps its previous angles in the buffer
+        # (the swing foot in the air is first pulled towards its home point).
+        only_swing = swinging and key == self._last_key
+        if not only_swing:
+            self._last_key = key
+        sw = self.swing_pos
+        self.events.ik_failures += self._k_targets(x, y, z, pitch, yaw, self.feet, self.swing_leg, swinging,
+                                                   sw[0], sw[1], sw[2], only_swing, self._q, self._q_tmp)
+        return self._q
 
     def tick(self) -> None:
         """One control tick: update the gait phase, write joint targets, step the physics
@@ -1037,30 +1031,33 @@ class CrawlController:
         else:
             self._moved = self.phase != Phase.SHIFT  # swing phases move the foot every tick
             self._update_phase(t)
+        if sim.data is not self._data:
+            self._bind(sim.data)
         if self._moved or self.phase == Phase.DONE:
-            sim.data.ctrl[:] = self.joint_targets()  # else: settling, the targets are unchanged
-        m, d = sim.model, sim.data
-        for _ in range(self.params.control_decimation):
-            mujoco.mj_step(m, d)
+            self._ctrl[:] = self.joint_targets()  # else: settling, the targets are unchanged
+        mujoco.mj_step(sim.model, self._data, self.params.control_decimation)
         self._check_events()
 
     # --- bookkeeping ---------------------------------------------------------------------------
+    def _bind(self, data) -> None:
+        """Views of the MjData buffers read or written every tick (rebound if the simulator
+        made a new MjData, e.g. for a board of another grid shape)."""
+        self._data = data
+        self._ctrl, self._qpos, self._xmat = data.ctrl, data.qpos, data.xmat
+        self._geom_xpos, self._sensordata = data.geom_xpos, data.sensordata
+
     def _check_events(self) -> None:
-        sim, ev = self.sim, self.events
-        feet = sim.data.geom_xpos[sim.idx.foot_geoms].tolist()
-        ref = self._stance_ref
-        for leg in range(4):
-            if leg == self.swing_leg or self._slipped[leg]:
-                continue
-            if math.hypot(feet[leg][0] - ref[leg][0], feet[leg][1] - ref[leg][1]) > SLIP_DISTANCE:
-                ev.slips += 1
-                self._slipped[leg] = True
-        if not self.fallen:
-            reason = fall_reason(sim, self.fall_tilt)
+        k, idx = self._k, self.sim.idx
+        self.events.slips += k.check_events(self._geom_xpos, idx.foot_geoms, self._stance_ref, self._slipped,
+                                            self.swing_leg, SLIP_DISTANCE)
+        if not self.fallen and k.may_have_fallen(self._qpos, self._xmat, idx.trunk_body, self._geom_xpos,
+                                                 idx.foot_geoms, self._sensordata, idx.trunk_touch_adr,
+                                                 math.cos(self.fall_tilt), MIN_BODY_CLEARANCE):
+            reason = fall_reason(self.sim, self.fall_tilt)
             if reason:
                 self.fallen = True
-                ev.falls += 1
-                ev.fall_reason = reason
+                self.events.falls += 1
+                self.events.fall_reason = reason
 
 
 def fall_reason(sim: LittleDogSim, fall_tilt: float = FALL_TILT) -> str:

@@ -1,0 +1,234 @@
+"""Compiled (numba) kernels of the crawl controller's per-tick and per-footstep hot paths.
+
+The controller ticks every 3 physics steps (12 ms); bare ``mj_step`` on LittleDog takes about
+30 us a step on one core, so the issue-12 budget (controller overhead < 30% of bare physics)
+leaves roughly 25 us a tick for everything the controller does - less than the Python
+function calls of the scalar IK of four legs alone. These kernels are the same formulae as the
+plain-Python references they replace, operation for operation (same order, no fast-math), so
+the simulated crossings do not change:
+
+* ``joint_targets``: world -> body transform of the four foot targets, the swing foot's lift
+  limit, the analytic leg IK (``kinematics.ik_leg_fast``) and the swing foot's fallback
+  towards its home point (``controller._reachable_towards_home``), in place on the previous
+  targets, so that an unreachable stance foot holds its angles;
+* ``check_events``: the stance feet's slip test and the fall test (``controller.fall_reason``)
+  on MuJoCo's own buffers;
+* ``all_reachable``: ``kinematics.is_reachable`` of every foot for many candidate trunk
+  positions (the trunk placement search, once or a few times a footstep);
+* ``max_ground``: ``kinematics.terrain_height``'s maximum over many points (swing paths).
+
+``tests/test_gait.py`` checks each kernel against its reference on random inputs. numba is a
+dependency of the project; the module is imported lazily by the controller, so
+``import hal_envs`` does not pay for it, and compiled code is cached on disk.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from hal_envs.quadruped import kinematics as K
+from hal_envs.quadruped.robot import GAIT, TRUNK
+
+__all__ = ["joint_targets", "check_events", "all_reachable", "max_ground", "ik_leg"]
+
+_L1 = K.UPPER_LEG_LENGTH
+_L2 = K.LOWER_LEG_LENGTH
+_D0 = K.HIP_LATERAL_OFFSET
+_HIP = np.ascontiguousarray(K.HIP_POSITIONS, dtype=np.float64)
+_LAT = np.ascontiguousarray(K.LATERAL_SIGN, dtype=np.float64)
+_KNEE = np.ascontiguousarray(K.KNEE_SIGN, dtype=np.float64)
+_LIM = np.ascontiguousarray(K.JOINT_LIMITS, dtype=np.float64)
+_HOME = np.ascontiguousarray(K.HOME_FOOT_POSITIONS, dtype=np.float64)
+_MAX_LEG_LIFT = float(GAIT.max_leg_lift)
+# controller._lift_limit's constants (kept equal there; tests compare the two)
+_OUTSIDE_LIFT = -0.02
+_FOLD_REACH = 0.058
+_TRUNK_END = TRUNK.half_length + K.FOOT_RADIUS + 0.005
+_PROJECTION_ITERATIONS = 8
+_PI = math.pi
+_TWO_PI = 2.0 * math.pi
+
+
+@njit(cache=True, nogil=True)
+def ik_leg(leg, px, py, pz, out, o):
+    """``kinematics.ik_leg_fast`` writing (roll, pitch, knee) to out[o:o + 3]; False (and nothing
+    written) if the body-frame point is out of reach."""
+    vx = px - _HIP[leg, 0]
+    vy = py - _HIP[leg, 1]
+    vz = pz - _HIP[leg, 2]
+    r = math.hypot(vy, vz)
+    c = (vx * vx + r * r - _D0 * _D0 - _L1 * _L1 - _L2 * _L2) / (2.0 * _L1 * _L2)
+    if not (r > _D0 and -1.0 <= c <= 1.0):
+        return False
+    q1 = math.atan2(vz, vy) + math.acos(_LAT[leg] * _D0 / r)
+    q1 = (q1 + _PI) % _TWO_PI - _PI
+    zp = -math.sqrt(r * r - _D0 * _D0)
+    q3 = _KNEE[leg] * math.acos(c)
+    q2 = math.atan2(-vx, -zp) - math.atan2(_L2 * math.sin(q3), _L1 + _L2 * math.cos(q3))
+    eps = 1e-9
+    if (_LIM[leg, 0, 0] - eps <= q1 <= _LIM[leg, 0, 1] + eps and _LIM[leg, 1, 0] - eps <= q2 <= _LIM[leg, 1, 1] + eps
+            and _LIM[leg, 2, 0] - eps <= q3 <= _LIM[leg, 2, 1] + eps):
+        out[o] = q1
+        out[o + 1] = q2
+        out[o + 2] = q3
+        return True
+    return False
+
+
+@njit(cache=True, nogil=True)
+def _lift_limit(leg, bx, by):
+    lim = _MAX_LEG_LIFT if abs(bx) < _TRUNK_END else _OUTSIDE_LIFT
+    vx = bx - _HIP[leg, 0]
+    vy = by - _HIP[leg, 1]
+    need = _FOLD_REACH * _FOLD_REACH - vx * vx - (vy * vy - _D0 ** 2)
+    if need > 0.0:
+        lim = min(lim, -math.sqrt(need))
+    return lim
+
+
+@njit(cache=True, nogil=True)
+def _towards_home(leg, px, py, pz, out, o, tmp):
+    """``controller._reachable_towards_home``: IK of the point nearest p on the segment to the
+    leg's home point that is in reach, written to out[o:o + 3]; False if even home fails."""
+    hx, hy, hz = _HOME[leg, 0], _HOME[leg, 1], _HOME[leg, 2]
+    if not ik_leg(leg, hx, hy, hz, tmp, 0):
+        return False
+    lo, hi = 0.0, 1.0
+    for _ in range(_PROJECTION_ITERATIONS):
+        mid = 0.5 * (lo + hi)
+        if ik_leg(leg, hx + mid * (px - hx), hy + mid * (py - hy), hz + mid * (pz - hz), tmp, 3):
+            lo = mid
+            tmp[0], tmp[1], tmp[2] = tmp[3], tmp[4], tmp[5]
+        else:
+            hi = mid
+    out[o], out[o + 1], out[o + 2] = tmp[0], tmp[1], tmp[2]
+    return True
+
+
+@njit(cache=True, nogil=True)
+def joint_targets(x, y, z, pitch, yaw, feet, swing_leg, swinging, sx, sy, sz, only_swing, q, tmp):
+    """Joint targets for trunk pose (x, y, z, pitch, yaw) and foot-centre targets ``feet`` (4, 3)
+    (world), the swing leg's foot at (sx, sy, sz) when ``swinging``; written in place into ``q``
+    (12,), which holds the previous targets: a leg out of reach keeps them (a swing foot in the
+    air is pulled towards its home point first). With ``only_swing`` only the swing leg is
+    solved (trunk and stance unchanged since the last call). Returns the number of IK failures.
+    ``tmp``: scratch (6,)."""
+    cy, sy_, cp, sp = math.cos(yaw), math.sin(yaw), math.cos(pitch), math.sin(pitch)
+    fails = 0
+    for leg in range(4):
+        if only_swing and leg != swing_leg:
+            continue
+        if swinging and leg == swing_leg:
+            fx, fy, fz = sx, sy, sz
+        else:
+            fx, fy, fz = feet[leg, 0], feet[leg, 1], feet[leg, 2]
+        dx, dy, dz = fx - x, fy - y, fz - z
+        bx = cy * dx + sy_ * dy
+        px, py, pz = cp * bx - sp * dz, -sy_ * dx + cy * dy, sp * bx + cp * dz
+        if swinging and leg == swing_leg:
+            pz = min(pz, _lift_limit(leg, px, py))
+        if not ik_leg(leg, px, py, pz, q, 3 * leg):
+            fails += 1
+            if swinging and leg == swing_leg:
+                _towards_home(leg, px, py, pz, q, 3 * leg, tmp)
+    return fails
+
+
+@njit(cache=True, nogil=True)
+def check_events(geom_xpos, foot_geoms, stance_ref, slipped, swing_leg, slip_distance):
+    """Slip test of the stance feet: marks ``slipped`` (4,) and returns how many newly slipped
+    (a stance foot more than ``slip_distance`` from its touchdown point ``stance_ref`` (4, 2))."""
+    n = 0
+    for leg in range(4):
+        if leg == swing_leg or slipped[leg]:
+            continue
+        g = foot_geoms[leg]
+        if math.hypot(geom_xpos[g, 0] - stance_ref[leg, 0], geom_xpos[g, 1] - stance_ref[leg, 1]) > slip_distance:
+            slipped[leg] = True
+            n += 1
+    return n
+
+
+@njit(cache=True, nogil=True)
+def may_have_fallen(qpos, xmat, trunk_body, geom_xpos, foot_geoms, sensordata, trunk_touch_adr, cos_tilt, min_clearance):
+    """Whether any test of ``controller.fall_reason`` fires (it then says which)."""
+    x, y, z = qpos[0], qpos[1], qpos[2]
+    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
+        return True
+    if xmat[trunk_body, 8] < cos_tilt:
+        return True
+    fz = (geom_xpos[foot_geoms[0], 2] + geom_xpos[foot_geoms[1], 2] + geom_xpos[foot_geoms[2], 2]
+          + geom_xpos[foot_geoms[3], 2]) / 4.0
+    if z - fz < min_clearance:
+        return True
+    return sensordata[trunk_touch_adr] > 0.0
+
+
+@njit(cache=True, nogil=True)
+def all_reachable(feet, pts, zs, pitch, yaw, reach_margin, joint_margin, out):
+    """``controller._all_reachable``: for each trunk position pts[i] (n, 2) at height zs[i],
+    whether every foot row (leg, x, y, z) of ``feet`` (k, 4) passes ``kinematics.is_reachable``
+    with these margins; written to ``out`` (n,) bool."""
+    cy, sy_, cp, sp = math.cos(yaw), math.sin(yaw), math.cos(pitch), math.sin(pitch)
+    lo_reach = abs(_L1 - _L2) + reach_margin
+    hi_reach = _L1 + _L2 - reach_margin
+    for i in range(pts.shape[0]):
+        ok = True
+        for j in range(feet.shape[0]):
+            leg = int(feet[j, 0])
+            dx, dy, dz = feet[j, 1] - pts[i, 0], feet[j, 2] - pts[i, 1], feet[j, 3] - zs[i]
+            bx = cy * dx + sy_ * dy
+            px, py, pz = cp * bx - sp * dz, -sy_ * dx + cy * dy, sp * bx + cp * dz
+            if not (math.isfinite(px) and math.isfinite(py) and math.isfinite(pz)):
+                ok = False
+                break
+            vx, vy, vz = px - _HIP[leg, 0], py - _HIP[leg, 1], pz - _HIP[leg, 2]
+            r = math.hypot(vy, vz)
+            if not r > _D0:
+                ok = False
+                break
+            d = _LAT[leg] * _D0
+            q1 = math.atan2(vz, vy) + math.acos(min(max(d / max(r, 1e-12), -1.0), 1.0))
+            q1 = (q1 + _PI) % _TWO_PI - _PI
+            zp = -math.sqrt(max(r * r - _D0 ** 2, 0.0))
+            dist2 = vx * vx + zp * zp
+            cos_knee = (dist2 - _L1 ** 2 - _L2 ** 2) / (2.0 * _L1 * _L2)
+            if not abs(cos_knee) <= 1.0:
+                ok = False
+                break
+            q3 = _KNEE[leg] * math.acos(min(max(cos_knee, -1.0), 1.0))
+            q2 = math.atan2(-vx, -zp) - math.atan2(_L2 * math.sin(q3), _L1 + _L2 * math.cos(q3))
+            dist = math.sqrt(dist2)
+            if not (lo_reach <= dist <= hi_reach):
+                ok = False
+                break
+            # kinematics._within_limits: joint margins, none at the straight-knee stop
+            lo3 = _LIM[leg, 2, 0] + joint_margin
+            hi3 = _LIM[leg, 2, 1] - joint_margin
+            if _KNEE[leg] > 0:
+                lo3 = _LIM[leg, 2, 0] - 1e-9
+            else:
+                hi3 = _LIM[leg, 2, 1] + 1e-9
+            if not (_LIM[leg, 0, 0] + joint_margin <= q1 <= _LIM[leg, 0, 1] - joint_margin
+                    and _LIM[leg, 1, 0] + joint_margin <= q2 <= _LIM[leg, 1, 1] - joint_margin
+                    and lo3 <= q3 <= hi3):
+                ok = False
+                break
+        out[i] = ok
+
+
+@njit(cache=True, nogil=True)
+def max_ground(block, res, width, xs, ys):
+    """Maximum of ``controller._ground`` (``kinematics.terrain_height``) over the points (xs, ys)."""
+    best = -np.inf
+    n0, n1 = block.shape[0], block.shape[1]
+    for i in range(xs.shape[0]):
+        ix = min(max(int(math.floor(xs[i] / res)) + 2, 0), n0 - 1)
+        iy = min(max(int(math.floor((ys[i] + width / 2.0) / res)) + 2, 0), n1 - 1)
+        h = block[ix, iy]
+        if h > best:
+            best = h
+    return best
