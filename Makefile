@@ -16,7 +16,7 @@ WORKERS ?= 2
 LEARNERS_2B ?= hal,flat,maxent,projection,bc
 LEARNERS_2C ?= hal,high,low,flat,maxent,projection,bc
 
-.PHONY: install install-test browser reproduce test test-slow census full bench studio-screenshots check-imitation clean
+.PHONY: install install-test browser reproduce test test-slow census full bench littledog-media studio-screenshots check-imitation clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -67,6 +67,11 @@ full: install
 	$(BIN)/hal gridworld fig2c --publish --room-advice trajectory --workers $(WORKERS)
 	$(BIN)/hal quadruped table1 --publish --workers $(WORKERS)
 	$(BIN)/python benchmarks/bench_gait_boards.py --workers $(WORKERS)
+
+# The README's GIF of the expert's testing-board crossing and its strip (default gait; MuJoCo
+# renders offscreen, MUJOCO_GL=egl where there is no display).
+littledog-media: install
+	$(BIN)/python -m hal_envs.quadruped.littledog.rollout --board testing --plan expert --gif leaderboards/littledog-crossing-testing.gif
 
 bench: install
 	$(BIN)/python benchmarks/bench_gridworld.py

@@ -7,7 +7,7 @@ simulated crossing time, speed (goal distance / crossing time), falls, slips, wa
 real-time factor. The controller's overhead is measured by replaying the very same joint-target
 sequence with bare ``mj_step`` on the same model (so physics is identical and the difference is
 the controller: gait state machine, trunk placement, IK, slip and fall checks), one core pinned
-where the OS allows it. Prints a markdown table, checks the targets and writes
+where the OS allows it, the fastest of the repetitions reported. Prints a markdown table, checks the targets and writes
 ``leaderboards/perf-littledog.md``.
 
 Targets: at least 100x real time for a crossing and controller overhead under 30% of bare
@@ -25,7 +25,6 @@ import argparse
 import math
 import os
 import platform
-import statistics
 import time
 from pathlib import Path
 
@@ -84,7 +83,8 @@ def bench(board, steps, label: str, profile: str, repeats: int) -> dict:
         wall, sim_time, _, _, _ = _crossing(sim, steps, params, record=False)
         walls.append(wall)
         bares.append(_replay(sim, ctrls, params.control_decimation))
-    wall, bare = statistics.median(walls), statistics.median(bares)
+    # the fastest repetition of each: on a shared machine other work only ever adds time
+    wall, bare = min(walls), min(bares)
     ok = math.isfinite(crossing) and not ctrl.fallen
     return {
         "board": label,
@@ -124,7 +124,7 @@ def _targets(rows: list[dict]) -> list[str]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeats", type=int, default=3, help="timed repetitions per row (median reported)")
+    ap.add_argument("--repeats", type=int, default=3, help="timed repetitions per row (the fastest is reported)")
     ap.add_argument("--out", default="leaderboards/perf-littledog.md", help="markdown file to write")
     args = ap.parse_args()
     if args.repeats < 1:
@@ -140,6 +140,7 @@ def main() -> None:
     cases.append((proc, nominal_footsteps(proc), "procedural seed 1, difficulty 0.5, nominal crawl"))
     for board in (training_board(), testing_board()):
         cases.append((board, as_footsteps(expert_crossing(board), board), f"{board.name} board, expert's plan"))
+    load0 = os.getloadavg()[0]
     rows = [bench(b, s, label, prof, args.repeats) for b, s, label in cases for prof in PROFILES]
     head = (
         "| board | gait | result | crossing (simulated s) | cm/s | falls | slips | wall s | x real time "
@@ -156,8 +157,8 @@ def main() -> None:
         f"timestep {M.TIMESTEP * 1e3:.0f} ms, Newton solver, {M.SOLVER_ITERATIONS} iterations / "
         f"{M.LS_ITERATIONS} line-search, implicitfast, pyramidal cones; contacts robot-vs-terrain only. "
         f"Control every {fast.control_decimation} steps (fast) / {slow.control_decimation} steps (slow). "
-        f"Median of {args.repeats} runs, one core pinned; load average at the start "
-        f"{os.getloadavg()[0]:.1f}. Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
+        f"Fastest of {args.repeats} runs (crossing and bare replay alternate), one core pinned; load average "
+        f"at the start {load0:.1f}, at the end {os.getloadavg()[0]:.1f}. Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
         f"Python {platform.python_version()}, MuJoCo {mujoco.__version__}."
     )
     targets = _targets(rows)

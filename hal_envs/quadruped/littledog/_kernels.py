@@ -11,8 +11,8 @@ the simulated crossings do not change:
   limit, the analytic leg IK (``kinematics.ik_leg_fast``) and the swing foot's fallback
   towards its home point (``controller._reachable_towards_home``), in place on the previous
   targets, so that an unreachable stance foot holds its angles;
-* ``check_events``: the stance feet's slip test and the fall test (``controller.fall_reason``)
-  on MuJoCo's own buffers;
+* ``events``: the stance feet's slip test and the fall test (``controller.fall_reason``) on
+  MuJoCo's own buffers;
 * ``all_reachable``: ``kinematics.is_reachable`` of every foot for many candidate trunk
   positions (the trunk placement search, once or a few times a footstep);
 * ``max_ground``: ``kinematics.terrain_height``'s maximum over many points (swing paths).
@@ -32,7 +32,7 @@ from numba import njit
 from hal_envs.quadruped import kinematics as K
 from hal_envs.quadruped.robot import GAIT, TRUNK
 
-__all__ = ["joint_targets", "check_events", "all_reachable", "max_ground", "ik_leg"]
+__all__ = ["joint_targets", "events", "check_events", "may_have_fallen", "all_reachable", "max_ground", "ik_leg"]
 
 _L1 = K.UPPER_LEG_LENGTH
 _L2 = K.LOWER_LEG_LENGTH
@@ -165,6 +165,16 @@ def may_have_fallen(qpos, xmat, trunk_body, geom_xpos, foot_geoms, sensordata, t
     if z - fz < min_clearance:
         return True
     return sensordata[trunk_touch_adr] > 0.0
+
+
+@njit(cache=True, nogil=True)
+def events(geom_xpos, foot_geoms, stance_ref, slipped, swing_leg, slip_distance, qpos, xmat, trunk_body, sensordata,
+           trunk_touch_adr, cos_tilt, min_clearance):
+    """``check_events`` and ``may_have_fallen`` in one call (one dispatch a tick):
+    (newly slipped feet, whether a fall test fires)."""
+    n = check_events(geom_xpos, foot_geoms, stance_ref, slipped, swing_leg, slip_distance)
+    return n, may_have_fallen(qpos, xmat, trunk_body, geom_xpos, foot_geoms, sensordata, trunk_touch_adr, cos_tilt,
+                              min_clearance)
 
 
 @njit(cache=True, nogil=True)

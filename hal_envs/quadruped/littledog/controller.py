@@ -30,6 +30,12 @@ Plans are plain sequences of ``(leg, x, y, z)`` with ``z`` the terrain height at
 a planner's ``CrossingPlan`` (its trunk poses are then used as references), so any planner can
 drive it. Falls and slips are detected here because they are the ground truth of a plan's
 quality; ``rollout.run_plan`` runs a whole plan and reports a ``CrossingResult``.
+
+The per-tick work (joint targets for the commanded pose: world-to-body transform, lift limit,
+IK of four legs, the swing foot's fallback; slip and fall tests) and the trunk placement's
+reach test run in compiled kernels (``_kernels``, numba), the same formulae as the scalar
+references they replaced, on MjData buffers bound once: a tick ends in one ``mj_step`` call
+of ``control_decimation`` steps.
 """
 
 from __future__ import annotations
@@ -525,7 +531,7 @@ class CrawlController:
         self.phase = Phase.DONE
         self._t0 = 0.0
         self._k = _kernels()
-        self._k_targets = self._k.joint_targets
+        self._k_targets, self._k_events = self._k.joint_targets, self._k.events
         self._q = sim.data.ctrl.astype(float)  # the joint targets, updated in place tick by tick
         self._q_tmp = np.empty(6)
         self._bind(sim.data)
@@ -1008,7 +1014,9 @@ class CrawlController:
         (``params.control_decimation`` steps; none in the overlapped gait's tick that ends with a
         touchdown, so that the next footstep starts at the touchdown's instant)."""
         sim = self.sim
-        t = sim.time
+        if sim.data is not self._data:
+            self._bind(sim.data)
+        t = self._data.time
         if self.params.overlap:
             seg_xy, seg_z = self._seg_xy, self._seg_z
             moving = seg_xy is not None and (t < seg_xy.t1 + self._dt or t < seg_z.t1 + self._dt)
@@ -1031,8 +1039,6 @@ class CrawlController:
         else:
             self._moved = self.phase != Phase.SHIFT  # swing phases move the foot every tick
             self._update_phase(t)
-        if sim.data is not self._data:
-            self._bind(sim.data)
         if self._moved or self.phase == Phase.DONE:
             self._ctrl[:] = self.joint_targets()  # else: settling, the targets are unchanged
         mujoco.mj_step(sim.model, self._data, self.params.control_decimation)
@@ -1047,12 +1053,13 @@ class CrawlController:
         self._geom_xpos, self._sensordata = data.geom_xpos, data.sensordata
 
     def _check_events(self) -> None:
-        k, idx = self._k, self.sim.idx
-        self.events.slips += k.check_events(self._geom_xpos, idx.foot_geoms, self._stance_ref, self._slipped,
-                                            self.swing_leg, SLIP_DISTANCE)
-        if not self.fallen and k.may_have_fallen(self._qpos, self._xmat, idx.trunk_body, self._geom_xpos,
-                                                 idx.foot_geoms, self._sensordata, idx.trunk_touch_adr,
-                                                 math.cos(self.fall_tilt), MIN_BODY_CLEARANCE):
+        idx = self.sim.idx
+        slips, maybe_fallen = self._k_events(self._geom_xpos, idx.foot_geoms, self._stance_ref, self._slipped,
+                                             self.swing_leg, SLIP_DISTANCE, self._qpos, self._xmat, idx.trunk_body,
+                                             self._sensordata, idx.trunk_touch_adr, math.cos(self.fall_tilt),
+                                             MIN_BODY_CLEARANCE)
+        self.events.slips += slips
+        if maybe_fallen and not self.fallen:
             reason = fall_reason(self.sim, self.fall_tilt)
             if reason:
                 self.fallen = True
