@@ -98,7 +98,7 @@ def fast_flat_crossing(flat):
         if ctrl.swing_leg >= 0 and ctrl.phase in AIR:
             feet = sim.foot_positions()
             tri = feet[[l for l in range(4) if l != ctrl.swing_leg], :2]
-            margins.append(float(C._edge_margins(tri, sim.data.subtree_com[trunk, :2][None])[0]))
+            margins.append(float(C._edge_margins_reference(tri, sim.data.subtree_com[trunk, :2][None])[0]))
         if sim.data.qpos[0] > flat.goal_x:
             crossing = sim.time
             break
@@ -265,3 +265,46 @@ def test_reach_and_ground_kernels_equal_their_numpy_references(seed):
     xs, ys = rng.uniform(-0.1, 2.6, 200), rng.uniform(-0.4, 0.4, 200)
     block, res, width = C._vertex_max(board)
     assert _kernels.max_ground(block, res, width, xs, ys) == float(np.max(C._ground(board, xs, ys)))
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**31 - 1))
+def test_support_geometry_kernels_equal_their_numpy_references(seed):
+    """Support-triangle margins, the support point, the four-foot hull test and the terrain under
+    the trunk: the compiled versions the controller calls equal the numpy references."""
+    from hal_envs.quadruped.terrain import procedural_board
+
+    rng = np.random.default_rng(seed)
+    tri = rng.normal(0.0, 0.1, (3, 2))
+    pts = rng.normal(0.0, 0.1, (50, 2))
+    np.testing.assert_allclose(C._edge_margins(tri, pts), C._edge_margins_reference(tri, pts), rtol=0, atol=1e-15)
+    p0, margin = rng.normal(0.0, 0.1, 2), float(rng.uniform(0.0, 0.05))
+    np.testing.assert_allclose(C._support_point(tri, p0, margin), C._support_point_reference(tri, p0, margin),
+                               rtol=0, atol=1e-15)
+    quad = C.K.home_foot_world(C.K.BodyPose(0.0, 0.0, 0.0))[:, :2] + rng.normal(0.0, 0.03, (4, 2))
+    for m in (-0.01, 0.0, 0.01, 0.03):
+        want = bool(np.all(C._hull_margins(quad, pts * 0.3) >= m))
+        assert C._kernels().hull_margins_at_least(quad, pts * 0.3, m) == want
+    board = procedural_board(int(seed % 5), 0.75)
+    centres, yaw = rng.uniform([0.2, -0.2], [2.3, 0.2], (3, 2)), float(rng.normal(0.0, 0.3))
+    assert C._trunk_ground(board, centres, yaw) == C._trunk_ground_reference(board, centres, yaw)
+    a, b = np.append(centres[0], 0.0), np.append(centres[0] + rng.normal(0.0, 0.08, 2), 0.0)
+    assert C._max_terrain_along(board, a, b) == C._max_terrain_along_reference(board, a, b)
+
+
+def test_swing_clearance_kernel_equals_its_numpy_reference():
+    """The blended swing's clearance test, compiled and in numpy, on swings over a block of
+    several heights (some clear, some not)."""
+    verdicts = []
+    for height in (0.0, 0.02, 0.04, 0.06):
+        board = _block_board(height)
+        ctrl = CrawlController(LittleDogSim(board))
+        start = np.array([0.45, 0.07, 0.04])
+        for dx in (0.04, 0.08, 0.12):
+            goal = np.array([0.45 + dx, 0.07, 0.04])
+            for top in (0.05, 0.08, 0.11):
+                shape = (top, 0.037, 0.06, 0.07, 0.03, 0.15, 0.2)
+                want = ctrl._swing_clears_reference(start, goal, shape)
+                assert ctrl._swing_clears(start, goal, shape) == want
+                verdicts.append(want)
+    assert any(verdicts) and not all(verdicts)

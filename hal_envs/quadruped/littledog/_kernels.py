@@ -242,3 +242,146 @@ def max_ground(block, res, width, xs, ys):
         if h > best:
             best = h
     return best
+
+
+# --- the per-footstep geometry (support triangles, terrain under the trunk and the swing) ---------
+@njit(cache=True, nogil=True)
+def _inward_normal(tri, i):
+    """Inward unit normal of edge i (tri[i] -> tri[i + 1]) of a triangle (3, 2)."""
+    p, q, r = i, (i + 1) % 3, (i + 2) % 3
+    ex, ey = tri[q, 0] - tri[p, 0], tri[q, 1] - tri[p, 1]
+    norm = max(math.sqrt(ex * ex + ey * ey), 1e-12)
+    nx, ny = -ey / norm, ex / norm
+    if (tri[r, 0] - tri[p, 0]) * nx + (tri[r, 1] - tri[p, 1]) * ny < 0:
+        nx, ny = -nx, -ny
+    return nx, ny
+
+
+@njit(cache=True, nogil=True)
+def edge_margins(tri, pts, out):
+    """``controller._edge_margins``: signed distance of pts (n, 2) to the nearest edge of ``tri``
+    (positive inside), written to ``out`` (n,)."""
+    for k in range(pts.shape[0]):
+        out[k] = np.inf
+    for i in range(3):
+        nx, ny = _inward_normal(tri, i)
+        px, py = tri[i, 0], tri[i, 1]
+        for k in range(pts.shape[0]):
+            d = (pts[k, 0] - px) * nx + (pts[k, 1] - py) * ny
+            if d < out[k]:
+                out[k] = d
+
+
+@njit(cache=True, nogil=True)
+def support_point(tri, p0x, p0y, margin):
+    """``controller._support_point``: the point on the segment from p0 to the triangle's incentre
+    nearest p0 that keeps ``margin`` inside (the incentre if the inradius is smaller)."""
+    ax, ay, bx, by, cx, cy = tri[0, 0], tri[0, 1], tri[1, 0], tri[1, 1], tri[2, 0], tri[2, 1]
+    la = math.sqrt((bx - cx) ** 2 + (by - cy) ** 2)
+    lb = math.sqrt((cx - ax) ** 2 + (cy - ay) ** 2)
+    lc = math.sqrt((ax - bx) ** 2 + (ay - by) ** 2)
+    s = max(la + lb + lc, 1e-12)
+    ix, iy = (la * ax + lb * bx + lc * cx) / s, (la * ay + lb * by + lc * cy) / s
+    t_need = 0.0
+    for i in range(3):
+        nx, ny = _inward_normal(tri, i)
+        px, py = tri[i, 0], tri[i, 1]
+        d0 = (p0x - px) * nx + (p0y - py) * ny
+        d1 = (ix - px) * nx + (iy - py) * ny
+        if d0 < margin:
+            t_need = max(t_need, 1.0 if d1 <= d0 else (margin - d0) / (d1 - d0))
+    t = min(t_need, 1.0)
+    return p0x + t * (ix - p0x), p0y + t * (iy - p0y)
+
+
+@njit(cache=True, nogil=True)
+def hull_margins_at_least(feet, pts, m):
+    """Whether every point of pts (n, 2) is at least ``m`` inside the convex hull of the four
+    foot points ``feet`` (4, 2) (``controller._hull_margins(feet, pts) >= m``, all)."""
+    if pts.shape[0] == 0:
+        return True
+    cx = (feet[0, 0] + feet[1, 0] + feet[2, 0] + feet[3, 0]) / 4.0
+    cy = (feet[0, 1] + feet[1, 1] + feet[2, 1] + feet[3, 1]) / 4.0
+    ang = np.empty(4)
+    for i in range(4):
+        ang[i] = math.atan2(feet[i, 1] - cy, feet[i, 0] - cx)
+    order = np.argsort(ang, kind="mergesort")
+    for k in range(pts.shape[0]):
+        best = np.inf
+        for i in range(4):
+            a, b, o = order[i], order[(i + 1) % 4], order[(i + 2) % 4]
+            ex, ey = feet[b, 0] - feet[a, 0], feet[b, 1] - feet[a, 1]
+            norm = max(math.sqrt(ex * ex + ey * ey), 1e-12)
+            nx, ny = -ey / norm, ex / norm
+            if (feet[o, 0] - feet[a, 0]) * nx + (feet[o, 1] - feet[a, 1]) * ny < -1e-9:
+                continue  # a reflex corner: this edge is not on the hull
+            d = (pts[k, 0] - feet[a, 0]) * nx + (pts[k, 1] - feet[a, 1]) * ny
+            if d < best:
+                best = d
+        if not best >= m:
+            return False
+    return True
+
+
+@njit(cache=True, nogil=True)
+def trunk_ground(block, res, width, samples, centres, c, s):
+    """``controller._trunk_ground``: highest terrain under the trunk's sample points ``samples``
+    (k, 2), body frame, rotated by yaw (cos c, sin s) and placed at each of ``centres`` (n, 2)."""
+    n = samples.shape[0]
+    xs = np.empty(n * centres.shape[0])
+    ys = np.empty(n * centres.shape[0])
+    for j in range(centres.shape[0]):
+        for i in range(n):
+            xs[j * n + i] = samples[i, 0] * c + samples[i, 1] * -s + centres[j, 0]
+            ys[j * n + i] = samples[i, 0] * s + samples[i, 1] * c + centres[j, 1]
+    return max_ground(block, res, width, xs, ys)
+
+
+@njit(cache=True, nogil=True)
+def _mj(u):
+    return u * u * u * (10.0 + u * (-15.0 + 6.0 * u))
+
+
+@njit(cache=True, nogil=True)
+def swing_clears(tau, start, goal, top, aim, t_up, t_dn, h0, h1, T, block, res, width, stencil, r, foot_radius,
+                 min_clearance):
+    """``CrawlController._swing_clears`` at the sample times ``tau``: whether the blended swing's
+    foot sphere keeps ``min_clearance`` over the highest terrain within ``r`` of each point."""
+    xs = np.empty(stencil.shape[0])
+    ys = np.empty(stencil.shape[0])
+    for k in range(tau.shape[0]):
+        t = tau[k]
+        u = _mj(min(max((t - h0) / max(h1 - h0, 1e-9), 0.0), 1.0))
+        if t < T - t_dn:
+            z = start[2] + (top - start[2]) * _mj(min(max(t / t_up, 0.0), 1.0))
+        else:
+            z = top + (aim - top) * _mj(min(max((t - (T - t_dn)) / t_dn, 0.0), 1.0))
+        x = start[0] + u * (goal[0] - start[0])
+        y = start[1] + u * (goal[1] - start[1])
+        for i in range(stencil.shape[0]):
+            xs[i] = x + stencil[i, 0] * r
+            ys[i] = y + stencil[i, 1] * r
+        if not z - foot_radius - max_ground(block, res, width, xs, ys) >= min_clearance:
+            return False
+    return True
+
+
+@njit(cache=True, nogil=True)
+def max_terrain_along(block, res, width, x0, y0, x1, y1, n, stencil, r):
+    """``controller._max_terrain_along``: the highest terrain within the ``stencil`` (times ``r``)
+    round n evenly spaced points of the segment (x0, y0) -> (x1, y1) (``np.linspace(0, 1, n)``)."""
+    xs = np.empty(stencil.shape[0])
+    ys = np.empty(stencil.shape[0])
+    best = -np.inf
+    step = 1.0 / (n - 1)
+    for k in range(n):
+        t = 1.0 if k == n - 1 else k * step
+        x = x0 + t * (x1 - x0)
+        y = y0 + t * (y1 - y0)
+        for i in range(stencil.shape[0]):
+            xs[i] = x + stencil[i, 0] * r
+            ys[i] = y + stencil[i, 1] * r
+        h = max_ground(block, res, width, xs, ys)
+        if h > best:
+            best = h
+    return best

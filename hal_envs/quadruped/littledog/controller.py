@@ -221,6 +221,13 @@ def _move_time(d: float, accel: float, speed: float, t_min: float) -> float:
 
 
 def _support_point(tri: np.ndarray, p0: np.ndarray, margin: float) -> np.ndarray:
+    """Point on the segment from ``p0`` to the triangle's incentre nearest ``p0`` that keeps ``margin``
+    (``_support_point_reference`` compiled: ``_kernels.support_point``)."""
+    x, y = _kernels().support_point(np.ascontiguousarray(tri, dtype=float), float(p0[0]), float(p0[1]), float(margin))
+    return np.array([x, y])
+
+
+def _support_point_reference(tri: np.ndarray, p0: np.ndarray, margin: float) -> np.ndarray:
     """Point on the segment from ``p0`` to the triangle's incentre nearest ``p0`` that keeps ``margin``.
 
     ``tri`` (3, 2); if the inradius is below ``margin`` the incentre itself is returned.
@@ -284,7 +291,15 @@ def _ground(board: BoardLike, x: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 
 def _trunk_ground(board: BoardLike, xy: np.ndarray, yaw: float) -> float:
-    """Highest terrain under the trunk box centred at ``xy`` (2,) or at any of ``xy`` (k, 2)."""
+    """Highest terrain under the trunk box centred at ``xy`` (2,) or at any of ``xy`` (k, 2)
+    (``_trunk_ground_reference`` compiled: ``_kernels.trunk_ground``)."""
+    block, res, width = _vertex_max(board)
+    centres = np.ascontiguousarray(np.atleast_2d(np.asarray(xy, dtype=float)))
+    return float(_kernels().trunk_ground(block, res, width, _TRUNK_SAMPLES, centres, math.cos(yaw), math.sin(yaw)))
+
+
+def _trunk_ground_reference(board: BoardLike, xy: np.ndarray, yaw: float) -> float:
+    """``_trunk_ground`` in numpy."""
     c, s_ = math.cos(yaw), math.sin(yaw)
     centres = np.atleast_2d(np.asarray(xy, dtype=float))
     pts = (_TRUNK_SAMPLES @ np.array([[c, s_], [-s_, c]]))[None] + centres[:, None]
@@ -331,7 +346,16 @@ def _margins_to(edges: tuple[np.ndarray, np.ndarray], pts: np.ndarray) -> np.nda
 
 
 def _edge_margins(tri: np.ndarray, pts: np.ndarray) -> np.ndarray:
-    """Signed distance (N,) of points to the nearest edge of triangle ``tri`` (positive inside)."""
+    """Signed distance (N,) of points to the nearest edge of triangle ``tri`` (positive inside)
+    (``_edge_margins_reference`` compiled: ``_kernels.edge_margins``)."""
+    pts = np.ascontiguousarray(pts, dtype=float)
+    out = np.empty(len(pts))
+    _kernels().edge_margins(np.ascontiguousarray(tri, dtype=float), pts, out)
+    return out
+
+
+def _edge_margins_reference(tri: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """``_edge_margins`` in numpy."""
     out = np.full(len(pts), np.inf)
     for p, q, r in ((tri[0], tri[1], tri[2]), (tri[1], tri[2], tri[0]), (tri[2], tri[0], tri[1])):
         e = q - p
@@ -407,7 +431,16 @@ def choose_body_xy(tri: np.ndarray, p0: np.ndarray, feet: np.ndarray, z: float, 
 
 
 def _max_terrain_along(board: BoardLike, p0: np.ndarray, p1: np.ndarray) -> float:
-    """Highest terrain within a foot radius of the straight line p0 -> p1 (xy)."""
+    """Highest terrain within a foot radius of the straight line p0 -> p1 (xy)
+    (``_max_terrain_along_reference`` compiled: ``_kernels.max_terrain_along``)."""
+    x0, y0, x1, y1 = float(p0[0]), float(p0[1]), float(p1[0]), float(p1[1])
+    n = max(2, int(math.sqrt((x1 - x0) ** 2 + (y1 - y0) ** 2) / 0.005) + 2)
+    block, res, width = _vertex_max(board)
+    return float(_kernels().max_terrain_along(block, res, width, x0, y0, x1, y1, n, _STENCIL, K.FOOT_RADIUS + 0.005))
+
+
+def _max_terrain_along_reference(board: BoardLike, p0: np.ndarray, p1: np.ndarray) -> float:
+    """``_max_terrain_along`` in numpy."""
     n = max(2, int(np.linalg.norm(p1[:2] - p0[:2]) / 0.005) + 2)
     t = np.linspace(0.0, 1.0, n)
     xy = p0[:2] + t[:, None] * (p1[:2] - p0[:2])
@@ -754,7 +787,8 @@ class CrawlController:
         # zmp_margin inside the four feet's support polygon, after it inside the triangle; the
         # segment is slowed down until both hold (Kalakrishnan et al. 2010 plan the COM so).
         h_g = max(z - float(self.feet[:, 2].mean()), 0.05) / 9.81
-        quad = self.feet[:, :2] if to_trunk is None else to_trunk(self.feet[:, :2])
+        quad = np.ascontiguousarray(self.feet[:, :2] if to_trunk is None else to_trunk(self.feet[:, :2]))
+        hull_inside = self._k.hull_margins_at_least
         m_zmp = p.zmp_margin * scale
         goal_t = (float(goal[0]), float(goal[1]))
         for _ in range(_ZMP_RETRIES):
@@ -772,7 +806,7 @@ class CrawlController:
                         & (acc_n <= p.swing_accel + 1e-9) & (left <= LIFT_HEIGHT_TOLERANCE))
             bad = np.flatnonzero(~in_swing)
             i_lift = min(int(bad[-1]) + 1, len(taus) - 1) if bad.size else 0
-            if bool(np.all(_hull_margins(quad, zmp[:i_lift]) >= m_zmp)):
+            if hull_inside(quad, zmp[:i_lift], m_zmp):  # np.all(_hull_margins(quad, zmp[:i_lift]) >= m_zmp)
                 break
             T_xy *= 1.3
         self._seg_xy = seg
@@ -844,6 +878,15 @@ class CrawlController:
     def _swing_clears(self, start: np.ndarray, goal: np.ndarray, shape: tuple) -> bool:
         """Whether a blended swing keeps GAIT.min_swing_clearance over the terrain near its path
         wherever the foot moves sideways (sampled; the foot sphere plus 5 mm around each point)."""
+        top, aim, t_up, t_dn, h0, h1, T = shape
+        tau = np.linspace(h0, h1, _SWING_SAMPLES)[1:-1]
+        block, res, width = _vertex_max(self.sim.board)
+        return bool(self._k.swing_clears(tau, np.asarray(start, dtype=float), np.asarray(goal, dtype=float), top, aim,
+                                         t_up, t_dn, h0, h1, T, block, res, width, _STENCIL, K.FOOT_RADIUS + 0.005,
+                                         K.FOOT_RADIUS, GAIT.min_swing_clearance))
+
+    def _swing_clears_reference(self, start: np.ndarray, goal: np.ndarray, shape: tuple) -> bool:
+        """``_swing_clears`` in numpy."""
         top, aim, t_up, t_dn, h0, h1, T = shape
         tau = np.linspace(h0, h1, _SWING_SAMPLES)[1:-1]
         u = np.clip((tau - h0) / max(h1 - h0, 1e-9), 0.0, 1.0)
