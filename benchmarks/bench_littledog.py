@@ -7,7 +7,9 @@ simulated crossing time, speed (goal distance / crossing time), falls, slips, wa
 real-time factor. The controller's overhead is measured by replaying the very same joint-target
 sequence with bare ``mj_step`` on the same model (so physics is identical and the difference is
 the controller: gait state machine, trunk placement, IK, slip and fall checks), one core pinned
-where the OS allows it, the fastest of the repetitions reported. Prints a markdown table, checks the targets and writes
+where the OS allows it, the fastest of the repetitions reported, in wall-clock time and in the
+thread's CPU time (``time.thread_time``: on a shared machine other processes' work inflates the
+first and not the second; the targets are judged on CPU time, which equals wall time when quiet). Prints a markdown table, checks the targets and writes
 ``leaderboards/perf-littledog.md``.
 
 Targets: at least 100x real time for a crossing and controller overhead under 30% of bare
@@ -49,7 +51,7 @@ def _crossing(sim: LittleDogSim, steps, params: GaitParams, record: bool):
     board = sim.board
     ctrls = []
     crossing = math.nan
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.thread_time()
     while sim.time < TIME_LIMIT and not ctrl.fallen and not ctrl.idle:
         before = sim.time
         ctrl.tick()
@@ -58,33 +60,36 @@ def _crossing(sim: LittleDogSim, steps, params: GaitParams, record: bool):
         if sim.data.qpos[0] > board.goal_x:
             crossing = sim.time
             break
-    wall = time.perf_counter() - t0
-    return wall, sim.time, crossing, ctrls, ctrl
+    wall, cpu = time.perf_counter() - t0, time.thread_time() - c0
+    return (wall, cpu), sim.time, crossing, ctrls, ctrl
 
 
 def _replay(sim: LittleDogSim, ctrls, decimation: int) -> float:
     sim.reset()
     m, d = sim.model, sim.data
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.thread_time()
     for c in ctrls:
         d.ctrl[:] = c
         for _ in range(decimation):
             mujoco.mj_step(m, d)
-    return time.perf_counter() - t0
+    return time.perf_counter() - t0, time.thread_time() - c0
 
 
 def bench(board, steps, label: str, profile: str, repeats: int) -> dict:
     params = GaitParams.profile(profile)
     sim = LittleDogSim(board)
     _, _, crossing, ctrls, ctrl = _crossing(sim, steps, params, record=True)
-    walls, bares = [], []
+    walls, bares, cpus, bare_cpus = [], [], [], []
     sim_time = 0.0
     for _ in range(repeats):
-        wall, sim_time, _, _, _ = _crossing(sim, steps, params, record=False)
+        (wall, cpu), sim_time, _, _, _ = _crossing(sim, steps, params, record=False)
         walls.append(wall)
-        bares.append(_replay(sim, ctrls, params.control_decimation))
+        cpus.append(cpu)
+        bw, bc = _replay(sim, ctrls, params.control_decimation)
+        bares.append(bw)
+        bare_cpus.append(bc)
     # the fastest repetition of each: on a shared machine other work only ever adds time
-    wall, bare = min(walls), min(bares)
+    wall, bare, cpu, bare_cpu = min(walls), min(bares), min(cpus), min(bare_cpus)
     ok = math.isfinite(crossing) and not ctrl.fallen
     return {
         "board": label,
@@ -99,17 +104,23 @@ def bench(board, steps, label: str, profile: str, repeats: int) -> dict:
         "rtf": sim_time / wall,
         "bare_rtf": sim_time / bare,
         "overhead": (wall - bare) / bare,
+        "cpu_rtf": sim_time / cpu,
+        "cpu_bare_rtf": sim_time / bare_cpu,
+        "cpu_overhead": (cpu - bare_cpu) / bare_cpu,
     }
 
 
 def _targets(rows: list[dict]) -> list[str]:
     out = []
-    worst_rtf = min(r["rtf"] for r in rows)
-    worst_ovh = max(r["overhead"] for r in rows)
-    out.append(f"- simulation speed >= {TARGET_RTF:.0f}x real time on every crossing: slowest {worst_rtf:.0f}x: "
-               f"{'met' if worst_rtf >= TARGET_RTF else 'missed'}")
-    out.append(f"- controller overhead < {100 * TARGET_OVERHEAD:.0f}% of bare mj_step on every crossing: largest "
-               f"{100 * worst_ovh:.0f}%: {'met' if worst_ovh < TARGET_OVERHEAD else 'missed'}")
+    # Judged on the thread's CPU time, which other processes on a shared machine do not inflate
+    # (on a quiet machine it equals the wall time); the wall-clock figures are beside it.
+    worst_rtf = min(r["cpu_rtf"] for r in rows)
+    worst_ovh = max(r["cpu_overhead"] for r in rows)
+    out.append(f"- simulation speed >= {TARGET_RTF:.0f}x real time on every crossing (CPU time): slowest {worst_rtf:.0f}x "
+               f"(wall clock {min(r['rtf'] for r in rows):.0f}x): {'met' if worst_rtf >= TARGET_RTF else 'missed'}")
+    out.append(f"- controller overhead < {100 * TARGET_OVERHEAD:.0f}% of bare mj_step on every crossing (CPU time): "
+               f"largest {100 * worst_ovh:.0f}% (wall clock {100 * max(r['overhead'] for r in rows):.0f}%): "
+               f"{'met' if worst_ovh < TARGET_OVERHEAD else 'missed'}")
     fast = {r["board"].split(" ")[0]: r for r in rows if r["profile"] == "fast"}
     v = fast["flat"]["cm_s"]
     out.append(f"- fast gait on the flat board >= {TARGET_FLAT_CM_S:.0f} cm/s: {v:.2f} cm/s: "
@@ -144,12 +155,14 @@ def main() -> None:
     rows = [bench(b, s, label, prof, args.repeats) for b, s, label in cases for prof in PROFILES]
     head = (
         "| board | gait | result | crossing (simulated s) | cm/s | falls | slips | wall s | x real time "
-        "| bare mj_step x real time | controller overhead |\n"
-        "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|\n"
+        "| bare mj_step x real time | controller overhead | x real time (CPU) | bare x real time (CPU) "
+        "| controller overhead (CPU) |\n"
+        "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n"
     )
     body = "".join(
         f"| {r['board']} | {r['profile']} | {r['result']} | {r['crossing_s']:.1f} | {r['cm_s']:.2f} | {r['falls']} "
-        f"| {r['slips']} | {r['wall_s']:.3f} | {r['rtf']:.0f} | {r['bare_rtf']:.0f} | {100 * r['overhead']:.0f}% |\n"
+        f"| {r['slips']} | {r['wall_s']:.3f} | {r['rtf']:.0f} | {r['bare_rtf']:.0f} | {100 * r['overhead']:.0f}% "
+        f"| {r['cpu_rtf']:.0f} | {r['cpu_bare_rtf']:.0f} | {100 * r['cpu_overhead']:.0f}% |\n"
         for r in rows
     )
     fast, slow = GaitParams.profile("fast"), GaitParams.profile("slow")
@@ -166,8 +179,9 @@ def main() -> None:
         "# LittleDog simulation speed and gait pace\n\n"
         "Generated by `benchmarks/bench_littledog.py`. Each row walks one plan with one gait profile "
         "(`GaitParams.profile(name)`): crossing times are simulated seconds until the trunk passes the goal "
-        "line; the wall-clock columns compare the crossing against bare `mj_step` replaying the same joint "
-        "targets on the same model.\n\n" + head + body + "\nTargets:\n\n" + "\n".join(targets) + "\n\n" + setup + "\n"
+        "line; the timing columns compare the crossing against bare `mj_step` replaying the same joint "
+        "targets on the same model, in wall-clock time and in the thread's CPU time (what other processes on a "
+        "shared machine do not inflate; the targets are judged on it).\n\n" + head + body + "\nTargets:\n\n" + "\n".join(targets) + "\n\n" + setup + "\n"
     )
     print(head + body)
     print("\n".join(targets))
