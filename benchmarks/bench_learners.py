@@ -224,7 +224,7 @@ def main() -> int:
     ap.add_argument("--no-reference", action="store_true", help="with --protocol: skip the sweep by the code before issue 14")
     ap.add_argument("--all-learners", action="store_true",
                     help="with --protocol: also time the protocol with every learner (Figure 2(b) " + ",".join(ALL_LEARNERS_2B)
-                    + "; 2(c) " + ",".join(ALL_LEARNERS_2C) + "), 2 workers")
+                    + "; 2(c) " + ",".join(ALL_LEARNERS_2C) + "), 2 workers: hours, MaxEnt's fits on the 111 x 111 grid take minutes each")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--out", type=Path, default=Path("leaderboards/perf-learners.md"))
     args = ap.parse_args()

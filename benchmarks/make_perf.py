@@ -6,12 +6,47 @@ this index keeps them in one page, in a fixed order.
 
 from __future__ import annotations
 
+import re
 import sys
 from pathlib import Path
 
 from hal_envs._io import atomic_write_bytes
 
 ORDER = ("gridworld", "learners", "maxent", "imitation", "quadruped", "littledog", "table1", "sb3", "imports")
+
+
+_STATUS = re.compile(r"(?:^|: )(met|MISSED)$")
+
+
+def targets_summary(sections: list[Path]) -> list[str]:
+    """A table of every target the sections mark, as the benchmark scripts marked them: each
+    table row with a cell (or a cell's ending, ``...: met``) reading met or MISSED, and each
+    bullet line ending so, with its section file. The scripts decide met or missed; this only
+    gathers their verdicts at the top of perf.md."""
+    out = []
+    for path in sections:
+        for line in path.read_text().splitlines():
+            line = line.strip()
+            if line.startswith("|"):
+                cells = [c.strip() for c in line.strip("|").split("|")]
+                hits = [m.group(1) for c in cells if (m := _STATUS.search(c))]
+                if hits:
+                    out.append(f"| {path.name} | {cells[0]} | {hits[-1]} |")
+            elif line.startswith("- ") and (m := _STATUS.search(line)):
+                out.append(f"| {path.name} | {line[2:].rsplit(':', 1)[0]} | {m.group(1)} |")
+    if not out:
+        return []
+    missed = sum(row.endswith("| MISSED |") for row in out)
+    return [
+        f"## Targets ({len(out) - missed} met, {missed} missed)",
+        "",
+        "| section | benchmark | status |",
+        "|---|---|---|",
+        *out,
+        "",
+        "Each section states its machine and load: a target missed under load may be met on a quiet machine.",
+        "",
+    ]
 
 
 def main(folder: Path = Path("leaderboards")) -> int:
@@ -27,7 +62,8 @@ def main(folder: Path = Path("leaderboards")) -> int:
         "",
     ]
     body = [p.read_text().rstrip() + "\n" for p in sections]
-    atomic_write_bytes(folder / "perf.md", ("\n".join(head) + "\n".join(body)).encode())
+    summary = targets_summary(sections)
+    atomic_write_bytes(folder / "perf.md", ("\n".join(head + summary) + "\n".join(body)).encode())
     print(f"wrote {folder / 'perf.md'} from {', '.join(p.name for p in sections)}")
     return 0
 
