@@ -46,6 +46,7 @@ def targets_summary(sections: list[Path]) -> list[str]:
         "",
         "Each section states its machine and load: a target missed under load may be met on a quiet machine.",
         "",
+        "",
     ]
 
 
