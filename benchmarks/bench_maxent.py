@@ -141,8 +141,13 @@ def _peer_times(grids) -> list[tuple[int, int, int, float]] | None:
 def _fit_memory() -> tuple[float, float, int, float]:
     """Peak traced MB, seconds, evaluations and seconds per evaluation of a MaxEntIRL fit on
     the 111 x 111 grid (one full demonstration)."""
+    from hal_learn import maxent
+
     demo = _demo()
     learner = MaxEntIRL()
+    # The kernel's scratch array is kept per process: drop the one the timings above left, so
+    # the fit allocates (and the peak counts) its own.
+    maxent._WORK.clear()
     tracemalloc.start()
     learner.fit([demo])
     peak = tracemalloc.get_traced_memory()[1] / 2**20
