@@ -15,7 +15,13 @@ from hal_envs._io import atomic_write_bytes
 ORDER = ("gridworld", "learners", "maxent", "imitation", "quadruped", "littledog", "table1", "sb3", "imports")
 
 
-_STATUS = re.compile(r"(?:^|: )(met|MISSED)$")
+# The scripts write "met", "MISSED", "missed" or "**MISSED**": gather every spelling (a
+# lower-case or bold verdict left out would hide a missed target from the summary).
+_STATUS = re.compile(r"(?:^|: )\*{0,2}(met|missed)\*{0,2}$", re.IGNORECASE)
+
+
+def _verdict(match: re.Match) -> str:
+    return "met" if match.group(1).lower() == "met" else "MISSED"
 
 
 def targets_summary(sections: list[Path]) -> list[str]:
@@ -29,11 +35,11 @@ def targets_summary(sections: list[Path]) -> list[str]:
             line = line.strip()
             if line.startswith("|"):
                 cells = [c.strip() for c in line.strip("|").split("|")]
-                hits = [m.group(1) for c in cells if (m := _STATUS.search(c))]
+                hits = [_verdict(m) for c in cells if (m := _STATUS.search(c))]
                 if hits:
                     out.append(f"| {path.name} | {cells[0]} | {hits[-1]} |")
             elif line.startswith("- ") and (m := _STATUS.search(line)):
-                out.append(f"| {path.name} | {line[2:].rsplit(':', 1)[0]} | {m.group(1)} |")
+                out.append(f"| {path.name} | {line[2:].rsplit(':', 1)[0]} | {_verdict(m)} |")
     if not out:
         return []
     missed = sum(row.endswith("| MISSED |") for row in out)

@@ -22,10 +22,15 @@ def test_perf_index_lists_each_marked_target(tmp_path):
         "## L\n\n| benchmark | time | notes |\n|---|---|---|\n"
         "| protocol, 2 workers | 41 s | speed-up 1.9x; target <= 30 s: MISSED |\n"
         "\n- fast gait >= 6 cm/s: 6.4 cm/s: met\n"
+        "- overhead < 30%: largest 37%: missed\n"
+        "\n| whole command | 1404 s | target <= 15 min: **MISSED** |\n"
     )
     assert _make_perf().main(tmp_path) == 0
     text = (tmp_path / "perf.md").read_text()
-    assert "## Targets (2 met, 1 missed)" in text
+    assert "## Targets (2 met, 3 missed)" in text
+    # every spelling the scripts use counts: lower-case and bold verdicts too
+    assert "| perf-learners.md | overhead < 30%: largest 37% | MISSED |" in text
+    assert "| perf-learners.md | whole command | MISSED |" in text
     assert "| perf-quadruped.md | plan cold | met |" in text
     assert "| perf-learners.md | protocol, 2 workers | MISSED |" in text
     assert "| perf-learners.md | fast gait >= 6 cm/s: 6.4 cm/s | met |" in text
