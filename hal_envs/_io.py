@@ -38,6 +38,17 @@ _OLD_TEMP_RE = re.compile(r"^\.(?P<name>.+)\.(?P<rand>[A-Za-z0-9_]{8})\.tmp$")
 _ZIP_MAGIC = (b"PK\x03\x04", b"PK\x05\x06")
 
 
+def _read_umask() -> int:
+    """The process's umask (read by setting and restoring it: there is no getter). Read once,
+    at import, so no writer thread ever sees the brief swap."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+_UMASK = _read_umask()
+
+
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
     """Write ``data`` to ``path`` through a fsynced temp file in the same folder and os.replace.
 
@@ -51,6 +62,10 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
     clean_stale_temps(target)
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.{os.getpid()}.", suffix=".tmp", dir=target.parent)
     try:
+        # mkstemp makes the temp file 0600; the file it becomes should have the mode a plain
+        # open() would give (0666 less the umask), or every saved leaderboard, advice file and
+        # picture would be private to its writer.
+        os.fchmod(fd, 0o666 & ~_UMASK)
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
             fh.flush()

@@ -177,3 +177,16 @@ def test_the_atomic_writer_refuses_a_directory(tmp_path):
     (tmp_path / "d").mkdir()
     with pytest.raises(IsADirectoryError, match="is a directory"):
         atomic_write_bytes(tmp_path / "d", b"x")
+
+
+def test_atomic_writes_get_the_mode_a_plain_open_gives(tmp_path):
+    # mkstemp's temp files are 0600; a saved leaderboard or advice file must not stay private.
+    import stat
+
+    from hal_envs._io import _UMASK, atomic_write_bytes
+
+    target = tmp_path / "board.json"
+    atomic_write_bytes(target, b"{}")
+    plain = tmp_path / "plain.json"
+    plain.write_bytes(b"{}")
+    assert stat.S_IMODE(target.stat().st_mode) == stat.S_IMODE(plain.stat().st_mode) == 0o666 & ~_UMASK
