@@ -293,22 +293,38 @@ def _bc_policy_reach(w: np.ndarray, seed: int, run: int, holdout: int, grid: Gri
     return hits / holdout
 
 
-def _flat_row(method: str, demos: list[PathDemo], n_mdps: int, *, seed: int, run: int, holdout: int, nonpositive: bool, grid: Grid) -> dict:
-    learner = _flat_learner(method, nonpositive)
-    reward = learner.fit(demos)
-    res = learner.result_
-    subs = _evaluate(reward.w, "flat", seed, run, holdout, grid)
-    row = {
-        "examples": int(sum(d.n_actions for d in demos)),
+def _scored_row(w: np.ndarray, res, *, examples: int, n_mdps: int, controller: str, seed: int, run: int, holdout: int, grid: Grid) -> dict:
+    """A Figure 2 row: w scored on the run's held-out MDPs under ``controller``, with its fit record."""
+    subs = _evaluate(w, controller, seed, run, holdout, grid)
+    return {
+        "examples": int(examples),
         "training_mdps": int(n_mdps),
         "suboptimality": float(np.mean(subs)),
         "per_mdp": [round(s, 9) for s in subs],
-        "w": [round(float(v), 9) for v in reward.w],
+        "w": [round(float(v), 9) for v in w],
         **_result_summary(res),
     }
+
+
+def _flat_row(method: str, demos: list[PathDemo], n_mdps: int, *, seed: int, run: int, holdout: int, nonpositive: bool, grid: Grid) -> dict:
+    learner = _flat_learner(method, nonpositive)
+    reward = learner.fit(demos)
+    row = _scored_row(
+        reward.w, learner.result_, examples=sum(d.n_actions for d in demos), n_mdps=n_mdps,
+        controller="flat", seed=seed, run=run, holdout=holdout, grid=grid,
+    )
     if method == "bc":
         row["policy_reached_goal"] = round(_bc_policy_reach(reward.w, seed, run, holdout, grid), 6)
     return row
+
+
+def _hal_row(mode: str, demos: list[PathDemo], advice: list[GreedyAdvice], n_mdps: int, *, seed: int, run: int, holdout: int, nonpositive: bool, grid: Grid) -> dict:
+    learner = HAL(mode=mode, nonpositive=nonpositive)
+    w = learner.fit(demos, advice).w
+    return _scored_row(
+        w, learner.result_, examples=sum(d.n_actions for d in demos) + len(advice), n_mdps=n_mdps,
+        controller="hierarchical", seed=seed, run=run, holdout=holdout, grid=grid,
+    )
 
 
 def fig2b_job(
@@ -327,25 +343,11 @@ def fig2b_job(
     grid = _grid(rooms_per_side, room_size)
     if method == "hal":
         demos, advice, n_mdps = _hal_budget(seed, run, budget, room_advice, grid)
-        learner = HAL(mode="both", nonpositive=nonpositive)
-        w = learner.fit(demos, advice).w
-        res = learner.result_
-        examples = sum(d.n_actions for d in demos) + len(advice)
-        controller = "hierarchical"
-    elif method in FLAT_LEARNERS:
+        return _hal_row("both", demos, advice, n_mdps, seed=seed, run=run, holdout=holdout, nonpositive=nonpositive, grid=grid)
+    if method in FLAT_LEARNERS:
         demos, n_mdps = _flat_budget(seed, run, budget, grid)
         return _flat_row(method, demos, n_mdps, seed=seed, run=run, holdout=holdout, nonpositive=nonpositive, grid=grid)
-    else:
-        raise ValueError(f"method must be one of {('hal',) + FLAT_LEARNERS}, got {method!r}")
-    subs = _evaluate(w, controller, seed, run, holdout, grid)
-    return {
-        "examples": int(examples),
-        "training_mdps": int(n_mdps),
-        "suboptimality": float(np.mean(subs)),
-        "per_mdp": [round(s, 9) for s in subs],
-        "w": [round(float(v), 9) for v in w],
-        **_fit_summary(res),
-    }
+    raise ValueError(f"method must be one of {('hal',) + FLAT_LEARNERS}, got {method!r}")
 
 
 def fig2c_job(
@@ -373,18 +375,7 @@ def fig2c_job(
         d, a = _hal_data(seed, run, i, room_advice, grid=grid)
         demos.append(d)
         advice.extend(a)
-    learner = HAL(mode=_MODE[method], nonpositive=nonpositive)
-    w = learner.fit(demos, advice).w
-    res = learner.result_
-    subs = _evaluate(w, "hierarchical", seed, run, holdout, grid)
-    return {
-        "examples": int(sum(d.n_actions for d in demos) + len(advice)),
-        "training_mdps": int(n_mdps),
-        "suboptimality": float(np.mean(subs)),
-        "per_mdp": [round(s, 9) for s in subs],
-        "w": [round(float(v), 9) for v in w],
-        **_fit_summary(res),
-    }
+    return _hal_row(_MODE[method], demos, advice, n_mdps, seed=seed, run=run, holdout=holdout, nonpositive=nonpositive, grid=grid)
 
 
 def _advice_tag(p: Protocol) -> str:
