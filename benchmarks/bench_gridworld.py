@@ -186,7 +186,6 @@ def main(argv: list[str] | None = None) -> int:
         f"{load_after:.2f} after. The CPU is shared with other jobs: treat absolute times as upper "
         "bounds and compare rows of the same run.\n"
     )
-    args.out.parent.mkdir(parents=True, exist_ok=True)
     atomic_write_bytes(args.out, doc.encode())
     print(f"\nwrote {args.out}", file=sys.stderr)
     return 0

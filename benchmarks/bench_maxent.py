@@ -280,7 +280,6 @@ def main() -> int:
     ]
     text = "\n".join(lines)
     print(text)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
     atomic_write_bytes(args.out, text.encode())
     return 0
 

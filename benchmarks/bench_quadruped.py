@@ -263,7 +263,6 @@ def main(argv: list[str] | None = None) -> int:
         "A load above ~0.5 means other processes shared the cores: absolute times are then upper bounds, and the "
         "speed-ups (same run, CPU time) are the figures to compare.\n"
     )
-    args.out.parent.mkdir(parents=True, exist_ok=True)
     atomic_write_bytes(args.out, doc.encode())
     print(f"\nwrote {args.out}", file=sys.stderr)
     if not args.no_figures:

@@ -139,7 +139,6 @@ def main() -> int:
     lines += ["", f"Run {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; load average (1 min) {os.getloadavg()[0]:.2f}.", ""]
     text = "\n".join(lines)
     print(text)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
     atomic_write_bytes(args.out, text.encode())
     return 0
 
