@@ -6,9 +6,7 @@ The suite runs without the ``baselines`` extra: SB3 tests are skipped when SB3 i
 
 from __future__ import annotations
 
-import importlib.util
 import json
-import sys
 import warnings
 from pathlib import Path
 
@@ -23,22 +21,14 @@ from hal_learn.evaluate import HeldOutProblem, PathPolicy, evaluate, suboptimali
 from hal_learn.experiments import sb3 as harness
 from hal_learn.rewards import LearnedRewardWrapper, LinearReward, info_features
 from hal_learn.runner import read_rows
+from _scripts import load_script
 
-ROOT = Path(__file__).resolve().parents[1]
 NAMES = tuple(f"f{k}" for k in range(40))
 TINY = dict(rooms_per_side=2, room_size=3)
 
 
 def _load_script(name: str):
-    """Import baselines/<name>.py as a module (registered, so its dataclasses resolve)."""
-    mod_name = f"_baseline_{name}"
-    if mod_name in sys.modules:
-        return sys.modules[mod_name]
-    spec = importlib.util.spec_from_file_location(mod_name, ROOT / "baselines" / f"{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[mod_name] = mod
-    spec.loader.exec_module(mod)
-    return mod
+    return load_script("baselines", name)
 
 
 # --- LinearReward ----------------------------------------------------------------------------

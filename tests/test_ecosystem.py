@@ -6,9 +6,7 @@ any directory), and the CLI's clear errors."""
 from __future__ import annotations
 
 import hashlib
-import importlib.util
 import json
-import sys
 from pathlib import Path
 
 import pytest
@@ -17,19 +15,13 @@ from hal_learn import cli
 from hal_learn.experiments import quadruped as q
 from hal_learn.experiments import sb3 as harness
 from hal_learn.runner import read_rows
+from _scripts import load_script
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def _load_script(name: str):
-    mod_name = f"_baseline_{name}"
-    if mod_name in sys.modules:
-        return sys.modules[mod_name]
-    spec = importlib.util.spec_from_file_location(mod_name, ROOT / "baselines" / f"{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[mod_name] = mod
-    spec.loader.exec_module(mod)
-    return mod
+    return load_script("baselines", name)
 
 
 def _digest(folder: Path) -> dict[str, str]:

@@ -1,16 +1,10 @@
 """benchmarks/make_perf.py: perf.md gathers the sections and lists every target they mark."""
 
-import importlib.util
-from pathlib import Path
-
-ROOT = Path(__file__).resolve().parents[1]
+from _scripts import load_script
 
 
 def _make_perf():
-    spec = importlib.util.spec_from_file_location("make_perf", ROOT / "benchmarks" / "make_perf.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_script("benchmarks", "make_perf")
 
 
 def test_perf_index_lists_each_marked_target(tmp_path):
