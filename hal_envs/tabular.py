@@ -30,6 +30,7 @@ from scipy.sparse import csgraph
 
 __all__ = [
     "TabularMDP",
+    "values_converged",
     "PlanResult",
     "check_reward",
     "check_weights",
@@ -442,6 +443,15 @@ def _q_values(mdp: TabularMDP, values: np.ndarray) -> np.ndarray:
     return np.stack([m @ values for m in mdp.transitions], axis=1)
 
 
+def values_converged(new: np.ndarray, old: np.ndarray, tol: float) -> bool:
+    """Two value-iteration iterates agree: the same states are finite (a -inf value is a state
+    that cannot reach a goal) and the largest change over the finite ones is at most ``tol``."""
+    fin = np.isfinite(new)
+    if not np.array_equal(fin, np.isfinite(old)):
+        return False
+    return (float(np.max(np.abs(new[fin] - old[fin]))) if fin.any() else 0.0) <= tol
+
+
 def value_iteration(
     mdp: TabularMDP,
     reward: np.ndarray,
@@ -522,13 +532,10 @@ def value_iteration(
         new = step(v, new)
         # Comparing iterates costs as much as a backup; every _CHECK_EVERY sweeps is enough.
         if it % _CHECK_EVERY == 0 or it == max_iter:
-            fin = np.isfinite(new)
-            if np.array_equal(fin, np.isfinite(v)):
-                delta = float(np.max(np.abs(new[fin] - v[fin]))) if fin.any() else 0.0
-                if delta <= tol:
-                    v = new
-                    converged = True
-                    break
+            if values_converged(new, v, tol):
+                v = new
+                converged = True
+                break
         v, new = new, v
     policy = np.argmax(_q_values(mdp, v), axis=1)
     if discount == 1.0 and mdp.next_states is not None and np.any(~term & np.isfinite(v) & (r > -_TIE_COST)):

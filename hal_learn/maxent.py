@@ -67,7 +67,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse import linalg as spla
 
-from hal_envs.tabular import HORIZON_FACTOR, TabularMDP, check_reward, check_weights, planning_horizon
+from hal_envs.tabular import HORIZON_FACTOR, TabularMDP, check_reward, check_weights, planning_horizon, values_converged
 from hal_learn._fitted import FittedWeights
 from hal_learn.advice import GreedyAdvice, PathDemo
 from hal_learn.rewards import LinearReward
@@ -227,13 +227,10 @@ def soft_value_iteration(
         if np.any(new == np.inf) or np.any(np.isnan(new)):
             v = new
             break  # the partition function diverges (entropy outweighs the costs)
-        fin = np.isfinite(new)
-        if np.array_equal(fin, np.isfinite(v)):
-            delta = float(np.max(np.abs(new[fin] - v[fin]))) if fin.any() else 0.0
-            if delta <= tol:
-                v = new
-                converged = True
-                break
+        if values_converged(new, v, tol):
+            v = new
+            converged = True
+            break
         v = new
     return SoftValues(v, r, term, None, gamma, it, converged)
 
