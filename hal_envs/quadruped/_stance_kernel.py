@@ -91,17 +91,25 @@ def _trunk_points(tri, p0x, p0y, trunk_t, out):
 
 
 @njit(cache=True, nogil=True)
+def inward_normal(tri, i):
+    """Inward unit normal of edge i (tri[i] -> tri[i + 1]) of a triangle (3, 2); the
+    controller's kernels (littledog/_kernels.py) use it too."""
+    p, q, r = i, (i + 1) % 3, (i + 2) % 3
+    ex, ey = tri[q, 0] - tri[p, 0], tri[q, 1] - tri[p, 1]
+    norm = max(math.sqrt(ex * ex + ey * ey), 1e-12)
+    nx, ny = -ey / norm, ex / norm
+    if (tri[r, 0] - tri[p, 0]) * nx + (tri[r, 1] - tri[p, 1]) * ny < 0:
+        nx, ny = -nx, -ny
+    return nx, ny
+
+
+@njit(cache=True, nogil=True)
 def _margin(tri, px, py):
     """``footstep._triangle_margins_fast`` of one point in one triangle (3, 2)."""
     best = 0.0
     for e in range(3):
-        i, j, l = e, (e + 1) % 3, (e + 2) % 3
-        ex, ey = tri[j, 0] - tri[i, 0], tri[j, 1] - tri[i, 1]
-        norm = max(math.sqrt(ex * ex + ey * ey), 1e-12)
-        nx, ny = -ey / norm, ex / norm
-        if (tri[l, 0] - tri[i, 0]) * nx + (tri[l, 1] - tri[i, 1]) * ny < 0:
-            nx, ny = -nx, -ny
-        d = (px - tri[i, 0]) * nx + (py - tri[i, 1]) * ny
+        nx, ny = inward_normal(tri, e)
+        d = (px - tri[e, 0]) * nx + (py - tri[e, 1]) * ny
         best = d if e == 0 else min(best, d)
     return best
 

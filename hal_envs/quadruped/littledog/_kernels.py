@@ -30,6 +30,7 @@ import numpy as np
 from numba import njit
 
 from hal_envs.quadruped import kinematics as K
+from hal_envs.quadruped._stance_kernel import inward_normal  # the planner's, so both measure margins alike
 from hal_envs.quadruped.robot import GAIT, TRUNK
 
 __all__ = ["joint_targets", "events", "check_events", "may_have_fallen", "all_reachable", "max_ground", "ik_leg"]
@@ -246,25 +247,13 @@ def max_ground(block, res, width, xs, ys):
 
 # --- the per-footstep geometry (support triangles, terrain under the trunk and the swing) ---------
 @njit(cache=True, nogil=True)
-def _inward_normal(tri, i):
-    """Inward unit normal of edge i (tri[i] -> tri[i + 1]) of a triangle (3, 2)."""
-    p, q, r = i, (i + 1) % 3, (i + 2) % 3
-    ex, ey = tri[q, 0] - tri[p, 0], tri[q, 1] - tri[p, 1]
-    norm = max(math.sqrt(ex * ex + ey * ey), 1e-12)
-    nx, ny = -ey / norm, ex / norm
-    if (tri[r, 0] - tri[p, 0]) * nx + (tri[r, 1] - tri[p, 1]) * ny < 0:
-        nx, ny = -nx, -ny
-    return nx, ny
-
-
-@njit(cache=True, nogil=True)
 def edge_margins(tri, pts, out):
     """``controller._edge_margins``: signed distance of pts (n, 2) to the nearest edge of ``tri``
     (positive inside), written to ``out`` (n,)."""
     for k in range(pts.shape[0]):
         out[k] = np.inf
     for i in range(3):
-        nx, ny = _inward_normal(tri, i)
+        nx, ny = inward_normal(tri, i)
         px, py = tri[i, 0], tri[i, 1]
         for k in range(pts.shape[0]):
             d = (pts[k, 0] - px) * nx + (pts[k, 1] - py) * ny
@@ -284,7 +273,7 @@ def support_point(tri, p0x, p0y, margin):
     ix, iy = (la * ax + lb * bx + lc * cx) / s, (la * ay + lb * by + lc * cy) / s
     t_need = 0.0
     for i in range(3):
-        nx, ny = _inward_normal(tri, i)
+        nx, ny = inward_normal(tri, i)
         px, py = tri[i, 0], tri[i, 1]
         d0 = (p0x - px) * nx + (p0y - py) * ny
         d1 = (ix - px) * nx + (iy - py) * ny
