@@ -69,7 +69,9 @@ RUNNER_VICTIM = """
 import sys
 from hal_learn.runner import Job, run_sweep
 path, resume = sys.argv[1], sys.argv[2] == "resume"
-jobs = [Job(f"big/x={i}", "_runner_jobs:padded", {"x": i, "pad": "p" * 20000}) for i in range(300)]
+# Far more jobs than can finish before the latest kill (0.25 s): on a quiet machine 150 new
+# padded rows took under 0.25 s, so the victim sometimes ended before it was killed.
+jobs = [Job(f"big/x={i}", "_runner_jobs:padded", {"x": i, "pad": "p" * 20000}) for i in range(3000)]
 print("ready", flush=True)
 run_sweep(jobs, path, backend="inline", resume=resume, progress=False)
 """
