@@ -538,7 +538,9 @@ class CrawlController:
 
     Feed footsteps with ``push`` (or the constructor); ``tick`` writes joint targets, advances
     the physics ``params.control_decimation`` steps and updates the fall/slip bookkeeping.
-    ``footsteps_done`` counts completed touchdowns.
+    ``act`` is the tick without the physics, for a caller that steps the simulation itself (an
+    env holding the targets for its own ``frame_skip``). ``footsteps_done`` counts completed
+    touchdowns.
     """
 
     fall_tilt: float = FALL_TILT  #: rad of trunk tilt that counts as a fall (the Crossing env's ``fall_tilt`` sets it)
@@ -1052,10 +1054,33 @@ class CrawlController:
                                                    sw[0], sw[1], sw[2], only_swing, self._q, self._q_tmp)
         return self._q
 
+    def act(self) -> None:
+        """Update the gait phase and write the joint targets for the next control period, without
+        stepping the physics: the caller advances ``params.control_decimation`` physics steps (or
+        an env's ``frame_skip`` of the same length) and then calls ``check_events``. A touchdown
+        goes straight on into the next queued footstep at the touchdown's instant, so one
+        ``act()`` and one control period of physics per period give ``tick()``'s motion exactly."""
+        while self._act_once():
+            pass
+
     def tick(self) -> None:
-        """One control tick: update the gait phase, write joint targets, step the physics
-        (``params.control_decimation`` steps; none in the overlapped gait's tick that ends with a
-        touchdown, so that the next footstep starts at the touchdown's instant)."""
+        """One control tick: ``act()``'s phase update and joint targets, then the physics
+        (``params.control_decimation`` steps) and ``check_events``; none of the physics in the
+        overlapped gait's tick that ends with a touchdown, so that the next footstep starts at the
+        touchdown's instant."""
+        if self._act_once():
+            return
+        mujoco.mj_step(self.sim.model, self._data, self.params.control_decimation)
+        self._check_events()
+
+    def check_events(self) -> None:
+        """Slip and fall bookkeeping after the physics of a control period (``tick`` calls it;
+        a caller that steps the physics itself after ``act`` calls it once per period)."""
+        self._check_events()
+
+    def _act_once(self) -> bool:
+        """Phase update and joint targets of one tick; True if a touchdown ended it before any
+        joint target was written (the tick's physics is then skipped)."""
         sim = self.sim
         if sim.data is not self._data:
             self._bind(sim.data)
@@ -1072,7 +1097,7 @@ class CrawlController:
                     # A touchdown ends the tick before any physics: the next footstep, queued or
                     # pushed only now (as hal/LittleDogCrossing-v0 does), starts at this instant,
                     # so feeding a plan one footstep at a time gives the same motion.
-                    return
+                    return True
             self._moved = moving or self.phase in (Phase.STEP, Phase.SEARCH)
         elif self.phase == Phase.DONE:
             el = t - self._t0
@@ -1084,8 +1109,7 @@ class CrawlController:
             self._update_phase(t)
         if self._moved or self.phase == Phase.DONE:
             self._ctrl[:] = self.joint_targets()  # else: settling, the targets are unchanged
-        mujoco.mj_step(sim.model, self._data, self.params.control_decimation)
-        self._check_events()
+        return False
 
     # --- bookkeeping ---------------------------------------------------------------------------
     def _bind(self, data) -> None:
