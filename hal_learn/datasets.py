@@ -11,7 +11,11 @@ the advice HAL learns from in the dataset's metadata (key :data:`ADVICE_KEY`, a 
 - ``hal/BodyPath-v0``, ``hal/Footstep-v0``, ``hal/LittleDogCrossing-v0``: the expert's crossing
   of the training board (its body path; its footholds along that path; the same footholds
   executed in MuJoCo, as the nearest candidate of the env), and the shipped Table 1 advice (the
-  body-path demonstration and the 20 footstep corrections, package data).
+  body-path demonstration and the 20 footstep corrections, package data);
+- ``hal/LittleDogJoints-v0``: the crawl gait driving the 12 joint targets through ``env.step``
+  (``littledog.joints_expert.JointsExpert``: the fast gait at the env's 20 ms period), two
+  episodes: the nominal crawl of the flat board (reset seed 0) and the expert's footholds on the
+  training board (seed 1, ``options={"board": "training"}``), with the same Table 1 advice.
 
 A :class:`PathDemo` in the metadata names the env its MDP comes from (id, kwargs, reset
 options) instead of copying the MDP, and the MDP's SHA-256 digest: :func:`load_advice` rebuilds
@@ -67,7 +71,11 @@ ADVICE_KEY = "hal_advice"
 _FORMAT = "hal-minari-advice"
 _VERSION = 1
 #: The envs :func:`export_expert` has an expert for.
-EXPORTABLE_ENVS = ("hal/MultiRoomGrid-v0", "hal/RoomGrid-v0", "hal/BodyPath-v0", "hal/Footstep-v0", "hal/LittleDogCrossing-v0")
+EXPORTABLE_ENVS = ("hal/MultiRoomGrid-v0", "hal/RoomGrid-v0", "hal/BodyPath-v0", "hal/Footstep-v0", "hal/LittleDogCrossing-v0",
+                   "hal/LittleDogJoints-v0")
+#: Time limit of the Joints dataset's env (the registry's 1000 steps are 20 s; the expert's flat
+#: crossing takes 43 s, its training-board crossing 67 s).
+JOINTS_MAX_EPISODE_STEPS = 5000
 DATASETS_EXTRA_HINT = "pip install -e '.[datasets]' (minari[hdf5])"
 
 
@@ -460,6 +468,27 @@ def _quadruped_expert(env_id: str):
         env.close()
 
 
+def _joints_expert():
+    """The crawl gait through ``hal/LittleDogJoints-v0``'s own steps: the flat board's nominal
+    crawl and the synthetic expert's footholds on the training board, one episode each."""
+    import gymnasium as gym
+
+    from hal_envs.quadruped.boards import get_board
+    from hal_envs.quadruped.expert import expert_crossing
+    from hal_envs.quadruped.littledog.joints_expert import JointsExpert
+
+    kwargs: dict[str, Any] = {"board": "flat", "max_episode_steps": JOINTS_MAX_EPISODE_STEPS}
+    env = gym.make("hal/LittleDogJoints-v0", **kwargs)
+    keys = ("sim_time", "success", "reward_forward")
+    try:
+        flat = record_episode(env, JointsExpert(env), seed=0, info_keys=keys)
+        training = record_episode(env, JointsExpert(env, footsteps=expert_crossing(get_board("training"))), seed=1,
+                                  options={"board": "training"}, info_keys=keys)
+    finally:
+        env.close()
+    return kwargs, [flat, training]
+
+
 def export_expert(
     env_id: str, dataset_id: str | None = None, *, root: str | os.PathLike | None = None, seed: int = 0, run: int = 0,
     n_mdps: int = 5, rooms_per_side: int = 10, room_size: int = 10,
@@ -469,8 +498,7 @@ def export_expert(
     MDPs of Figure 2's run ``run`` (base seed ``seed``) at the given grid size; quadruped ids:
     the training board and the shipped Table 1 advice."""
     if env_id not in EXPORTABLE_ENVS:
-        raise ValueError(f"no expert to export for {env_id!r}; known: {list(EXPORTABLE_ENVS)} "
-                         "(hal/LittleDogJoints-v0 has no joint-level expert)")
+        raise ValueError(f"no expert to export for {env_id!r}; known: {list(EXPORTABLE_ENVS)}")
     name = env_id.split("/", 1)[1].split("-v")[0]
     dataset_id = dataset_id or f"hal/{name}/expert-v0"
     if env_id in ("hal/MultiRoomGrid-v0", "hal/RoomGrid-v0"):
@@ -482,9 +510,15 @@ def export_expert(
                               greedy_domain=domain, feature_names=names, root=root,
                               description=f"the true-weight expert on {len(episodes)} training MDPs of Figure 2's run {run} "
                                           f"(seed {seed}), with its room paths and greedy advice")
-    kwargs, episodes = _quadruped_expert(env_id)
     advice, recipes, domain, names = _quadruped_advice()
+    if env_id == "hal/LittleDogJoints-v0":
+        kwargs, episodes = _joints_expert()
+        description = ("the crawl gait's joint targets through env.step (fast gait, 20 ms period): the flat board's nominal "
+                       "crawl (seed 0) and the synthetic expert's footholds on the training board (seed 1), with the "
+                       "shipped Table 1 advice (body-path demonstration, 20 footstep corrections)")
+    else:
+        kwargs, episodes = _quadruped_expert(env_id)
+        description = ("the synthetic expert's crossing of the training board, with the shipped Table 1 advice (body-path "
+                       "demonstration, 20 footstep corrections)")
     return export_dataset(dataset_id, env_id, episodes, env_kwargs=kwargs, advice=advice, recipes=recipes,
-                          greedy_domain=domain, feature_names=names, root=root,
-                          description="the synthetic expert's crossing of the training board, with the shipped Table 1 "
-                                      "advice (body-path demonstration, 20 footstep corrections)")
+                          greedy_domain=domain, feature_names=names, root=root, description=description)

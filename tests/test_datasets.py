@@ -110,6 +110,47 @@ def test_footstep_and_crossing_exports_are_the_experts_crossing(tmp_path):
     assert len(cross.actions) <= len(plan.footsteps) + 8
 
 
+def test_joints_export_replays_and_walks_without_a_fall(tmp_path):
+    """The crawl gait's joint targets through env.step: a fresh env reset with the episode's seed
+    and options and stepped with the recorded actions reproduces every observation and reward
+    (the env is deterministic given its seed), and the expert crossed forward without a fall."""
+    from hal_envs.quadruped.boards import get_board
+
+    D.export_expert("hal/LittleDogJoints-v0", root=tmp_path)
+    ds = D.load_dataset("hal/LittleDogJoints/expert-v0", root=tmp_path)
+    assert ds.total_episodes == 2
+    _same_advice(D.load_advice(ds), [q.load_training_data().body_demo, *q.load_training_data().corrections])
+    env = ds.recover_environment()
+    assert env.unwrapped.frame_skip == 5 and env.spec.max_episode_steps == D.JOINTS_MAX_EPISODE_STEPS
+    for ep, (seed, options, board) in zip(ds.iterate_episodes(), [(0, None, "flat"), (1, {"board": "training"}, "training")]):
+        obs, _ = env.reset(seed=seed, options=options)
+        np.testing.assert_array_equal(obs, ep.observations[0])
+        for t, a in enumerate(ep.actions):
+            obs, r, term, trunc, info = env.step(a)
+            np.testing.assert_array_equal(obs, ep.observations[t + 1])
+            assert r == ep.rewards[t] and term == ep.terminations[t] and trunc == ep.truncations[t]
+            assert not info["fall_reason"], f"fell at step {t}: {info['fall_reason']}"
+        # it ended by passing the goal line, walking forward the whole way
+        b = get_board(board)
+        assert term and info["success"] and ep.infos["success"][-1]
+        assert env.unwrapped.sim.data.qpos[0] > b.goal_x
+        speed = (b.goal_x - b.start_x) / info["sim_time"]
+        assert speed > 0.03, f"{100 * speed:.2f} cm/s on {board}"
+    env.close()
+
+
+def test_joints_expert_refuses_a_period_other_than_the_envs():
+    from hal_envs.quadruped.littledog import GaitParams
+    from hal_envs.quadruped.littledog.joints_expert import JointsExpert
+
+    env = gym.make("hal/LittleDogJoints-v0")
+    with pytest.raises(ValueError, match="frame_skip"):
+        JointsExpert(env, params=GaitParams())  # 3 physics steps against the env's 5
+    with pytest.raises(ValueError, match="LittleDogJoints"):
+        JointsExpert(gym.make("hal/Footstep-v0"))
+    JointsExpert(gym.make("hal/LittleDogJoints-v0", frame_skip=3), params=GaitParams())  # the fast gait's own period
+
+
 def test_path_demo_from_any_rollout():
     env = gym.make("hal/MultiRoomGrid-v0", **GRID)
     rng = np.random.default_rng(0)
@@ -140,7 +181,7 @@ def test_a_dataset_whose_env_changed_is_refused(tmp_path):
     with pytest.raises(ValueError, match="kind must be"):
         D.advice_from_json(doc)
     with pytest.raises(ValueError, match="no expert to export"):
-        D.export_expert("hal/LittleDogJoints-v0", root=tmp_path)
+        D.export_expert("hal/Nope-v0", root=tmp_path)
     # a recipe that builds another MDP than the demo's is refused at export
     demo = D.load_advice(ds)[0]
     with pytest.raises(ValueError, match="builds another MDP"):

@@ -3,7 +3,8 @@
 ``model`` builds the robot (``hal_envs.quadruped.robot``) over a heightfield board,
 ``controller`` is the static crawl gait that executes footsteps, ``rollout`` runs whole plans
 (``run_plan``) and pictures them (``render_crossing``), ``envs`` holds
-``hal/LittleDogCrossing-v0`` and ``hal/LittleDogJoints-v0``, and ``render`` draws frames and
+``hal/LittleDogCrossing-v0`` and ``hal/LittleDogJoints-v0``, ``joints_expert`` drives the
+Joints env with the crawl gait through its own steps, and ``render`` draws frames and
 Figure-4-style image strips.
 Importing this package needs MuJoCo but no GL context; rendering asks for one lazily.
 """

@@ -462,7 +462,9 @@ class LittleDogJointsEnv(_LittleDogBase):
     ## Description
     The same robot and boards as ``hal/LittleDogCrossing-v0`` at the joint level, for end-to-end
     RL baselines. Each step holds the action's joint targets for ``frame_skip`` physics steps
-    (default 5 x 4 ms = 20 ms).
+    (default 5 x 4 ms = 20 ms). ``littledog.joints_expert.JointsExpert(env)`` is a policy of this
+    env: the crawl gait, one controller tick per step (the expert of the Minari dataset
+    ``hal_learn.datasets.export_expert("hal/LittleDogJoints-v0")``).
 
     ## Action Space
     ``Box(-1, 1, (12,), float32)``: joint targets in the order FL, FR, HL, HR x (hip roll,
