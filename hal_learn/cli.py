@@ -5,6 +5,7 @@
     hal gridworld fig2c [--quick]      Figure 2(c): HAL vs. single-level constraints over MDPs
                                        (both: --learners hal,flat,maxent,projection,bc, --rooms-per-side, --room-size)
     hal quadruped advice               collect the synthetic expert's training advice
+    hal quadruped reward               Table 1's HAL reward from the advice, for the SB3 footstep baseline
     hal quadruped table1 [--quick]     Table 1 + Figure 5: five conditions and the expert crossing 152 boards in MuJoCo
     hal quadruped why                  why HAL trails: slack per level, margins, corrections (development boards)
     hal quadruped video                an MP4 of a crossing in MuJoCo
@@ -17,7 +18,7 @@ Sweeps run through :mod:`hal_learn.runner`: ``--workers`` processes (default: al
 Scratch by default: every command writes under ``runs/`` (gitignored; a sweep's rows and
 tables in ``runs/<benchmark>/``, a quick profile's in ``runs/quick/<benchmark>/``), and only
 ``--publish`` writes the committed ``leaderboards/`` (and ``hal quadruped advice --publish``
-the shipped advice), so a committed result changes only when someone means it. ``--out DIR``
+the shipped advice, ``hal quadruped reward --publish`` the shipped HAL reward), so a committed result changes only when someone means it. ``--out DIR``
 writes anywhere else. A quick profile cannot be published.
 """
 
@@ -212,6 +213,27 @@ def _quadruped_advice(args: argparse.Namespace) -> int:
     body, feet = q.save_training_data(data, out)
     print(f"body-path demonstration: {data.body_demo.n_actions} actions over {data.body_demo.low_level_steps} footsteps -> {body}")
     print(f"footstep corrections: {len(data.corrections)} -> {feet}")
+    reward = q.save_hal_reward(data, out)
+    print(f"Table 1's HAL reward learned from them -> {reward}")
+    return 0
+
+
+def _quadruped_reward(args: argparse.Namespace) -> int:
+    """Table 1's HAL condition fit on the advice, written as the LinearReward the SB3 footstep
+    baseline trains on (``--reward-file``)."""
+    from hal_learn.experiments import quadruped as q
+
+    if args.publish and args.out is not None:
+        raise SystemExit(f"hal: error: --publish rewrites the shipped {q.HAL_REWARD_FILE} in {q.SHIPPED_ADVICE_DIR}; it takes no --out")
+    out = q.SHIPPED_ADVICE_DIR if args.publish else (args.out if args.out is not None else q.SCRATCH_ADVICE_DIR)
+    try:
+        data = q.load_training_data(args.body_demo, args.footstep_advice)
+    except ValueError as exc:
+        raise SystemExit(f"hal: error: {exc}") from None
+    path = q.save_hal_reward(data, out)
+    w = q.hal_reward(data).w
+    print(f"HAL (Table 1's condition) from {data.body_demo.n_actions} body-path actions + {len(data.corrections)} "
+          f"corrections: {int((w != 0).sum())} non-zero weights, |w|_1 = {abs(w).sum():.6f} -> {path}")
     return 0
 
 
@@ -404,6 +426,11 @@ def build_parser() -> argparse.ArgumentParser:
     adv.add_argument("--out", type=Path, default=None, help="folder to write (default: scratch, runs/quadruped-advice/)")
     adv.add_argument("--publish", action="store_true", help="rewrite the shipped advice (package data) that table1 reads by default")
     adv.add_argument("--corrections", type=int, default=20, help="footstep corrections (paper: 20)")
+    rw = qsub.add_parser("reward", help="Table 1's HAL reward fit on the advice, as the LinearReward JSON the SB3 footstep baseline trains on")
+    rw.add_argument("--out", type=Path, default=None, help="folder to write hal-learned-reward.json in (default: scratch, runs/quadruped-advice/)")
+    rw.add_argument("--publish", action="store_true", help="rewrite the shipped hal-learned-reward.json (package data)")
+    rw.add_argument("--body-demo", type=Path, default=None, help="body-path demonstration (.npz; default: the shipped advice)")
+    rw.add_argument("--footstep-advice", type=Path, default=None, help="footstep corrections (.json; default: the shipped advice)")
     t1 = qsub.add_parser("table1", help="Table 1 and Figure 5 of the paper, in MuJoCo")
     t1.add_argument("--quick", action="store_true", help="training + testing + 3 held-out boards (2 at the testing difficulty, 1 at 1.0)")
     t1.add_argument("--heldout", type=int, default=None,
@@ -450,8 +477,8 @@ def main(argv: list[str] | None = None) -> int:
             return _gridworld_demo(args)
         return _run_fig2(f"gridworld-{args.command}", args)
     if args.domain == "quadruped":
-        return {"advice": _quadruped_advice, "table1": _quadruped_table1, "video": _quadruped_video,
-                "why": _quadruped_why}[args.command](args)
+        return {"advice": _quadruped_advice, "reward": _quadruped_reward, "table1": _quadruped_table1,
+                "video": _quadruped_video, "why": _quadruped_why}[args.command](args)
     if args.domain == "leaderboard":
         return _leaderboard(args)
     if args.domain == "studio":

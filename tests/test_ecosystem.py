@@ -210,3 +210,33 @@ def test_quadruped_advice_writes_scratch_unless_published(tmp_path, monkeypatch)
         cli.main(["quadruped", "advice", "--corrections", "0"])
     with pytest.raises(SystemExit, match="takes no --out"):
         cli.main(["quadruped", "advice", "--publish", "--out", "x"])
+    with pytest.raises(SystemExit, match="takes no --out"):
+        cli.main(["quadruped", "reward", "--publish", "--out", "x"])
+
+
+def test_shipped_hal_reward_is_table1s_hal_fit_on_the_shipped_advice(tmp_path):
+    """hal_learn/data/quadruped/hal-learned-reward.json (what baselines/footstep_ppo.py
+    --reward-file trains on) is the reward Table 1's HAL condition learns from the shipped
+    advice, and ``hal quadruped reward`` regenerates it byte for byte."""
+    from hal_learn.rewards import LinearReward
+
+    shipped_file = q.SHIPPED_ADVICE_DIR / q.HAL_REWARD_FILE
+    shipped = LinearReward.load(shipped_file)
+    data = q.load_training_data()
+    fresh = q.hal_reward(data)
+    assert shipped.feature_names == fresh.feature_names
+    assert shipped.w.tolist() == fresh.w.tolist(), "stale: regenerate with `python -m hal_learn.cli quadruped reward --publish`"
+    # the same weights as learn_all's, which Table 1 plans with
+    assert fresh.w.tolist() == q.learn_all(data)["hal"]["w"]
+    assert abs(fresh.w).sum() > 0.1  # a real fit, not the zero vector
+    assert cli.main(["quadruped", "reward", "--out", str(tmp_path)]) == 0
+    assert (tmp_path / q.HAL_REWARD_FILE).read_bytes() == shipped_file.read_bytes()
+
+
+def test_quadruped_advice_writes_the_hal_reward_beside_it(tmp_path, monkeypatch):
+    """Collecting advice also fits and writes its HAL reward, so a republished advice never
+    leaves the shipped reward behind (the collection itself is replaced by the shipped advice)."""
+    monkeypatch.setattr(q, "collect_training_data", lambda k: q.load_training_data())
+    assert cli.main(["quadruped", "advice", "--out", str(tmp_path)]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([q.BODY_DEMO_FILE, q.CORRECTIONS_FILE, q.HAL_REWARD_FILE])
+    assert (tmp_path / q.HAL_REWARD_FILE).read_bytes() == (q.SHIPPED_ADVICE_DIR / q.HAL_REWARD_FILE).read_bytes()

@@ -69,6 +69,8 @@ __all__ = [
     "SHIPPED_ADVICE_DIR",
     "SCRATCH_ADVICE_DIR",
     "HAL_REWARD_FILE",
+    "hal_reward",
+    "save_hal_reward",
 ]
 
 #: Table 1's columns, in the paper's order: condition -> (HAL mode, margin rule); mode None is
@@ -128,7 +130,9 @@ DEVELOPMENT_SEEDS = {
 #: The shipped training data (package data, so ``hal quadruped table1`` finds it from any
 #: directory): the synthetic expert's advice, which ``table1`` reads by default and
 #: ``hal quadruped advice --publish`` rewrites; and HAL's learned footstep reward
-#: (``HAL_REWARD_FILE``), which ``baselines/footstep_ppo.py --reward-file`` trains on.
+#: (``HAL_REWARD_FILE``, Table 1's HAL fit on that advice: ``hal quadruped reward --publish``
+#: rewrites it, ``hal quadruped advice --publish`` too), which ``baselines/footstep_ppo.py
+#: --reward-file`` trains on.
 SHIPPED_ADVICE_DIR = Path(__file__).resolve().parents[1] / "data" / "quadruped"
 DEFAULT_ADVICE_DIR = SHIPPED_ADVICE_DIR
 #: Where ``hal quadruped advice`` writes by default (scratch).
@@ -263,6 +267,24 @@ def learn_condition(condition: str, data: TrainingData):
     learner = HAL(mode=mode, margin=margin)
     reward = learner.fit([data.body_demo], list(data.corrections))
     return reward.w, learner.result_
+
+
+def hal_reward(data: TrainingData):
+    """Table 1's HAL condition on ``data`` as a LinearReward over the footstep features: the
+    weights ``learn_all`` records (rounded to 9 decimals, as Table 1's leaderboard keeps them),
+    the reward ``HAL_REWARD_FILE`` ships for ``baselines/footstep_ppo.py --reward-file``."""
+    from hal_envs.quadruped.features import FOOTSTEP_FEATURE_NAMES
+    from hal_learn.rewards import LinearReward
+
+    w, _ = learn_condition("hal", data)
+    return LinearReward(np.array([round(float(v), 9) for v in w]), tuple(FOOTSTEP_FEATURE_NAMES))
+
+
+def save_hal_reward(data: TrainingData, folder: str | os.PathLike = SCRATCH_ADVICE_DIR) -> Path:
+    """Write :func:`hal_reward` of ``data`` as ``folder / HAL_REWARD_FILE`` (atomic); its path."""
+    path = Path(folder) / HAL_REWARD_FILE
+    hal_reward(data).save(path)
+    return path
 
 
 def learn_all(data: TrainingData) -> dict[str, dict]:
