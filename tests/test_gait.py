@@ -22,7 +22,7 @@ FIRST_RELEASE = dict(
     control_decimation=5, stability_margin=0.04, shift_speed=0.15, min_shift_time=0.12, settle_time=0.2,
     swing_clearance=0.03, lift_speed=0.4, swing_speed=0.6, search_depth=0.03, search_speed=0.12, touch_force=1.0,
     preload=0.002, adjust_footholds=True, use_com=False, resync_stance=True, trunk_feedback=0.0, max_feedback=0.02,
-    heading_from_feet=False, overlap=False,
+    heading_from_feet=False, overlap=False, pre_lift_reach=False,
 )
 
 
@@ -206,9 +206,10 @@ def test_render_crossing_writes_a_strip_and_a_gif(tmp_path):
 
 
 # --- the compiled per-tick kernels equal their plain-Python references -------------------------------
-def _reference_targets(body, feet, swing_leg, swinging, swing_pos, last):
+def _reference_targets(body, feet, swing_leg, swinging, swing_pos, last, pre_lift=False):
     """The joint-target law in plain Python (kinematics.ik_leg_fast and the controller's helpers),
-    as the controller computed it before the kernels: a leg out of reach keeps ``last``."""
+    as the controller computed it before the kernels: a leg out of reach keeps ``last``, but the
+    swing leg's foot (in the air, or with ``pre_lift`` still down) goes towards home first."""
     x, y, z, pitch, yaw = body
     cy, sy, cp, sp = math.cos(yaw), math.sin(yaw), math.cos(pitch), math.sin(pitch)
     q, fails = list(last), 0
@@ -222,7 +223,7 @@ def _reference_targets(body, feet, swing_leg, swinging, swing_pos, last):
         sol = C.K.ik_leg_fast(leg, *fb)
         if sol is None:
             fails += 1
-            sol = C._reachable_towards_home(leg, fb) if (swinging and leg == swing_leg) else None
+            sol = C._reachable_towards_home(leg, fb) if (leg == swing_leg and (swinging or pre_lift)) else None
         if sol is not None:
             q[3 * leg: 3 * leg + 3] = sol
     return q, fails
@@ -230,8 +231,8 @@ def _reference_targets(body, feet, swing_leg, swinging, swing_pos, last):
 
 @settings(max_examples=150, deadline=None)
 @given(st.lists(st.floats(-1.0, 1.0), min_size=5, max_size=5), st.lists(st.floats(-1.0, 1.0), min_size=12, max_size=12),
-       st.integers(-1, 3), st.booleans(), st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3))
-def test_joint_target_kernel_equals_the_scalar_ik(b, f, swing_leg, swinging, s):
+       st.integers(-1, 3), st.booleans(), st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3), st.booleans())
+def test_joint_target_kernel_equals_the_scalar_ik(b, f, swing_leg, swinging, s, pre_lift):
     from hal_envs.quadruped.littledog import _kernels
 
     body = [0.03 * b[0], 0.03 * b[1], 0.13 + 0.05 * b[2], 0.3 * b[3], 0.3 * b[4]]
@@ -239,9 +240,9 @@ def test_joint_target_kernel_equals_the_scalar_ik(b, f, swing_leg, swinging, s):
     swinging = swinging and swing_leg >= 0
     swing_pos = (feet[max(swing_leg, 0)] + np.array([0.08 * s[0], 0.08 * s[1], 0.04 + 0.05 * s[2]])).tolist()
     last = np.linspace(-0.5, 0.5, 12)
-    want, want_fails = _reference_targets(body, feet.tolist(), swing_leg, swinging, swing_pos, last.tolist())
+    want, want_fails = _reference_targets(body, feet.tolist(), swing_leg, swinging, swing_pos, last.tolist(), pre_lift)
     q = last.copy()
-    fails = _kernels.joint_targets(*body, feet, swing_leg, swinging, *swing_pos, False, q, np.empty(6))
+    fails = _kernels.joint_targets(*body, feet, swing_leg, swinging, *swing_pos, False, q, np.empty(6), pre_lift)
     assert fails == want_fails
     np.testing.assert_allclose(q, want, rtol=0, atol=1e-12)
 
@@ -308,3 +309,26 @@ def test_swing_clearance_kernel_equals_its_numpy_reference():
                 assert ctrl._swing_clears(start, goal, shape) == want
                 verdicts.append(want)
     assert any(verdicts) and not all(verdicts)
+
+
+
+def test_a_swing_foot_left_out_of_reach_before_lift_off_goes_towards_home():
+    """pre_lift_reach: the swing leg's foot, still down while the trunk shifts away from it, is
+    pulled towards its home point once out of reach (as a foot in the air is), where the first
+    release froze its leg; the other legs out of reach keep their previous targets either way."""
+    from hal_envs.quadruped.littledog import _kernels
+
+    body = [0.0, 0.0, 0.0, 0.0, 0.0]
+    feet = C.K.home_foot_world(C.K.BodyPose(0.0, 0.0, 0.0))
+    feet[3, 0] -= 0.12  # the hind right foot 12 cm behind its home: out of reach
+    feet[2, 0] -= 0.12  # and so is the hind left, a stance foot here
+    last = np.linspace(-0.5, 0.5, 12)
+    frozen, pulled = last.copy(), last.copy()
+    assert _kernels.joint_targets(*body, feet, 3, False, 0.0, 0.0, 0.0, False, frozen, np.empty(6), False) == 2
+    assert _kernels.joint_targets(*body, feet, 3, False, 0.0, 0.0, 0.0, False, pulled, np.empty(6), True) == 2
+    np.testing.assert_array_equal(frozen[6:], last[6:])  # both hind legs keep their targets
+    np.testing.assert_array_equal(pulled[6:9], last[6:9])  # the stance one still does
+    fb = C.K.world_to_body(C.K.BodyPose(0.0, 0.0, 0.0), feet[3])
+    np.testing.assert_allclose(pulled[9:], C._reachable_towards_home(3, fb.tolist()), atol=1e-12)
+    np.testing.assert_allclose(pulled[:6], frozen[:6], atol=0)  # the front legs, in reach, agree
+    assert GaitParams().pre_lift_reach and not GaitParams.profile("slow").pre_lift_reach

@@ -246,7 +246,9 @@ class GaitParams:
       whose phases overlap by ``swing_blend`` where the height map shows the path clear
       (otherwise straight up, across, down), with durations scaled to the step's length and
       the obstacle under it (Rebula et al., ICRA 2007; Kolter, Rodgers and Ng, ICRA 2008).
-      ``trunk_feedback`` pushes the commanded trunk against the servos' sag.
+      ``trunk_feedback`` pushes the commanded trunk against the servos' sag. ``pre_lift_reach``
+      pulls a swing foot that is still down but out of the shifting trunk's reach towards home
+      (its leg would otherwise freeze into a strut that the trunk rolls over).
     """
 
     control_decimation: int = 3  #: physics steps per control tick (12 ms at 4 ms: 83 Hz; a 0.15 s swing needs more than 50 Hz)
@@ -273,6 +275,7 @@ class GaitParams:
     swing_margin: float = 0.022  #: m the centre of mass keeps inside the support triangle from lift-off to touchdown (overlap only; >= STANCE_MARGIN)
     zmp_margin: float = 0.01  #: m the zero-moment point of a trunk move keeps inside the support polygon (overlap only)
     swing_blend: float = 0.5  #: share of the lift (and of the lowering) during which the foot already moves horizontally (overlap only)
+    pre_lift_reach: bool = True  #: a swing foot still down that the shifting trunk leaves out of reach goes towards home (a gentle early lift) instead of its leg freezing (off in the slow profile)
 
     def __post_init__(self) -> None:
         if not (isinstance(self.control_decimation, int) and self.control_decimation >= 1):
@@ -309,6 +312,6 @@ GAIT_PROFILES: Mapping[str, GaitParams] = MappingProxyType({
     "slow": GaitParams(
         control_decimation=5, stability_margin=0.04, shift_speed=0.15, min_shift_time=0.12, settle_time=0.2,
         swing_clearance=0.03, lift_speed=0.4, swing_speed=0.6, use_com=False, trunk_feedback=0.0, overlap=False,
-        swing_blend=0.0,
+        swing_blend=0.0, pre_lift_reach=False,
     ),
 })

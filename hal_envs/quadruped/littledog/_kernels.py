@@ -110,12 +110,13 @@ def _towards_home(leg, px, py, pz, out, o, tmp):
 
 
 @njit(cache=True, nogil=True)
-def joint_targets(x, y, z, pitch, yaw, feet, swing_leg, swinging, sx, sy, sz, only_swing, q, tmp):
+def joint_targets(x, y, z, pitch, yaw, feet, swing_leg, swinging, sx, sy, sz, only_swing, q, tmp, pre_lift=False):
     """Joint targets for trunk pose (x, y, z, pitch, yaw) and foot-centre targets ``feet`` (4, 3)
     (world), the swing leg's foot at (sx, sy, sz) when ``swinging``; written in place into ``q``
     (12,), which holds the previous targets: a leg out of reach keeps them (a swing foot in the
-    air is pulled towards its home point first). With ``only_swing`` only the swing leg is
-    solved (trunk and stance unchanged since the last call). Returns the number of IK failures.
+    air, and with ``pre_lift`` the swing leg's foot still on the ground before lift-off, is
+    pulled towards its home point first). With ``only_swing`` only the swing leg is solved
+    (trunk and stance unchanged since the last call). Returns the number of IK failures.
     ``tmp``: scratch (6,)."""
     cy, sy_, cp, sp = math.cos(yaw), math.sin(yaw), math.cos(pitch), math.sin(pitch)
     fails = 0
@@ -133,7 +134,7 @@ def joint_targets(x, y, z, pitch, yaw, feet, swing_leg, swinging, sx, sy, sz, on
             pz = min(pz, _lift_limit(leg, px, py))
         if not ik_leg(leg, px, py, pz, q, 3 * leg):
             fails += 1
-            if swinging and leg == swing_leg:
+            if leg == swing_leg and (swinging or pre_lift):
                 _towards_home(leg, px, py, pz, q, 3 * leg, tmp)
     return fails
 

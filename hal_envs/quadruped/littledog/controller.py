@@ -26,6 +26,10 @@ overlapped with the swing, as in Pongas, Mistry and Schaal, ICRA 2007, and Kalak
 Buchli, Pastor, Mistry and Schaal, ICRA 2010); and the foot follows a blended lift-carry-lower
 path whose duration scales with the step's length and the obstacle's height and whose
 corners are cut only where the height map shows them clear (Rebula et al., ICRA 2007).
+Most of the fast profile's falls on rough development boards tip the trunk during the
+four-footed shift, not during a swing: there, a swing foot still on the ground that the shifting
+trunk leaves out of reach is pulled towards its home point (a gentle early lift, as a foot in the
+air is) instead of its leg freezing into a rigid strut that the moving trunk rolls over.
 Plans are plain sequences of ``(leg, x, y, z)`` with ``z`` the terrain height at the foothold, or
 a planner's ``CrossingPlan`` (its trunk poses are then used as references), so any planner can
 drive it. Falls and slips are detected here because they are the ground truth of a plan's
@@ -1051,7 +1055,8 @@ class CrawlController:
             self._last_key = key
         sw = self.swing_pos
         self.events.ik_failures += self._k_targets(x, y, z, pitch, yaw, self.feet, self.swing_leg, swinging,
-                                                   sw[0], sw[1], sw[2], only_swing, self._q, self._q_tmp)
+                                                   sw[0], sw[1], sw[2], only_swing, self._q, self._q_tmp,
+                                                   self.params.pre_lift_reach)
         return self._q
 
     def act(self) -> None:
