@@ -1,0 +1,153 @@
+"""The expert's ceiling on development boards: its own plan walked by the default gait, board by board.
+
+Issue 11 point 5 asks why the synthetic expert's plan (``expert.expert_crossing``, walked by the
+default "fast" crawl gait) falls on the hardest boards. This script runs it on development seeds
+only (never Table 1's held-out 5000-5099 / 6000-6049) and writes one JSON row per board: crossed,
+the footstep where it fell, the fall reason, and for the footsteps just before the fall the
+diagnosis of that foothold (how many candidates were feasible, how many of them are lower
+than the chosen one, the chosen one's expert cost and distance to an edge). ``--compare`` reads
+two such files and prints Wilson intervals and the paired exact McNemar test::
+
+    python benchmarks/expert_ceiling.py --seeds 3100-3149 --difficulty 1.0 --out runs/ceiling/a.jsonl
+    python benchmarks/expert_ceiling.py --compare runs/ceiling/before.jsonl runs/ceiling/after.jsonl
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+TABLE1_JSON = Path(__file__).resolve().parents[1] / "leaderboards" / "littledog-table1.json"
+CONDITIONS = ("hal", "feet", "path", "none", "maxent")
+HELD_OUT = set(range(5000, 5100)) | set(range(6000, 6050))
+
+
+def _seeds(spec: str) -> list[int]:
+    out: list[int] = []
+    for part in spec.split(","):
+        lo, _, hi = part.partition("-")
+        out.extend(range(int(lo), int(hi or lo) + 1))
+    bad = sorted(HELD_OUT.intersection(out))
+    if bad:
+        raise SystemExit(f"--seeds: {bad[:3]}... are Table 1's held-out seeds; use development seeds")
+    return out
+
+
+def _step_diagnosis(plan, k: int) -> dict:
+    """What the mask and the expert's cost offered at footstep k of the expert's plan."""
+    import numpy as np
+
+    from hal_envs.quadruped.expert import expert_footstep_costs, expert_maps, _cells
+
+    problem = plan.problem
+    fp = plan.footstep_plan
+    feet = fp.stances[k]
+    cost, ok = expert_footstep_costs(problem, feet, k)
+    pos = problem.candidates(k).positions
+    a = int(fp.actions[k])
+    maps = expert_maps(problem.board)
+    ix, iy = _cells(problem.board, pos[:, 0], pos[:, 1])
+    all_z = pos[:, 2]
+    return {
+        "k": k, "leg": int(fp.legs[k]), "stuck": bool(fp.stuck[k]), "n_feasible": int(ok.sum()),
+        "n_candidates_pre_mask": int(problem.candidates(k).feasible.sum()),
+        "chosen_cost": round(float(cost[a]), 2) if a >= 0 else None,
+        "chosen_z_cm": round(float(pos[a, 2]) * 100, 1) if a >= 0 else None,
+        "old_z_cm": round(float(feet[fp.legs[k], 2]) * 100, 1),
+        "chosen_edge_cm": round(float(maps.edge_distance[ix[a], iy[a]]), 1) if a >= 0 else None,
+        "z_range_all_cm": [round(float(all_z.min()) * 100, 1), round(float(all_z.max()) * 100, 1)],
+        "z_range_feasible_cm": ([round(float(all_z[ok].min()) * 100, 1), round(float(all_z[ok].max()) * 100, 1)]
+                                if ok.any() else None),
+        "feasible_safe": int(np.sum(ok & (maps.edge_distance[ix, iy] >= 3.0))),
+    }
+
+
+def run_board(args: tuple[int, float, bool, str]) -> dict:
+    seed, difficulty, diagnose, plan_name = args
+    from hal_envs.quadruped.boards import get_board
+    from hal_envs.quadruped.expert import expert_crossing
+    from hal_envs.quadruped.littledog.rollout import run_plan
+    from hal_envs.quadruped.planner import plan_crossing
+
+    board = get_board(f"procedural-{seed}-{difficulty}")
+    if plan_name == "expert":
+        plan = expert_crossing(board)
+    elif plan_name == "default":
+        plan = plan_crossing(board)
+    else:  # a Table 1 condition, under the weights its committed leaderboard learnt
+        import numpy as np
+
+        weights = json.loads(TABLE1_JSON.read_text())["weights"]
+        plan = plan_crossing(board, np.asarray(weights[plan_name], dtype=np.float64))
+    r = run_plan(board, plan)
+    row = {"seed": seed, "difficulty": difficulty, "plan": plan_name, "success": bool(r.success), "falls": int(r.falls),
+           "slips": int(r.slips), "footsteps_done": int(r.footsteps_done), "footsteps_planned": int(plan.n_steps),
+           "stuck": int(plan.footstep_plan.stuck.sum()),
+           "crossing_time": round(float(r.crossing_time), 3) if r.success else None, "fall_reason": r.fall_reason}
+    if diagnose and plan_name == "expert" and not r.success:
+        k0 = int(r.footsteps_done)
+        row["steps"] = [_step_diagnosis(plan, k) for k in range(max(0, k0 - 3), min(plan.n_steps, k0 + 2))]
+    return row
+
+
+def _load(path: str) -> dict[tuple[int, float], bool]:
+    rows = [json.loads(line) for line in Path(path).read_text().splitlines() if line.strip()]
+    return {(r["seed"], r["difficulty"]): r["success"] for r in rows}
+
+
+def compare(a_path: str, b_path: str) -> None:
+    from hal_learn.experiments.stats import mcnemar_exact, wilson_interval
+
+    a, b = _load(a_path), _load(b_path)
+    keys = sorted(set(a) & set(b))
+    for diff in sorted({k[1] for k in keys}):
+        ks = [k for k in keys if k[1] == diff]
+        xa, xb = [a[k] for k in ks], [b[k] for k in ks]
+        n = len(ks)
+        for name, x in (("before", xa), ("after", xb)):
+            lo, hi = wilson_interval(sum(x), n)
+            print(f"difficulty {diff}: {name:6s} {sum(x)}/{n} = {100 * sum(x) / n:.0f}% [{100 * lo:.0f}, {100 * hi:.0f}]")
+        only_a, only_b, p = mcnemar_exact(xa, xb)
+        print(f"difficulty {diff}: McNemar exact, crossed only before {only_a}, only after {only_b}, p = {p:.3g}")
+        print(f"  lost: {[k[0] for k in ks if a[k] and not b[k]]}  gained: {[k[0] for k in ks if b[k] and not a[k]]}")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", help="development seeds, e.g. 3100-3149 or 3107,3115")
+    ap.add_argument("--difficulty", type=float, default=1.0)
+    ap.add_argument("--plan", choices=("expert", "default") + CONDITIONS, default="expert",
+                    help="the expert's own crossing, plan_crossing under the default weights, or under a Table 1 "
+                         "condition's weights (read from leaderboards/littledog-table1.json)")
+    ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--diagnose", action="store_true", help="describe the footholds around each fall")
+    ap.add_argument("--out", help="JSON lines file (default: print)")
+    ap.add_argument("--compare", nargs=2, metavar=("BEFORE", "AFTER"))
+    args = ap.parse_args()
+    if args.compare:
+        compare(*args.compare)
+        return
+    if not args.seeds:
+        ap.error("--seeds is required unless --compare is given")
+    jobs = [(s, args.difficulty, args.diagnose, args.plan) for s in _seeds(args.seeds)]
+    if args.workers > 1:
+        with ProcessPoolExecutor(args.workers) as ex:
+            rows = list(ex.map(run_board, jobs))
+    else:
+        rows = [run_board(j) for j in jobs]
+    text = "".join(json.dumps(r) + "\n" for r in rows)
+    if args.out:
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.out).write_text(text)
+    else:
+        print(text, end="")
+    n_ok = sum(r["success"] for r in rows)
+    print(f"{args.plan} plan crossed {n_ok}/{len(rows)} ({100 * n_ok / max(1, len(rows)):.0f}%) at difficulty {args.difficulty}"
+          f"; falls at {[(r['seed'], r['footsteps_done']) for r in rows if not r['success']]}")
+
+
+if __name__ == "__main__":
+    main()
