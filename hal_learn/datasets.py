@@ -74,7 +74,7 @@ _VERSION = 1
 EXPORTABLE_ENVS = ("hal/MultiRoomGrid-v0", "hal/RoomGrid-v0", "hal/BodyPath-v0", "hal/Footstep-v0", "hal/LittleDogCrossing-v0",
                    "hal/LittleDogJoints-v0")
 #: Time limit of the Joints dataset's env (the registry's 1000 steps are 20 s; the expert's flat
-#: crossing takes 43 s, its training-board crossing 67 s).
+#: crossing takes 43 s, its training-board crossing about 70 s).
 JOINTS_MAX_EPISODE_STEPS = 5000
 DATASETS_EXTRA_HINT = "pip install -e '.[datasets]' (minari[hdf5])"
 
@@ -496,7 +496,8 @@ def export_expert(
     """The synthetic expert's episodes of ``env_id`` with its advice, as the Minari dataset
     ``dataset_id`` (default ``hal/<Env>/expert-v0``). Gridworld ids: the ``n_mdps`` training
     MDPs of Figure 2's run ``run`` (base seed ``seed``) at the given grid size; quadruped ids:
-    the training board and the shipped Table 1 advice."""
+    the training board and the shipped Table 1 advice (``hal/LittleDogJoints-v0``: the flat
+    board's nominal crawl and the training board, through ``JointsExpert``)."""
     if env_id not in EXPORTABLE_ENVS:
         raise ValueError(f"no expert to export for {env_id!r}; known: {list(EXPORTABLE_ENVS)}")
     name = env_id.split("/", 1)[1].split("-v")[0]
