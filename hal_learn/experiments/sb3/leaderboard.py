@@ -143,13 +143,19 @@ def build_leaderboard(rows_file: str | Path, out_dir: str | Path, *, name: str =
     return doc
 
 
-def _failure_rule(rows: Sequence[Mapping[str, Any]]) -> str:
-    """How the rows scored episodes that did not arrive (rows evaluated before the fix lack
-    ``scored_return`` on their failed episodes)."""
-    old = any(
-        not p.get("success", True) and "scored_return" not in p
+def _old_rule(rows: Sequence[Mapping[str, Any]]) -> bool:
+    """Whether any row scored a failed episode by its truncated return (before the fix)."""
+    return any(
+        not p.get("success", True) and "scored_return" not in p and p.get("v_star") is not None
         for r in rows for p in r["result"].get("per_problem", [])
     )
+
+
+def _failure_rule(rows: Sequence[Mapping[str, Any]]) -> str:
+    """How the rows scored episodes that did not arrive (rows evaluated before the fix lack
+    ``scored_return`` on their failed episodes; a problem without a V*, LittleDog joints', has
+    no suboptimality for either rule to score)."""
+    old = _old_rule(rows)
     if old:
         return (
             "an episode that does not reach the goal within the step limit counts with its truncated "
@@ -158,7 +164,8 @@ def _failure_rule(rows: Sequence[Mapping[str, Any]]) -> str:
         )
     return (
         "an episode that does not reach the goal counts as a failure and with its return plus the "
-        "optimal cost of finishing from where it stopped (gridworld), never better than V*"
+        "cost of finishing from where it stopped (gridworld: the optimal one; footsteps: what the "
+        "true-weight plan still pays from that footstep on), never better than V*"
     )
 
 
@@ -231,7 +238,7 @@ def markdown(doc: dict, timings: Sequence[Mapping[str, Any]] = ()) -> str:
             lines += [
                 "",
                 "Below 100% success an agent did not reach the goal on some problems within the step "
-                "limit; its suboptimality includes those truncated returns.",
+                "limit; its suboptimality scores those episodes as the metric above says.",
             ]
         if any(e["success_rate"] < 1 and (e["suboptimality"] or 0) < 0 for e in rows):
             lines += [
