@@ -10,7 +10,7 @@ the advice HAL learns from in the dataset's metadata (key :data:`ADVICE_KEY`, a 
   low-level choices (:class:`GreedyAdvice`) at states of the expert's path;
 - ``hal/BodyPath-v0``, ``hal/Footstep-v0``, ``hal/LittleDogCrossing-v0``: the expert's crossing
   of the training board (its body path; its footholds along that path; the same footholds
-  executed in MuJoCo, as the nearest candidate of the env), and the shipped Table 1 advice (the
+  executed in MuJoCo along the expert's body path), and the shipped Table 1 advice (the
   body-path demonstration and the 20 footstep corrections, package data);
 - ``hal/LittleDogJoints-v0``: the crawl gait driving the 12 joint targets through ``env.step``
   (``littledog.joints_expert.JointsExpert``: the fast gait at the env's 20 ms period), two
@@ -447,20 +447,22 @@ def _quadruped_expert(env_id: str):
         acts = iter(plan.footstep_plan.actions.tolist())
         policy = lambda o, i: next(acts)  # noqa: E731
         keys = ("action_mask", "step")
-    else:  # hal/LittleDogCrossing-v0: the expert's footholds, each as the env's nearest candidate
+    else:  # hal/LittleDogCrossing-v0: the expert's crossing itself (CrossingPlan.actions)
         plan = expert_crossing(board)
-        kwargs = {"board": "training"}
+        # along the expert's own body path the env's candidates are the expert's, so its
+        # footholds are the env's actions exactly (snapping them to the candidates of another
+        # body path walked other footholds, and that crossing fell once the stance model changed)
+        kwargs = {"board": "training", "body_path": plan.body_path.tolist()}
         env = gym.make(env_id, **kwargs)
-        targets = iter(plan.footsteps)
+        targets = iter(plan.actions.tolist())
 
         def policy(o, i):
-            leg, x, y, _ = next(targets, (None, 0.0, 0.0, 0.0))
-            cand = env.unwrapped.candidates()
-            if leg is None:  # past the plan's end: the nominal foothold
+            a = next(targets, None)
+            if a is None:  # past the plan's end: the nominal foothold
                 from hal_envs.quadruped.littledog.envs import NOMINAL_CANDIDATE
 
                 return NOMINAL_CANDIDATE
-            return int(np.argmin(np.hypot(cand[:, 0] - x, cand[:, 1] - y)))
+            return int(a)
         keys = ("sim_time", "action_mask", "success")
     try:
         return kwargs, [record_episode(env, policy, info_keys=keys)]

@@ -107,7 +107,9 @@ def test_footstep_and_crossing_exports_are_the_experts_crossing(tmp_path):
     np.testing.assert_allclose(foot.rewards, plan.footstep_plan.rewards)
     cross = next(D.export_expert("hal/LittleDogCrossing-v0", root=tmp_path).iterate_episodes())
     assert cross.infos["success"][-1] and cross.terminations[-1]
-    assert len(cross.actions) <= len(plan.footsteps) + 8
+    assert len(cross.actions) <= len(plan.footsteps)
+    # the expert's own footholds, candidate for candidate, along its own body path
+    np.testing.assert_array_equal(cross.actions, plan.actions[: len(cross.actions)])
 
 
 def test_joints_export_replays_and_walks_without_a_fall(tmp_path):
