@@ -1,8 +1,8 @@
 """Paired comparison of the gait profiles over procedural boards: the same plans, walked by each gait.
 
 For every board (procedural boards at the testing difficulty, development seeds 2000-2049 by
-default: disjoint from Table 1's held-out seeds 1000-1019 and from the seeds a larger Table 1
-draws, which start at 1000) two plans are made once - the synthetic expert's crossing and the
+default; Table 1's held-out seeds, ``hal_learn.experiments.quadruped.HELDOUT_SEEDS`` and
+``HARD_SEEDS``, are refused) two plans are made once - the synthetic expert's crossing and the
 planner's crossing under the default weights - and each is walked by every gait profile
 (``GaitParams.profile``: "fast", the default, and "slow", the first release's). Reported per plan
 and gait: crossings, falls, slips, the median crossing time over the boards both gaits crossed,
@@ -99,7 +99,7 @@ def markdown(summary: list[dict], paired: list[dict], seeds: list[int], difficul
         "# LittleDog gaits on the same plans: fast (default) against slow (first release)",
         "",
         f"Procedural boards, seeds {seeds[0]}-{seeds[-1]} ({len(seeds)} boards) at difficulty {difficulty} "
-        "(the testing difficulty): development seeds, disjoint from Table 1's held-out seeds 1000 and up. "
+        f"(the testing difficulty): development seeds, disjoint from Table 1's held-out seeds {_held_out_text()}. "
         "Each board's two plans (the synthetic expert's crossing, the planner's crossing under the default "
         "weights) are made once and walked by both gaits. Times are simulated seconds.",
         "",
@@ -124,6 +124,18 @@ def markdown(summary: list[dict], paired: list[dict], seeds: list[int], difficul
     return "\n".join(lines)
 
 
+def _held_out() -> set[int]:
+    from hal_learn.experiments.quadruped import HARD_SEEDS, HELDOUT_SEEDS
+
+    return set(HELDOUT_SEEDS) | set(HARD_SEEDS)
+
+
+def _held_out_text() -> str:
+    from hal_learn.experiments.quadruped import HARD_SEEDS, HELDOUT_SEEDS
+
+    return f"{HELDOUT_SEEDS[0]}-{HELDOUT_SEEDS[-1]} and {HARD_SEEDS[0]}-{HARD_SEEDS[-1]}"
+
+
 def _seeds(text: str) -> list[int]:
     try:
         a, b = (int(v) for v in text.split("-"))
@@ -131,6 +143,11 @@ def _seeds(text: str) -> list[int]:
         raise argparse.ArgumentTypeError(f"--seeds must be FIRST-LAST, got {text!r}") from exc
     if b < a or a < 0:
         raise argparse.ArgumentTypeError(f"--seeds must be FIRST-LAST with 0 <= FIRST <= LAST, got {text!r}")
+    # Table 1's held-out boards are never walked while developing the gait.
+    bad = sorted(_held_out().intersection(range(a, b + 1)))
+    if bad:
+        raise argparse.ArgumentTypeError(f"--seeds {text!r} includes Table 1's held-out seeds ({_held_out_text()}), "
+                                         f"e.g. {bad[0]}: use development seeds")
     return list(range(a, b + 1))
 
 

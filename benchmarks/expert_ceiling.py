@@ -22,7 +22,10 @@ from pathlib import Path
 
 TABLE1_JSON = Path(__file__).resolve().parents[1] / "leaderboards" / "littledog-table1.json"
 CONDITIONS = ("hal", "feet", "path", "none", "maxent")
-HELD_OUT = set(range(5000, 5100)) | set(range(6000, 6050))
+def _held_out() -> set[int]:
+    from hal_learn.experiments.quadruped import HARD_SEEDS, HELDOUT_SEEDS
+
+    return set(HELDOUT_SEEDS) | set(HARD_SEEDS)
 
 
 def _seeds(spec: str) -> list[int]:
@@ -30,7 +33,7 @@ def _seeds(spec: str) -> list[int]:
     for part in spec.split(","):
         lo, _, hi = part.partition("-")
         out.extend(range(int(lo), int(hi or lo) + 1))
-    bad = sorted(HELD_OUT.intersection(out))
+    bad = sorted(_held_out().intersection(out))
     if bad:
         raise SystemExit(f"--seeds: {bad[:3]}... are Table 1's held-out seeds; use development seeds")
     return out

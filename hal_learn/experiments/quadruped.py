@@ -123,9 +123,12 @@ ANALYSIS_HARD_SEEDS = tuple(range(3100, 3150))
 #: Seeds that have been looked at while developing, so never held out.
 DEVELOPMENT_SEEDS = {
     "1000-1019": "the first release's held-out boards, looked at while developing",
-    "2000-2049": "the gait's development boards (issue 12, benchmarks/bench_gait_boards.py)",
+    "2000-2099": f"the gait's development boards (issue 12, benchmarks/bench_gait_boards.py: 2000-2049) and the "
+                 f"expert ceiling's checks at {TESTING_DIFFICULTY} (benchmarks/expert_ceiling.py)",
     f"{ANALYSIS_SEEDS[0]}-{ANALYSIS_SEEDS[-1]}": f"Table 1's analyses (hal quadruped why) and the expert ceiling's checks at {TESTING_DIFFICULTY}",
-    f"{ANALYSIS_HARD_SEEDS[0]}-{ANALYSIS_HARD_SEEDS[-1]}": f"the expert ceiling's checks at difficulty {HARD_DIFFICULTY}",
+    f"{ANALYSIS_HARD_SEEDS[0]}-3199": f"the expert ceiling's checks and the fast gait's fall analysis at difficulty {HARD_DIFFICULTY}",
+    "7000-7099": f"confirmation boards of the gait and expert-ceiling changes at {TESTING_DIFFICULTY}",
+    "8000-8099": f"confirmation boards of the expert-ceiling changes at difficulty {HARD_DIFFICULTY}",
 }
 #: The shipped training data (package data, so ``hal quadruped table1`` finds it from any
 #: directory): the synthetic expert's advice, which ``table1`` reads by default and
