@@ -332,3 +332,70 @@ def test_a_swing_foot_left_out_of_reach_before_lift_off_goes_towards_home():
     np.testing.assert_allclose(pulled[9:], C._reachable_towards_home(3, fb.tolist()), atol=1e-12)
     np.testing.assert_allclose(pulled[:6], frozen[:6], atol=0)  # the front legs, in reach, agree
     assert GaitParams().pre_lift_reach and not GaitParams.profile("slow").pre_lift_reach
+
+
+# --- speed3: the trunk placement search and the joint-target call, each one kernel call ----------
+@settings(max_examples=80, deadline=None)
+@given(st.integers(0, 2**31 - 1))
+def test_trunk_placement_kernel_equals_its_numpy_reference(seed):
+    """``choose_body_xy`` (one kernel call) picks bit for bit the point ``choose_body_xy_reference``
+    picks, ties included: with the margin capped, grid points symmetric about p0 score alike and
+    both take the lowest index (the reference's stable sort)."""
+    rng = np.random.default_rng(seed)
+    home = C.K.home_foot_world(C.K.BodyPose(0.0, 0.0, 0.0))
+    feet = home + rng.normal(0.0, 0.025, (4, 3))
+    swing = int(rng.integers(4))
+    tri = feet[[l for l in range(4) if l != swing], :2]
+    check = np.array([[l, *feet[l]] for l in range(4)])
+    p0 = rng.normal(0.0, 0.03, 2)
+    z = 0.13 + float(rng.normal(0.0, 0.03))
+    pitch, yaw = (float(v) for v in rng.normal(0.0, 0.15, 2))
+    margin = float(rng.choice([0.005, 0.022, 0.04, 1.0]))
+    got, ok = C.choose_body_xy(tri, p0, check, z, pitch, yaw, margin)
+    want, ok_ref = C.choose_body_xy_reference(tri, p0, check, z, pitch, yaw, margin)
+    assert ok == ok_ref
+    np.testing.assert_array_equal(got, want)
+
+
+def test_trunk_placement_kernel_takes_the_reference_fallback_when_nothing_reaches():
+    """No grid point in reach (a foot 40 cm away): both fall back to the support point."""
+    tri = np.array([[0.1, 0.08], [0.1, -0.08], [-0.1, 0.08]])
+    check = np.array([[0, 0.1, 0.08, 0.0], [3, -0.5, -0.08, 0.0]])
+    for margin in (0.0, 0.02):
+        got, ok = C.choose_body_xy(tri, np.zeros(2), check, 0.13, 0.0, 0.0, margin)
+        want, ok_ref = C.choose_body_xy_reference(tri, np.zeros(2), check, 0.13, 0.0, 0.0, margin)
+        assert not ok and not ok_ref
+        np.testing.assert_array_equal(got, want)
+        np.testing.assert_array_equal(got, C._support_point(tri, np.zeros(2), margin))
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.lists(st.floats(-1.0, 1.0), min_size=7, max_size=7), st.integers(-1, 3), st.booleans(), st.booleans(),
+       st.sampled_from([0.0, 0.5, 2.0]))
+def test_joint_target_call_equals_its_python_reference(v, swing_leg, shift, pre_lift, gain):
+    """``CrawlController.joint_targets`` (trunk feedback, cache test and IK in one kernel call)
+    gives the targets, IK failures and cache key of ``_joint_targets_reference``, on a fresh
+    call and on a repeated one (the cached path that solves only the swing leg)."""
+    sim = LittleDogSim(flat_board())
+    params = dataclasses.replace(GaitParams(), trunk_feedback=gain, pre_lift_reach=pre_lift)
+    ctrl = CrawlController(sim, (), params)
+    ctrl.body = [0.3 + 0.03 * v[0], 0.03 * v[1], 0.13 + 0.04 * v[2], 0.2 * v[3], 0.2 * v[4]]
+    sim.data.qpos[0] += 0.02 * v[5]
+    sim.data.qpos[1] += 0.02 * v[6]
+    ctrl.swing_leg = swing_leg
+    ctrl.phase = C.Phase.SHIFT if shift else C.Phase.STEP
+    if swing_leg >= 0:
+        ctrl.swing_pos = (ctrl.feet[swing_leg] + np.array([0.03 * v[0], -0.03 * v[2], 0.03 + 0.02 * v[1]])).tolist()
+
+    def key():
+        k = ctrl._last_key
+        return None if math.isnan(k[0]) else (*k[:5].tolist(), int(k[5]), int(k[6]))
+
+    for _ in range(2):  # the second call finds its key cached
+        before, fails_before = key(), ctrl.events.ik_failures
+        want_q, want_fails, want_key = ctrl._joint_targets_reference(before)
+        got = ctrl.joint_targets()
+        np.testing.assert_array_equal(got, want_q)
+        assert ctrl.events.ik_failures - fails_before == want_fails
+        assert key() == want_key
+        ctrl.swing_pos = [ctrl.swing_pos[0] + 0.004, ctrl.swing_pos[1], ctrl.swing_pos[2] + 0.003]

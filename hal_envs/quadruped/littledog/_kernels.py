@@ -33,7 +33,8 @@ from hal_envs.quadruped import kinematics as K
 from hal_envs.quadruped._stance_kernel import inward_normal  # the planner's, so both measure margins alike
 from hal_envs.quadruped.robot import GAIT, TRUNK
 
-__all__ = ["joint_targets", "events", "check_events", "may_have_fallen", "all_reachable", "max_ground", "ik_leg"]
+__all__ = ["joint_targets", "joint_targets_fb", "events", "check_events", "may_have_fallen", "all_reachable",
+           "choose_body_xy", "max_ground", "ik_leg"]
 
 _L1 = K.UPPER_LEG_LENGTH
 _L2 = K.LOWER_LEG_LENGTH
@@ -180,6 +181,48 @@ def events(geom_xpos, foot_geoms, stance_ref, slipped, swing_leg, slip_distance,
 
 
 @njit(cache=True, nogil=True)
+def _reachable(feet, px0, py0, z, cy, sy_, cp, sp, lo_reach, hi_reach, joint_margin):
+    """Whether every foot row (leg, x, y, z) of ``feet`` (k, 4) passes ``kinematics.is_reachable``
+    for a trunk at (px0, py0, z) with yaw and pitch given by their cosines and sines."""
+    for j in range(feet.shape[0]):
+        leg = int(feet[j, 0])
+        dx, dy, dz = feet[j, 1] - px0, feet[j, 2] - py0, feet[j, 3] - z
+        bx = cy * dx + sy_ * dy
+        px, py, pz = cp * bx - sp * dz, -sy_ * dx + cy * dy, sp * bx + cp * dz
+        if not (math.isfinite(px) and math.isfinite(py) and math.isfinite(pz)):
+            return False
+        vx, vy, vz = px - _HIP[leg, 0], py - _HIP[leg, 1], pz - _HIP[leg, 2]
+        r = math.hypot(vy, vz)
+        if not r > _D0:
+            return False
+        d = _LAT[leg] * _D0
+        q1 = math.atan2(vz, vy) + math.acos(min(max(d / max(r, 1e-12), -1.0), 1.0))
+        q1 = (q1 + _PI) % _TWO_PI - _PI
+        zp = -math.sqrt(max(r * r - _D0 ** 2, 0.0))
+        dist2 = vx * vx + zp * zp
+        cos_knee = (dist2 - _L1 ** 2 - _L2 ** 2) / (2.0 * _L1 * _L2)
+        if not abs(cos_knee) <= 1.0:
+            return False
+        q3 = _KNEE[leg] * math.acos(min(max(cos_knee, -1.0), 1.0))
+        q2 = math.atan2(-vx, -zp) - math.atan2(_L2 * math.sin(q3), _L1 + _L2 * math.cos(q3))
+        dist = math.sqrt(dist2)
+        if not (lo_reach <= dist <= hi_reach):
+            return False
+        # kinematics._within_limits: joint margins, none at the straight-knee stop
+        lo3 = _LIM[leg, 2, 0] + joint_margin
+        hi3 = _LIM[leg, 2, 1] - joint_margin
+        if _KNEE[leg] > 0:
+            lo3 = _LIM[leg, 2, 0] - 1e-9
+        else:
+            hi3 = _LIM[leg, 2, 1] + 1e-9
+        if not (_LIM[leg, 0, 0] + joint_margin <= q1 <= _LIM[leg, 0, 1] - joint_margin
+                and _LIM[leg, 1, 0] + joint_margin <= q2 <= _LIM[leg, 1, 1] - joint_margin
+                and lo3 <= q3 <= hi3):
+            return False
+    return True
+
+
+@njit(cache=True, nogil=True)
 def all_reachable(feet, pts, zs, pitch, yaw, reach_margin, joint_margin, out):
     """``controller._all_reachable``: for each trunk position pts[i] (n, 2) at height zs[i],
     whether every foot row (leg, x, y, z) of ``feet`` (k, 4) passes ``kinematics.is_reachable``
@@ -188,48 +231,65 @@ def all_reachable(feet, pts, zs, pitch, yaw, reach_margin, joint_margin, out):
     lo_reach = abs(_L1 - _L2) + reach_margin
     hi_reach = _L1 + _L2 - reach_margin
     for i in range(pts.shape[0]):
-        ok = True
-        for j in range(feet.shape[0]):
-            leg = int(feet[j, 0])
-            dx, dy, dz = feet[j, 1] - pts[i, 0], feet[j, 2] - pts[i, 1], feet[j, 3] - zs[i]
-            bx = cy * dx + sy_ * dy
-            px, py, pz = cp * bx - sp * dz, -sy_ * dx + cy * dy, sp * bx + cp * dz
-            if not (math.isfinite(px) and math.isfinite(py) and math.isfinite(pz)):
-                ok = False
-                break
-            vx, vy, vz = px - _HIP[leg, 0], py - _HIP[leg, 1], pz - _HIP[leg, 2]
-            r = math.hypot(vy, vz)
-            if not r > _D0:
-                ok = False
-                break
-            d = _LAT[leg] * _D0
-            q1 = math.atan2(vz, vy) + math.acos(min(max(d / max(r, 1e-12), -1.0), 1.0))
-            q1 = (q1 + _PI) % _TWO_PI - _PI
-            zp = -math.sqrt(max(r * r - _D0 ** 2, 0.0))
-            dist2 = vx * vx + zp * zp
-            cos_knee = (dist2 - _L1 ** 2 - _L2 ** 2) / (2.0 * _L1 * _L2)
-            if not abs(cos_knee) <= 1.0:
-                ok = False
-                break
-            q3 = _KNEE[leg] * math.acos(min(max(cos_knee, -1.0), 1.0))
-            q2 = math.atan2(-vx, -zp) - math.atan2(_L2 * math.sin(q3), _L1 + _L2 * math.cos(q3))
-            dist = math.sqrt(dist2)
-            if not (lo_reach <= dist <= hi_reach):
-                ok = False
-                break
-            # kinematics._within_limits: joint margins, none at the straight-knee stop
-            lo3 = _LIM[leg, 2, 0] + joint_margin
-            hi3 = _LIM[leg, 2, 1] - joint_margin
-            if _KNEE[leg] > 0:
-                lo3 = _LIM[leg, 2, 0] - 1e-9
-            else:
-                hi3 = _LIM[leg, 2, 1] + 1e-9
-            if not (_LIM[leg, 0, 0] + joint_margin <= q1 <= _LIM[leg, 0, 1] - joint_margin
-                    and _LIM[leg, 1, 0] + joint_margin <= q2 <= _LIM[leg, 1, 1] - joint_margin
-                    and lo3 <= q3 <= hi3):
-                ok = False
-                break
-        out[i] = ok
+        out[i] = _reachable(feet, pts[i, 0], pts[i, 1], zs[i], cy, sy_, cp, sp, lo_reach, hi_reach, joint_margin)
+
+
+@njit(cache=True, nogil=True)
+def choose_body_xy(tri, p0x, p0y, feet, z, pitch, yaw, margin, offsets, reach_margin, joint_margin):
+    """``controller.choose_body_xy_reference`` in one call: of the grid ``offsets`` (m, 2) around
+    p0 and around the triangle's incentre, the reachable point with the best score (margin in
+    ``tri`` capped at ``margin``, less 1 mm per metre from p0; ties to the lower index, as the
+    reference's stable sort), else the support point. Returns (x, y, feasible)."""
+    mx = (tri[0, 0] + tri[1, 0] + tri[2, 0]) / 3.0  # tri.mean(axis=0), in numpy's order
+    my = (tri[0, 1] + tri[1, 1] + tri[2, 1]) / 3.0
+    ix, iy = support_point(tri, mx, my, 1e9)
+    m = offsets.shape[0]
+    pts = np.empty((2 * m, 2))
+    for i in range(m):
+        pts[i, 0], pts[i, 1] = p0x + offsets[i, 0], p0y + offsets[i, 1]
+        pts[m + i, 0], pts[m + i, 1] = ix + offsets[i, 0], iy + offsets[i, 1]
+    em = np.empty(2 * m)
+    edge_margins(tri, pts, em)
+    neg = np.empty(2 * m)
+    for i in range(2 * m):
+        dx, dy = pts[i, 0] - p0x, pts[i, 1] - p0y
+        e = em[i] if em[i] < margin else margin  # np.minimum (finite values)
+        neg[i] = -(e - 1e-3 * math.sqrt(dx * dx + dy * dy))
+    order = np.argsort(neg, kind="mergesort")  # stable: the reference's argsort(-score, kind="stable")
+    cy, sy_, cp, sp = math.cos(yaw), math.sin(yaw), math.cos(pitch), math.sin(pitch)
+    lo_reach = abs(_L1 - _L2) + reach_margin
+    hi_reach = _L1 + _L2 - reach_margin
+    for k in range(2 * m):
+        i = order[k]
+        if _reachable(feet, pts[i, 0], pts[i, 1], z, cy, sy_, cp, sp, lo_reach, hi_reach, joint_margin):
+            return pts[i, 0], pts[i, 1], True
+    x, y = support_point(tri, p0x, p0y, margin)
+    return x, y, False
+
+
+@njit(cache=True, nogil=True)
+def joint_targets_fb(x, y, z, pitch, yaw, gain, lim, step, qpos, last, version, feet, swing_leg, swinging, sx, sy, sz,
+                     q, tmp, pre_lift):
+    """``CrawlController.joint_targets`` in one call: the trunk feedback (the correction
+    ``gain * (command - measured)``, clipped to ``lim`` and rounded to ``step``: Python's
+    ``round``, half to even, as numba's), the cache test against ``last`` (7,: the previous
+    call's x, y, z, pitch, yaw, stance version, swing leg; updated in place when it differs)
+    and ``joint_targets``. Returns the number of IK failures."""
+    if gain > 0.0:
+        v = gain * (x - qpos[0])
+        v = v if v < lim else lim  # max(-lim, min(lim, v)), Python's argument order
+        v = v if v > -lim else -lim
+        x += round(v / step) * step
+        v = gain * (y - qpos[1])
+        v = v if v < lim else lim
+        v = v if v > -lim else -lim
+        y += round(v / step) * step
+    same = (x == last[0] and y == last[1] and z == last[2] and pitch == last[3] and yaw == last[4]
+            and version == last[5] and swing_leg == last[6])
+    only_swing = swinging and same
+    if not only_swing:
+        last[0], last[1], last[2], last[3], last[4], last[5], last[6] = x, y, z, pitch, yaw, version, swing_leg
+    return joint_targets(x, y, z, pitch, yaw, feet, swing_leg, swinging, sx, sy, sz, only_swing, q, tmp, pre_lift)
 
 
 @njit(cache=True, nogil=True)

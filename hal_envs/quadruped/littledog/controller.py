@@ -61,6 +61,7 @@ from .model import BoardLike, LittleDogSim
 
 __all__ = [
     "choose_body_xy",
+    "choose_body_xy_reference",
     "Footstep",
     "as_footsteps",
     "GaitParams",
@@ -416,7 +417,18 @@ def choose_body_xy(tri: np.ndarray, p0: np.ndarray, feet: np.ndarray, z: float, 
 
     Grid search around ``p0`` and the triangle's incentre; returns (xy, feasible). When no grid
     point keeps all feet in reach, falls back to ``_support_point`` and reports False.
+    (``choose_body_xy_reference`` compiled: ``_kernels.choose_body_xy``, one call a trunk
+    height instead of a dozen numpy ones.)
     """
+    x, y, ok = _kernels().choose_body_xy(np.ascontiguousarray(tri, dtype=float), float(p0[0]), float(p0[1]),
+                                         np.ascontiguousarray(feet, dtype=float), float(z), float(pitch), float(yaw),
+                                         float(margin), _PLACEMENT_OFFSETS, REACH_MARGIN, JOINT_MARGIN)
+    return np.array([x, y]), bool(ok)
+
+
+def choose_body_xy_reference(tri: np.ndarray, p0: np.ndarray, feet: np.ndarray, z: float, pitch: float, yaw: float,
+                             margin: float) -> tuple[np.ndarray, bool]:
+    """``choose_body_xy`` in numpy (the kernel's reference)."""
     inc = _support_point(tri, tri.mean(axis=0), 1e9)
     pts = np.concatenate([p0 + _PLACEMENT_OFFSETS, inc + _PLACEMENT_OFFSETS])
     score = np.minimum(_edge_margins(tri, pts), margin) - 1e-3 * np.linalg.norm(pts - p0, axis=1)
@@ -566,11 +578,12 @@ class CrawlController:
         self._yaw0 = self.body[4]
         self._moved = True
         self._stance_version = 0  # bumped whenever self.feet changes (joint-target cache key)
-        self._last_key = None
+        # the joint-target cache key: trunk x, y, z, pitch, yaw, stance version, swing leg (NaN: none)
+        self._last_key = np.full(7, np.nan)
         self.phase = Phase.DONE
         self._t0 = 0.0
         self._k = _kernels()
-        self._k_targets, self._k_events = self._k.joint_targets, self._k.events
+        self._k_targets, self._k_targets_fb, self._k_events = self._k.joint_targets, self._k.joint_targets_fb, self._k.events
         self._q = sim.data.ctrl.astype(float)  # the joint targets, updated in place tick by tick
         self._q_tmp = np.empty(6)
         self._bind(sim.data)
@@ -1037,27 +1050,41 @@ class CrawlController:
     def joint_targets(self) -> np.ndarray:
         """Joint targets (12,) for the commanded trunk pose and foot positions (a buffer the
         controller reuses: copy it to keep it)."""
+        # One kernel call (``_kernels.joint_targets_fb``; ``_joint_targets_reference`` is the
+        # same in Python): the trunk feedback pushes the trunk back towards its command against
+        # servo compliance, in FEEDBACK_STEP steps so that a still trunk keeps the cache; with
+        # trunk and stance unchanged since the last tick only the swing leg is solved. Otherwise
+        # all four legs are; a leg out of reach keeps its previous angles in the buffer (the
+        # swing foot in the air is first pulled towards its home point).
+        x, y, z, pitch, yaw = self.body
+        p = self.params
+        sw = self.swing_pos
+        self.events.ik_failures += self._k_targets_fb(
+            x, y, z, pitch, yaw, p.trunk_feedback, p.max_feedback, FEEDBACK_STEP, self._qpos, self._last_key,
+            self._stance_version, self.feet, self.swing_leg, self.swing_leg >= 0 and self.phase != Phase.SHIFT,
+            sw[0], sw[1], sw[2], self._q, self._q_tmp, p.pre_lift_reach)
+        return self._q
+
+    def _joint_targets_reference(self, last_key: Optional[tuple]) -> tuple[np.ndarray, int, tuple]:
+        """``joint_targets`` in Python, from the cache key ``last_key`` (None: none) and on a copy
+        of the targets: (targets, IK failures, new key); nothing of the controller changes."""
         x, y, z, pitch, yaw = self.body
         k = self.params.trunk_feedback
-        if k > 0.0:  # push the trunk back towards its command against servo compliance
+        if k > 0.0:
             qpos = self._qpos
             lim = self.params.max_feedback
-            # in FEEDBACK_STEP steps, so that a still trunk keeps the joint-target cache
             x += round(max(-lim, min(lim, k * (x - qpos[0]))) / FEEDBACK_STEP) * FEEDBACK_STEP
             y += round(max(-lim, min(lim, k * (y - qpos[1]))) / FEEDBACK_STEP) * FEEDBACK_STEP
         swinging = self.swing_leg >= 0 and self.phase != Phase.SHIFT
         key = (x, y, z, pitch, yaw, self._stance_version, self.swing_leg)
-        # Trunk and stance unchanged since the last tick: only the swing leg moves. Otherwise
-        # all four legs are solved; a leg out of reach keeps its previous angles in the buffer
-        # (the swing foot in the air is first pulled towards its home point).
-        only_swing = swinging and key == self._last_key
+        only_swing = swinging and key == last_key
         if not only_swing:
-            self._last_key = key
+            last_key = key
         sw = self.swing_pos
-        self.events.ik_failures += self._k_targets(x, y, z, pitch, yaw, self.feet, self.swing_leg, swinging,
-                                                   sw[0], sw[1], sw[2], only_swing, self._q, self._q_tmp,
-                                                   self.params.pre_lift_reach)
-        return self._q
+        q = self._q.copy()
+        fails = self._k_targets(x, y, z, pitch, yaw, self.feet, self.swing_leg, swinging, sw[0], sw[1], sw[2],
+                                only_swing, q, np.empty(6), self.params.pre_lift_reach)
+        return q, fails, last_key
 
     def act(self) -> None:
         """Update the gait phase and write the joint targets for the next control period, without
