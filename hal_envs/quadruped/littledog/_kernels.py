@@ -34,7 +34,7 @@ from hal_envs.quadruped._stance_kernel import inward_normal  # the planner's, so
 from hal_envs.quadruped.robot import GAIT, TRUNK
 
 __all__ = ["joint_targets", "joint_targets_fb", "events", "check_events", "may_have_fallen", "all_reachable",
-           "choose_body_xy", "max_ground", "ik_leg"]
+           "choose_body_xy", "inward_edges", "max_ground", "ik_leg"]
 
 _L1 = K.UPPER_LEG_LENGTH
 _L2 = K.LOWER_LEG_LENGTH
@@ -320,6 +320,16 @@ def edge_margins(tri, pts, out):
             d = (pts[k, 0] - px) * nx + (pts[k, 1] - py) * ny
             if d < out[k]:
                 out[k] = d
+
+
+@njit(cache=True, nogil=True)
+def inward_edges(tri, normals, offsets):
+    """``controller._inward_edges``: inward unit normals (3, 2) and offsets (3,) of the edges of
+    ``tri`` (3, 2), written in place (the margin of p to edge i is p . n_i - c_i)."""
+    for i in range(3):
+        nx, ny = inward_normal(tri, i)
+        normals[i, 0], normals[i, 1] = nx, ny
+        offsets[i] = tri[i, 0] * nx + tri[i, 1] * ny
 
 
 @njit(cache=True, nogil=True)

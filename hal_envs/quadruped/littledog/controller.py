@@ -159,11 +159,12 @@ class _MinJerk:
     Plain floats: evaluated every control tick.
     """
 
-    __slots__ = ("t0", "T", "c", "p1")
+    __slots__ = ("t0", "T", "c", "p1", "t1")
 
     def __init__(self, t0: float, T: float, p0: Sequence[float], v0: Sequence[float], a0: Sequence[float], p1: Sequence[float]):
         T = max(float(T), 1e-6)
         self.t0, self.T, self.p1 = float(t0), T, [float(q) for q in p1]
+        self.t1 = self.t0 + T  #: end time (an attribute, not a property: read every control tick)
         T2 = T * T
         T3, T4, T5 = T2 * T, T2 * T2, T2 * T2 * T
         self.c = []
@@ -173,10 +174,6 @@ class _MinJerk:
             da = -a
             self.c.append((p, v, 0.5 * a, (10 * h - 4 * dv * T + 0.5 * da * T2) / T3,
                            (-15 * h + 7 * dv * T - da * T2) / T4, (6 * h - 3 * dv * T + 0.5 * da * T2) / T5))
-
-    @property
-    def t1(self) -> float:
-        return self.t0 + self.T
 
     def sample(self, taus: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Positions and accelerations (len(taus), dims) at times t0 + taus, taus within [0, T]."""
@@ -331,7 +328,15 @@ def _hull_margins(feet: np.ndarray, pts: np.ndarray) -> np.ndarray:
 
 def _inward_edges(tri: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Inward unit normals (3, 2) and offsets (3,) of a triangle's edges: the signed distance of
-    a point p to edge i is p . n_i - c_i (``_edge_margins`` with the set-up done once)."""
+    a point p to edge i is p . n_i - c_i (``_edge_margins`` with the set-up done once)
+    (``_inward_edges_reference`` compiled: ``_kernels.inward_edges``)."""
+    normals, offsets = np.empty((3, 2)), np.empty(3)
+    _kernels().inward_edges(np.ascontiguousarray(tri, dtype=float), normals, offsets)
+    return normals, offsets
+
+
+def _inward_edges_reference(tri: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``_inward_edges`` in Python."""
     normals, offsets = np.empty((3, 2)), np.empty(3)
     for i, (p, q, r) in enumerate(((tri[0], tri[1], tri[2]), (tri[1], tri[2], tri[0]), (tri[2], tri[0], tri[1]))):
         ex, ey = float(q[0] - p[0]), float(q[1] - p[1])
@@ -965,7 +970,7 @@ class CrawlController:
         if p.overlap:
             if self.phase == Phase.SHIFT:
                 # the touch sensors chatter: a decaying peak of each foot's load
-                f = self.sim.data.sensordata[self.sim.idx.touch_adr].tolist()
+                f = self._sensordata[self._touch_adr].tolist()
                 self._load = [max(LOAD_DECAY * a, b) for a, b in zip(self._load, f)]
                 if t >= self._lift_at - 1e-9 and (t >= self._lift_at + LIFT_TIMEOUT or self._ready_to_lift()):
                     self._begin_step_swing()
@@ -1150,6 +1155,7 @@ class CrawlController:
         self._data = data
         self._ctrl, self._qpos, self._xmat = data.ctrl, data.qpos, data.xmat
         self._geom_xpos, self._sensordata = data.geom_xpos, data.sensordata
+        self._touch_adr = self.sim.idx.touch_adr
 
     def _check_events(self) -> None:
         idx = self.sim.idx
