@@ -271,14 +271,16 @@ def test_reach_and_ground_kernels_equal_their_numpy_references(seed):
 @settings(max_examples=60, deadline=None)
 @given(st.integers(0, 2**31 - 1))
 def test_support_geometry_kernels_equal_their_numpy_references(seed):
-    """Support-triangle margins, the support point, the four-foot hull test and the terrain under
-    the trunk: the compiled versions the controller calls equal the numpy references."""
+    """Support-triangle margins and edges, the support point, the four-foot hull test and the
+    terrain under the trunk: the compiled versions the controller calls equal the numpy references."""
     from hal_envs.quadruped.terrain import procedural_board
 
     rng = np.random.default_rng(seed)
     tri = rng.normal(0.0, 0.1, (3, 2))
     pts = rng.normal(0.0, 0.1, (50, 2))
     np.testing.assert_allclose(C._edge_margins(tri, pts), C._edge_margins_reference(tri, pts), rtol=0, atol=1e-15)
+    for got, want in zip(C._inward_edges(tri), C._inward_edges_reference(tri)):  # bit for bit
+        np.testing.assert_array_equal(got, want)
     p0, margin = rng.normal(0.0, 0.1, 2), float(rng.uniform(0.0, 0.05))
     np.testing.assert_allclose(C._support_point(tri, p0, margin), C._support_point_reference(tri, p0, margin),
                                rtol=0, atol=1e-15)

@@ -35,11 +35,15 @@ a planner's ``CrossingPlan`` (its trunk poses are then used as references), so a
 drive it. Falls and slips are detected here because they are the ground truth of a plan's
 quality; ``rollout.run_plan`` runs a whole plan and reports a ``CrossingResult``.
 
-The per-tick work (joint targets for the commanded pose: world-to-body transform, lift limit,
-IK of four legs, the swing foot's fallback; slip and fall tests) and the trunk placement's
-reach test run in compiled kernels (``_kernels``, numba), the same formulae as the scalar
-references they replaced, on MjData buffers bound once: a tick ends in one ``mj_step`` call
-of ``control_decimation`` steps.
+The per-tick work (joint targets for the commanded pose: trunk feedback, joint-target cache
+test, world-to-body transform, lift limit, IK of four legs, the swing foot's fallback; slip and
+fall tests) and the per-footstep geometry (the whole trunk placement search, support-triangle
+edges and margins, terrain under the trunk and the swing) run in compiled kernels (``_kernels``,
+numba), the same formulae in the same order as the Python/numpy references kept beside them
+(``*_reference``, tested equal bit for bit), on MjData buffers bound once: a tick ends in one
+``mj_step`` call of ``control_decimation`` steps. The segment margins of ``_plan_overlapped``
+stay numpy: they are a BLAS matrix product (fused multiply-adds), which a kernel would round
+differently.
 """
 
 from __future__ import annotations
@@ -142,6 +146,12 @@ class Phase(IntEnum):
     SEARCH = 4
     DONE = 5  #: plan finished (the trunk is centred over the four feet)
     STEP = 6  #: overlapped gait: the swing foot's blended lift-carry-lower trajectory
+
+
+# The members as module constants: the control tick compares phases several times, and an enum
+# member looked up on its class costs a few hundred ns in CPython 3.11 (the same objects).
+_SHIFT, _LIFT, _SWING, _LOWER, _SEARCH, _DONE, _STEP = (Phase.SHIFT, Phase.LIFT, Phase.SWING, Phase.LOWER,
+                                                        Phase.SEARCH, Phase.DONE, Phase.STEP)
 
 
 def _smooth(u: float) -> float:
@@ -585,7 +595,7 @@ class CrawlController:
         self._stance_version = 0  # bumped whenever self.feet changes (joint-target cache key)
         # the joint-target cache key: trunk x, y, z, pitch, yaw, stance version, swing leg (NaN: none)
         self._last_key = np.full(7, np.nan)
-        self.phase = Phase.DONE
+        self.phase = _DONE
         self._t0 = 0.0
         self._k = _kernels()
         self._k_targets, self._k_targets_fb, self._k_events = self._k.joint_targets, self._k.joint_targets_fb, self._k.events
@@ -609,12 +619,12 @@ class CrawlController:
     def push(self, steps: Iterable) -> None:
         """Append footsteps to the plan (starts executing if the controller was idle)."""
         self.queue.extend(as_footsteps(steps, self.sim.board))
-        if self.phase == Phase.DONE and self.queue:
+        if self.phase == _DONE and self.queue:
             self._begin_step()
 
     @property
     def idle(self) -> bool:
-        return self.phase == Phase.DONE and not self.queue
+        return self.phase == _DONE and not self.queue
 
     def _pose_for(self, feet: np.ndarray) -> np.ndarray:
         """Commanded trunk height, pitch and yaw for foot centres (4, 3): the gait model robot.GAIT
@@ -722,7 +732,7 @@ class CrawlController:
         self._shift_to = [float(xy[0]), float(xy[1]), float(z), float(pitch), float(yaw)]
         dist = math.hypot(self._shift_to[0] - self._shift_from[0], self._shift_to[1] - self._shift_from[1])
         self._shift_time = max(p.min_shift_time, dist / p.shift_speed)
-        self.phase = Phase.SHIFT
+        self.phase = _SHIFT
         self._t0 = self.sim.time
 
     def _terrain_along(self, p0: np.ndarray, p1: np.ndarray) -> float:
@@ -838,7 +848,7 @@ class CrawlController:
         t_lift = float(taus[i_lift])
         self._lift_at = t + t_lift + p.settle_time
         self._shift_to = [float(goal[0]), float(goal[1]), z, pitch, yaw]
-        self.phase = Phase.SHIFT
+        self.phase = _SHIFT
         self._t0 = t
 
     def _ready_to_lift(self) -> bool:
@@ -886,7 +896,7 @@ class CrawlController:
         self._goal = goal.tolist()
         self._swing_shape = shape
         self.swing_pos = start.tolist()
-        self.phase = Phase.STEP
+        self.phase = _STEP
         self._t0 = self.sim.time
 
     def _swing_at(self, tau: float) -> list:
@@ -960,7 +970,7 @@ class CrawlController:
         self._swing_start, self._swing_top = start.tolist(), float(top)
         self._goal = self.target.tolist()
         self.swing_pos = start.tolist()
-        self.phase = Phase.LIFT
+        self.phase = _LIFT
         self._t0 = self.sim.time
 
     # --- the control law -----------------------------------------------------------------------
@@ -968,51 +978,51 @@ class CrawlController:
         p = self.params
         el = t - self._t0
         if p.overlap:
-            if self.phase == Phase.SHIFT:
+            if self.phase == _SHIFT:
                 # the touch sensors chatter: a decaying peak of each foot's load
                 f = self._sensordata[self._touch_adr].tolist()
                 self._load = [max(LOAD_DECAY * a, b) for a, b in zip(self._load, f)]
                 if t >= self._lift_at - 1e-9 and (t >= self._lift_at + LIFT_TIMEOUT or self._ready_to_lift()):
                     self._begin_step_swing()
                 return
-            if self.phase == Phase.STEP:
+            if self.phase == _STEP:
                 T, t_dn = self._swing_shape[6], self._swing_shape[3]
                 self.swing_pos = self._swing_at(el)
                 if el >= self._swing_shape[5] and self._touching():  # down over the target, not on the way
                     self._touchdown()
                 elif el >= T:
                     self._goal = [self._goal[0], self._goal[1], self._swing_shape[1] - 0.005]
-                    self.phase, self._t0 = Phase.SEARCH, t
+                    self.phase, self._t0 = _SEARCH, t
                 return
-        if self.phase == Phase.SHIFT:
+        if self.phase == _SHIFT:
             if el < self._shift_time + self._dt:
                 u = _smooth(el / self._shift_time)
                 self.body = [f + u * (t - f) for f, t in zip(self._shift_from, self._shift_to)]
                 self._moved = True
             if el >= self._shift_time + p.settle_time:
                 self._begin_swing()
-        elif self.phase == Phase.LIFT:
+        elif self.phase == _LIFT:
             s, top = self._swing_start, self._swing_top
             dur = max((top - s[2]) / p.lift_speed, self._dt)
             self.swing_pos = [s[0], s[1], s[2] + _smooth(el / dur) * (top - s[2])]
             if el >= dur:
-                self.phase, self._t0 = Phase.SWING, t
-        elif self.phase == Phase.SWING:
+                self.phase, self._t0 = _SWING, t
+        elif self.phase == _SWING:
             s, top, g = self._swing_start, self._swing_top, self._goal
             dur = max(math.hypot(g[0] - s[0], g[1] - s[1]) / p.swing_speed, self._dt)
             u = _smooth(el / dur)
             self.swing_pos = [s[0] + u * (g[0] - s[0]), s[1] + u * (g[1] - s[1]), top]
             if el >= dur:
-                self.phase, self._t0 = Phase.LOWER, t
-        elif self.phase == Phase.LOWER:
+                self.phase, self._t0 = _LOWER, t
+        elif self.phase == _LOWER:
             g, top = self._goal, self._swing_top
             dur = max((top - g[2]) / p.lift_speed, self._dt)
             self.swing_pos = [g[0], g[1], top + _smooth(el / dur) * (g[2] + 0.005 - top)]
             if self._touching():
                 self._touchdown()
             elif el >= dur:
-                self.phase, self._t0 = Phase.SEARCH, t
-        elif self.phase == Phase.SEARCH:
+                self.phase, self._t0 = _SEARCH, t
+        elif self.phase == _SEARCH:
             g = self._goal
             depth = min(el * p.search_speed, p.search_depth + 0.005)
             self.swing_pos = [g[0], g[1], g[2] + 0.005 - depth]
@@ -1049,7 +1059,7 @@ class CrawlController:
                 T = _move_time(math.hypot(centre[0] - pos[0], centre[1] - pos[1]), p.shift_accel, p.shift_speed, 0.3)
                 self._seg_xy = _MinJerk(t, T, pos[:2], vel[:2], acc[:2], self._shift_to[:2])
                 self._seg_z = _MinJerk(t, T, pos[2:], vel[2:], acc[2:], self._shift_to[2:])
-            self.phase = Phase.DONE
+            self.phase = _DONE
             self._t0 = self.sim.time
 
     def joint_targets(self) -> np.ndarray:
@@ -1066,7 +1076,7 @@ class CrawlController:
         sw = self.swing_pos
         self.events.ik_failures += self._k_targets_fb(
             x, y, z, pitch, yaw, p.trunk_feedback, p.max_feedback, FEEDBACK_STEP, self._qpos, self._last_key,
-            self._stance_version, self.feet, self.swing_leg, self.swing_leg >= 0 and self.phase != Phase.SHIFT,
+            self._stance_version, self.feet, self.swing_leg, self.swing_leg >= 0 and self.phase != _SHIFT,
             sw[0], sw[1], sw[2], self._q, self._q_tmp, p.pre_lift_reach)
         return self._q
 
@@ -1080,7 +1090,7 @@ class CrawlController:
             lim = self.params.max_feedback
             x += round(max(-lim, min(lim, k * (x - qpos[0]))) / FEEDBACK_STEP) * FEEDBACK_STEP
             y += round(max(-lim, min(lim, k * (y - qpos[1]))) / FEEDBACK_STEP) * FEEDBACK_STEP
-        swinging = self.swing_leg >= 0 and self.phase != Phase.SHIFT
+        swinging = self.swing_leg >= 0 and self.phase != _SHIFT
         key = (x, y, z, pitch, yaw, self._stance_version, self.swing_leg)
         only_swing = swinging and key == last_key
         if not only_swing:
@@ -1127,7 +1137,7 @@ class CrawlController:
             moving = seg_xy is not None and (t < seg_xy.t1 + self._dt or t < seg_z.t1 + self._dt)
             if moving:
                 self.body = self._seg_xy.position(t) + self._seg_z.position(t)
-            if self.phase != Phase.DONE:
+            if self.phase != _DONE:
                 done = self.footsteps_done
                 self._update_phase(t)
                 if self.footsteps_done != done:
@@ -1135,16 +1145,16 @@ class CrawlController:
                     # pushed only now (as hal/LittleDogCrossing-v0 does), starts at this instant,
                     # so feeding a plan one footstep at a time gives the same motion.
                     return True
-            self._moved = moving or self.phase in (Phase.STEP, Phase.SEARCH)
-        elif self.phase == Phase.DONE:
+            self._moved = moving or (self.phase == _STEP or self.phase == _SEARCH)
+        elif self.phase == _DONE:
             el = t - self._t0
             if hasattr(self, "_shift_to"):
                 u = _smooth(el / max(self.params.min_shift_time, 0.3))
                 self.body = [f + u * (t - f) for f, t in zip(self._shift_from, self._shift_to)]
         else:
-            self._moved = self.phase != Phase.SHIFT  # swing phases move the foot every tick
+            self._moved = self.phase != _SHIFT  # swing phases move the foot every tick
             self._update_phase(t)
-        if self._moved or self.phase == Phase.DONE:
+        if self._moved or self.phase == _DONE:
             self._ctrl[:] = self.joint_targets()  # else: settling, the targets are unchanged
         return False
 
