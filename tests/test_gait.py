@@ -401,3 +401,12 @@ def test_joint_target_call_equals_its_python_reference(v, swing_leg, shift, pre_
         assert ctrl.events.ik_failures - fails_before == want_fails
         assert key() == want_key
         ctrl.swing_pos = [ctrl.swing_pos[0] + 0.004, ctrl.swing_pos[1], ctrl.swing_pos[2] + 0.003]
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.floats(1e-3, 10.0))
+def test_segment_sample_times_are_numpys_linspace(T):
+    """_plan_overlapped's sample times (arange times step, the end set to T) are np.linspace's."""
+    taus = C._SEGMENT_STEPS * (T / (C._SEGMENT_SAMPLES - 1))
+    taus[-1] = T
+    np.testing.assert_array_equal(taus, np.linspace(0.0, T, C._SEGMENT_SAMPLES))

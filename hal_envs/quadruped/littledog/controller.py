@@ -503,6 +503,7 @@ _COM_FOLLOW = (R.TRUNK_MASS + 4 * (R.HIP_MASS + 0.75 * R.THIGH_MASS + 0.25 * (1.
 # --- the overlapped (fast) gait's knobs that are not timings -------------------------------------
 _SWING_SAMPLES = 24  # points of a blended swing checked against the height map
 _SEGMENT_SAMPLES = 13  # points of a trunk move checked against the support polygon
+_SEGMENT_STEPS = np.arange(_SEGMENT_SAMPLES, dtype=float)
 _ZMP_RETRIES = 5  # times a trunk move is slowed down (x 1.3) to keep its zero-moment point inside
 LIFT_CHECK = 0.8  # the foot lifts once the measured COM is this share of swing_margin inside (closed loop) ...
 LIFT_LOAD = 2.0  # N each stance foot carries (decaying peak) before the foot lifts (a quarter of the weight is 6.7 N)
@@ -827,7 +828,8 @@ class CrawlController:
         goal_t = (float(goal[0]), float(goal[1]))
         for _ in range(_ZMP_RETRIES):
             seg = _MinJerk(t, T_xy, pos[:2], vel[:2], acc[:2], goal_t)
-            taus = np.linspace(0.0, T_xy, _SEGMENT_SAMPLES)
+            taus = _SEGMENT_STEPS * (T_xy / (_SEGMENT_SAMPLES - 1))  # np.linspace(0.0, T_xy, n), its arithmetic
+            taus[-1] = T_xy
             pts, accs = seg.sample(taus)
             zmp = pts - h_g * accs
             m = margin(pts)
