@@ -369,6 +369,15 @@ def test_trunk_placement_kernel_takes_the_reference_fallback_when_nothing_reache
         assert not ok and not ok_ref
         np.testing.assert_array_equal(got, want)
         np.testing.assert_array_equal(got, C._support_point(tri, np.zeros(2), margin))
+    # a NaN reference point: every score is NaN, both keep the index order, and the points round p0 never reach
+    feet = C.K.home_foot_world(C.K.BodyPose(0.0, 0.0, 0.0))
+    check = np.array([[l, *feet[l]] for l in range(4)])
+    p0 = np.array([np.nan, 0.0])
+    got, ok = C.choose_body_xy(feet[:3, :2], p0, check, 0.0, 0.0, 0.0, 0.02)
+    want, ok_ref = C.choose_body_xy_reference(feet[:3, :2], p0, check, 0.0, 0.0, 0.0, 0.02)
+    assert ok and np.isfinite(got).all()  # found around the incentre
+    assert ok == ok_ref
+    np.testing.assert_array_equal(got, want)
 
 
 @settings(max_examples=100, deadline=None)

@@ -253,7 +253,7 @@ def choose_body_xy(tri, p0x, p0y, feet, z, pitch, yaw, margin, offsets, reach_ma
     neg = np.empty(2 * m)
     for i in range(2 * m):
         dx, dy = pts[i, 0] - p0x, pts[i, 1] - p0y
-        e = em[i] if em[i] < margin else margin  # np.minimum (finite values)
+        e = em[i] if (em[i] < margin or em[i] != em[i]) else margin  # np.minimum, NaN propagating
         neg[i] = -(e - 1e-3 * math.sqrt(dx * dx + dy * dy))
     order = np.argsort(neg, kind="mergesort")  # stable: the reference's argsort(-score, kind="stable")
     cy, sy_, cp, sp = math.cos(yaw), math.sin(yaw), math.cos(pitch), math.sin(pitch)
