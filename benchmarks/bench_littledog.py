@@ -4,9 +4,12 @@ For each board and gait profile ("fast", the default, and "slow", the first rele
 crawl gait walks the same plan: the nominal crawl on the flat board and on procedural board 1
 (difficulty 0.5), the expert's plan on the training and testing boards. Reported per row:
 simulated crossing time, speed (goal distance / crossing time), falls, slips, wall time and the
-real-time factor. The controller's overhead is measured by replaying the very same joint-target
-sequence with bare ``mj_step`` on the same model (so physics is identical and the difference is
-the controller: gait state machine, trunk placement, IK, slip and fall checks), one core pinned
+real-time factor. The controller's overhead (gait state machine, trunk placement, IK, slip and
+fall checks) is measured two ways: against the crossing's own ``mj_step`` calls, timed inside it
+(the target is judged on this one: the same calls, so the machine's speed swings cancel), and
+against a separate replay of the very same joint-target sequence with bare ``mj_step`` on the
+same model (identical physics, but another run: on a virtual machine two runs of the same
+physics differed by up to 35% at load 0.7, more than the controller's whole share), one core pinned
 where the OS allows it, the fastest of the repetitions reported, in wall-clock time and in the
 thread's CPU time (``time.thread_time``: on a shared machine other processes' work inflates the
 first and not the second; the targets are judged on CPU time, which equals wall time when quiet). Prints a markdown table, checks the targets and writes
@@ -46,22 +49,36 @@ TARGET_TIME = {"testing": 53.0, "training": 47.0}  # fast gait, expert plan (1.5
 
 
 def _crossing(sim: LittleDogSim, steps, params: GaitParams, record: bool):
+    """Walk ``steps``; also the thread CPU time of the crossing's own ``mj_step`` calls.
+
+    The loop is ``tick()`` spelled out (``act()``, the control period's physics, ``check_events()``;
+    tests/test_controller_act.py holds the two equal) so that the physics can be timed inside the
+    crossing: the controller's share is then measured on the same calls, and a slow spell of a
+    shared or virtual machine inflates both parts alike (the bare replay below is a separate run).
+    The two clock reads per tick count as controller time.
+    """
     sim.reset()
     ctrl = CrawlController(sim, steps, params)
     board = sim.board
+    m, d, n = sim.model, sim.data, params.control_decimation
+    clock = time.thread_time
     ctrls = []
     crossing = math.nan
-    t0, c0 = time.perf_counter(), time.thread_time()
+    physics = 0.0
+    t0, c0 = time.perf_counter(), clock()
     while sim.time < TIME_LIMIT and not ctrl.fallen and not ctrl.idle:
-        before = sim.time
-        ctrl.tick()
-        if record and sim.time > before:  # a tick that ends in a touchdown steps no physics
-            ctrls.append(sim.data.ctrl.copy())
-        if sim.data.qpos[0] > board.goal_x:
+        ctrl.act()
+        if record:
+            ctrls.append(d.ctrl.copy())
+        c = clock()
+        mujoco.mj_step(m, d, n)
+        physics += clock() - c
+        ctrl.check_events()
+        if d.qpos[0] > board.goal_x:
             crossing = sim.time
             break
-    wall, cpu = time.perf_counter() - t0, time.thread_time() - c0
-    return (wall, cpu), sim.time, crossing, ctrls, ctrl
+    wall, cpu = time.perf_counter() - t0, clock() - c0
+    return (wall, cpu, physics), sim.time, crossing, ctrls, ctrl
 
 
 def _replay(sim: LittleDogSim, ctrls, decimation: int) -> float:
@@ -79,12 +96,13 @@ def bench(board, steps, label: str, profile: str, repeats: int) -> dict:
     params = GaitParams.profile(profile)
     sim = LittleDogSim(board)
     _, _, crossing, ctrls, ctrl = _crossing(sim, steps, params, record=True)
-    walls, bares, cpus, bare_cpus = [], [], [], []
+    walls, bares, cpus, bare_cpus, inside = [], [], [], [], []
     sim_time = 0.0
     for _ in range(repeats):
-        (wall, cpu), sim_time, _, _, _ = _crossing(sim, steps, params, record=False)
+        (wall, cpu, physics), sim_time, _, _, _ = _crossing(sim, steps, params, record=False)
         walls.append(wall)
         cpus.append(cpu)
+        inside.append((cpu - physics) / physics)
         bw, bc = _replay(sim, ctrls, params.control_decimation)
         bares.append(bw)
         bare_cpus.append(bc)
@@ -107,6 +125,8 @@ def bench(board, steps, label: str, profile: str, repeats: int) -> dict:
         "cpu_rtf": sim_time / cpu,
         "cpu_bare_rtf": sim_time / bare_cpu,
         "cpu_overhead": (cpu - bare_cpu) / bare_cpu,
+        # the controller's CPU over the crossing's own mj_step CPU, the smallest of the repetitions
+        "inside_overhead": min(inside),
     }
 
 
@@ -115,12 +135,13 @@ def _targets(rows: list[dict]) -> list[str]:
     # Judged on the thread's CPU time, which other processes on a shared machine do not inflate
     # (on a quiet machine it equals the wall time); the wall-clock figures are beside it.
     worst_rtf = min(r["cpu_rtf"] for r in rows)
-    worst_ovh = max(r["cpu_overhead"] for r in rows)
+    worst_ovh = max(r["inside_overhead"] for r in rows)
     out.append(f"- simulation speed >= {TARGET_RTF:.0f}x real time on every crossing (CPU time): slowest {worst_rtf:.0f}x "
                f"(wall clock {min(r['rtf'] for r in rows):.0f}x): {'met' if worst_rtf >= TARGET_RTF else 'missed'}")
-    out.append(f"- controller overhead < {100 * TARGET_OVERHEAD:.0f}% of bare mj_step on every crossing (CPU time): "
-               f"largest {100 * worst_ovh:.0f}% (wall clock {100 * max(r['overhead'] for r in rows):.0f}%): "
-               f"{'met' if worst_ovh < TARGET_OVERHEAD else 'missed'}")
+    out.append(f"- controller overhead < {100 * TARGET_OVERHEAD:.0f}% of bare mj_step on every crossing (CPU time, "
+               f"the crossing's own mj_step calls timed inside it): largest {100 * worst_ovh:.0f}% "
+               f"(against a separate bare replay: CPU {100 * max(r['cpu_overhead'] for r in rows):.0f}%, wall clock "
+               f"{100 * max(r['overhead'] for r in rows):.0f}%): {'met' if worst_ovh < TARGET_OVERHEAD else 'missed'}")
     fast = {r["board"].split(" ")[0]: r for r in rows if r["profile"] == "fast"}
     v = fast["flat"]["cm_s"]
     out.append(f"- fast gait on the flat board >= {TARGET_FLAT_CM_S:.0f} cm/s: {v:.2f} cm/s: "
@@ -156,13 +177,13 @@ def main() -> None:
     head = (
         "| board | gait | result | crossing (simulated s) | cm/s | falls | slips | wall s | x real time "
         "| bare mj_step x real time | controller overhead | x real time (CPU) | bare x real time (CPU) "
-        "| controller overhead (CPU) |\n"
-        "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n"
+        "| controller overhead (CPU) | controller overhead (CPU, mj_step timed inside the crossing) |\n"
+        "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n"
     )
     body = "".join(
         f"| {r['board']} | {r['profile']} | {r['result']} | {r['crossing_s']:.1f} | {r['cm_s']:.2f} | {r['falls']} "
         f"| {r['slips']} | {r['wall_s']:.3f} | {r['rtf']:.0f} | {r['bare_rtf']:.0f} | {100 * r['overhead']:.0f}% "
-        f"| {r['cpu_rtf']:.0f} | {r['cpu_bare_rtf']:.0f} | {100 * r['cpu_overhead']:.0f}% |\n"
+        f"| {r['cpu_rtf']:.0f} | {r['cpu_bare_rtf']:.0f} | {100 * r['cpu_overhead']:.0f}% | {100 * r['inside_overhead']:.0f}% |\n"
         for r in rows
     )
     fast, slow = GaitParams.profile("fast"), GaitParams.profile("slow")
@@ -181,7 +202,10 @@ def main() -> None:
         "(`GaitParams.profile(name)`): crossing times are simulated seconds until the trunk passes the goal "
         "line; the timing columns compare the crossing against bare `mj_step` replaying the same joint "
         "targets on the same model, in wall-clock time and in the thread's CPU time (what other processes on a "
-        "shared machine do not inflate; the targets are judged on it).\n\n" + head + body + "\nTargets:\n\n" + "\n".join(targets) + "\n\n" + setup + "\n"
+        "shared machine do not inflate; the targets are judged on it), and, in the last column, the controller's "
+        "CPU time against the crossing's own `mj_step` calls timed inside it (the overhead target is judged on "
+        "this one: the same physics calls, where a separate replay differs from run to run by more than the "
+        "controller's share).\n\n" + head + body + "\nTargets:\n\n" + "\n".join(targets) + "\n\n" + setup + "\n"
     )
     print(head + body)
     print("\n".join(targets))
