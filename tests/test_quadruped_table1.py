@@ -180,7 +180,9 @@ def test_quick_profile_smoke(tmp_path, capsys, data):
     assert rc == 0
     doc = json.loads((out / "littledog-table1.json").read_text())
     assert set(doc["per_board"]) == {"training", "testing", f"procedural-{q.HELDOUT_SEEDS[0]}", f"procedural-{q.HARD_SEEDS[0]}-1.00"}
-    assert set(doc["summary"]) == {q.GROUP_TESTING, q.GROUP_HARD} and len(doc["pairs"][q.GROUP_TESTING]) == 21
+    # one exact McNemar test per pair of columns: 6 columns since "HAL (margin scaling)" left the held-out run
+    n = len(q.COLUMNS)
+    assert set(doc["summary"]) == {q.GROUP_TESTING, q.GROUP_HARD} and len(doc["pairs"][q.GROUP_TESTING]) == n * (n - 1) // 2 == 15
     assert (out / "perf-table1.md").exists()
     for board in doc["per_board"].values():
         assert set(board) == set(q.COLUMNS)
