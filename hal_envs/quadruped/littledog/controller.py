@@ -1120,12 +1120,7 @@ class CrawlController:
         if self._act_once():
             return
         mujoco.mj_step(self.sim.model, self._data, self.params.control_decimation)
-        self._check_events()
-
-    def check_events(self) -> None:
-        """Slip and fall bookkeeping after the physics of a control period (``tick`` calls it;
-        a caller that steps the physics itself after ``act`` calls it once per period)."""
-        self._check_events()
+        self.check_events()
 
     def _act_once(self) -> bool:
         """Phase update and joint targets of one tick; True if a touchdown ended it before any
@@ -1169,7 +1164,9 @@ class CrawlController:
         self._geom_xpos, self._sensordata = data.geom_xpos, data.sensordata
         self._touch_adr = self.sim.idx.touch_adr
 
-    def _check_events(self) -> None:
+    def check_events(self) -> None:
+        """Slip and fall bookkeeping after the physics of a control period (``tick`` calls it;
+        a caller that steps the physics itself after ``act`` calls it once per period)."""
         idx = self.sim.idx
         slips, maybe_fallen = self._k_events(self._geom_xpos, idx.foot_geoms, self._stance_ref, self._slipped,
                                              self.swing_leg, SLIP_DISTANCE, self._qpos, self._xmat, idx.trunk_body,
