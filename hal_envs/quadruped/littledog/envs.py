@@ -469,7 +469,8 @@ class LittleDogJointsEnv(_LittleDogBase):
     ## Action Space
     ``Box(-1, 1, (12,), float32)``: joint targets in the order FL, FR, HL, HR x (hip roll,
     hip pitch, knee), mapped linearly from [-1, 1] onto each joint's range
-    (``kinematics.JOINT_LIMITS``). ``LittleDogJointsEnv.stance_action()`` is the nominal stance.
+    (``kinematics.JOINT_LIMITS``). ``LittleDogJointsEnv.stance_action()`` is the nominal stance,
+    ``action_of(q)`` the action for joint targets ``q``.
     Finite values outside [-1, 1] are clipped to it (the joint ranges are the robot's limits);
     NaN, +-inf, any shape but ``(12,)`` (``(12, 1)`` and ``(3, 4)`` included), ``None`` and
     strings raise a ValueError naming the action space.
@@ -576,10 +577,14 @@ class LittleDogJointsEnv(_LittleDogBase):
         w = self.sim.data.warning
         return int(sum(w[k].number for k in _BAD_STATE_WARNINGS))
 
+    def action_of(self, q: np.ndarray) -> np.ndarray:
+        """The normalised action (12,) float32 whose joint targets are ``q`` (12,) rad: the
+        inverse of ``step``'s mapping, not clipped (targets outside a joint's range leave [-1, 1])."""
+        return (2.0 * (q - self._lo) / (self._hi - self._lo) - 1.0).astype(np.float32)
+
     def stance_action(self) -> np.ndarray:
         """The normalised action that holds the nominal stance."""
-        q = np.concatenate([K.inverse_kinematics(leg, K.HOME_FOOT_POSITIONS[leg]) for leg in K.LEGS])
-        return (2.0 * (q - self._lo) / (self._hi - self._lo) - 1.0).astype(np.float32)
+        return self.action_of(np.concatenate([K.inverse_kinematics(leg, K.HOME_FOOT_POSITIONS[leg]) for leg in K.LEGS]))
 
     def _observe(self) -> np.ndarray:
         sim, d = self.sim, self.sim.data

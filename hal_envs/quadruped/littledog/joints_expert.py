@@ -56,7 +56,6 @@ class JointsExpert:
         self.footsteps = footsteps
         self.controller: Optional[CrawlController] = None
         self._t_last = -np.inf
-        self._lo, self._hi = joints._lo, joints._hi
 
     def _new_episode(self) -> None:
         env = self.env
@@ -73,5 +72,5 @@ class JointsExpert:
             self.controller.check_events()  # the env's step was the last period's physics
         self.controller.act()
         self._t_last = t
-        q = sim.data.ctrl  # act() wrote the targets there; the env's step overwrites them with the action's
-        return np.clip(2.0 * (q - self._lo) / (self._hi - self._lo) - 1.0, -1.0, 1.0).astype(np.float32)
+        # act() wrote the targets to ctrl; the env's step overwrites them with the action's
+        return np.clip(self.env.action_of(sim.data.ctrl), -1.0, 1.0)
