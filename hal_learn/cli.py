@@ -213,8 +213,8 @@ def _quadruped_advice(args: argparse.Namespace) -> int:
     body, feet = q.save_training_data(data, out)
     print(f"body-path demonstration: {data.body_demo.n_actions} actions over {data.body_demo.low_level_steps} footsteps -> {body}")
     print(f"footstep corrections: {len(data.corrections)} -> {feet}")
-    reward = q.save_hal_reward(data, out)
-    print(f"Table 1's HAL reward learned from them -> {reward}")
+    path = q.save_hal_reward(q.hal_reward(data), out)
+    print(f"Table 1's HAL reward learned from them -> {path}")
     return 0
 
 
@@ -230,8 +230,9 @@ def _quadruped_reward(args: argparse.Namespace) -> int:
         data = q.load_training_data(args.body_demo, args.footstep_advice)
     except ValueError as exc:
         raise SystemExit(f"hal: error: {exc}") from None
-    path = q.save_hal_reward(data, out)
-    w = q.hal_reward(data).w
+    reward = q.hal_reward(data)
+    path = q.save_hal_reward(reward, out)
+    w = reward.w
     print(f"HAL (Table 1's condition) from {data.body_demo.n_actions} body-path actions + {len(data.corrections)} "
           f"corrections: {int((w != 0).sum())} non-zero weights, |w|_1 = {abs(w).sum():.6f} -> {path}")
     return 0

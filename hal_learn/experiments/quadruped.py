@@ -272,21 +272,26 @@ def learn_condition(condition: str, data: TrainingData):
     return reward.w, learner.result_
 
 
+def _recorded(w) -> list[float]:
+    """Weights as Table 1's leaderboard keeps them (rounded to 9 decimals)."""
+    return [round(float(v), 9) for v in w]
+
+
 def hal_reward(data: TrainingData):
     """Table 1's HAL condition on ``data`` as a LinearReward over the footstep features: the
-    weights ``learn_all`` records (rounded to 9 decimals, as Table 1's leaderboard keeps them),
-    the reward ``HAL_REWARD_FILE`` ships for ``baselines/footstep_ppo.py --reward-file``."""
+    weights ``learn_all`` records, the reward ``HAL_REWARD_FILE`` ships for
+    ``baselines/footstep_ppo.py --reward-file``."""
     from hal_envs.quadruped.features import FOOTSTEP_FEATURE_NAMES
     from hal_learn.rewards import LinearReward
 
     w, _ = learn_condition("hal", data)
-    return LinearReward(np.array([round(float(v), 9) for v in w]), tuple(FOOTSTEP_FEATURE_NAMES))
+    return LinearReward(np.array(_recorded(w)), tuple(FOOTSTEP_FEATURE_NAMES))
 
 
-def save_hal_reward(data: TrainingData, folder: str | os.PathLike = SCRATCH_ADVICE_DIR) -> Path:
-    """Write :func:`hal_reward` of ``data`` as ``folder / HAL_REWARD_FILE`` (atomic); its path."""
+def save_hal_reward(reward, folder: str | os.PathLike = SCRATCH_ADVICE_DIR) -> Path:
+    """Write ``reward`` (:func:`hal_reward`'s) as ``folder / HAL_REWARD_FILE`` (atomic); its path."""
     path = Path(folder) / HAL_REWARD_FILE
-    hal_reward(data).save(path)
+    reward.save(path)
     return path
 
 
@@ -295,7 +300,7 @@ def learn_all(data: TrainingData) -> dict[str, dict]:
     for c in CONDITIONS:
         w, res = learn_condition(c, data)
         out[c] = {
-            "w": [round(float(v), 9) for v in w],
+            "w": _recorded(w),
             "iterations": None if res is None else res.iterations,
             "converged": None if res is None else bool(res.converged),
             "n_low_constraints": getattr(res, "n_low_constraints", None),
