@@ -95,11 +95,13 @@ def summarise(rows: list[dict]) -> tuple[list[dict], list[dict]]:
 
 
 def markdown(summary: list[dict], paired: list[dict], seeds: list[int], difficulty: float, rows: list[dict]) -> str:
+    from hal_learn.experiments.quadruped import HELD_OUT_TEXT
+
     lines = [
         "# LittleDog gaits on the same plans: fast (default) against slow (first release)",
         "",
         f"Procedural boards, seeds {seeds[0]}-{seeds[-1]} ({len(seeds)} boards) at difficulty {difficulty} "
-        f"(the testing difficulty): development seeds, disjoint from Table 1's held-out seeds {_held_out_text()}. "
+        f"(the testing difficulty): development seeds, disjoint from Table 1's held-out seeds {HELD_OUT_TEXT}. "
         "Each board's two plans (the synthetic expert's crossing, the planner's crossing under the default "
         "weights) are made once and walked by both gaits. Times are simulated seconds.",
         "",
@@ -124,18 +126,6 @@ def markdown(summary: list[dict], paired: list[dict], seeds: list[int], difficul
     return "\n".join(lines)
 
 
-def _held_out() -> set[int]:
-    from hal_learn.experiments.quadruped import HARD_SEEDS, HELDOUT_SEEDS
-
-    return set(HELDOUT_SEEDS) | set(HARD_SEEDS)
-
-
-def _held_out_text() -> str:
-    from hal_learn.experiments.quadruped import HARD_SEEDS, HELDOUT_SEEDS
-
-    return f"{HELDOUT_SEEDS[0]}-{HELDOUT_SEEDS[-1]} and {HARD_SEEDS[0]}-{HARD_SEEDS[-1]}"
-
-
 def _seeds(text: str) -> list[int]:
     try:
         a, b = (int(v) for v in text.split("-"))
@@ -143,11 +133,12 @@ def _seeds(text: str) -> list[int]:
         raise argparse.ArgumentTypeError(f"--seeds must be FIRST-LAST, got {text!r}") from exc
     if b < a or a < 0:
         raise argparse.ArgumentTypeError(f"--seeds must be FIRST-LAST with 0 <= FIRST <= LAST, got {text!r}")
-    # Table 1's held-out boards are never walked while developing the gait.
-    bad = sorted(_held_out().intersection(range(a, b + 1)))
-    if bad:
-        raise argparse.ArgumentTypeError(f"--seeds {text!r} includes Table 1's held-out seeds ({_held_out_text()}), "
-                                         f"e.g. {bad[0]}: use development seeds")
+    from hal_learn.experiments.quadruped import refuse_held_out
+
+    try:  # Table 1's held-out boards are never walked while developing the gait
+        refuse_held_out(range(a, b + 1), f"--seeds {text!r}")
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
     return list(range(a, b + 1))
 
 

@@ -22,20 +22,19 @@ from pathlib import Path
 
 TABLE1_JSON = Path(__file__).resolve().parents[1] / "leaderboards" / "littledog-table1.json"
 CONDITIONS = ("hal", "feet", "path", "none", "maxent")
-def _held_out() -> set[int]:
-    from hal_learn.experiments.quadruped import HARD_SEEDS, HELDOUT_SEEDS
-
-    return set(HELDOUT_SEEDS) | set(HARD_SEEDS)
 
 
 def _seeds(spec: str) -> list[int]:
+    from hal_learn.experiments.quadruped import refuse_held_out
+
     out: list[int] = []
     for part in spec.split(","):
         lo, _, hi = part.partition("-")
         out.extend(range(int(lo), int(hi or lo) + 1))
-    bad = sorted(_held_out().intersection(out))
-    if bad:
-        raise SystemExit(f"--seeds: {bad[:3]}... are Table 1's held-out seeds; use development seeds")
+    try:
+        refuse_held_out(out)
+    except ValueError as exc:
+        raise SystemExit(str(exc)) from None
     return out
 
 

@@ -228,3 +228,13 @@ def test_a_column_missing_from_the_rows_reads_as_a_dash(tmp_path):
     assert doc["summary"][q.GROUP_TESTING]["maxent"]["boards"] == 0
     md = (tmp_path / "littledog-table1.md").read_text()
     assert q.LABELS["maxent"] in md and "| crossed [Wilson 95%] |" in md and md.count(" - |") >= 1
+
+
+def test_development_tools_refuse_the_held_out_seeds():
+    """Every held-out seed is refused by the development tools' check, no development seed is."""
+    for seed in (*q.HELDOUT_SEEDS[:1], *q.HELDOUT_SEEDS[-1:], *q.HARD_SEEDS[:1], *q.HARD_SEEDS[-1:]):
+        with pytest.raises(ValueError, match=f"held-out seeds .*e.g. {seed}"):
+            q.refuse_held_out([2000, seed])
+    for span in q.DEVELOPMENT_SEEDS:
+        lo, hi = (int(x) for x in span.split("-"))
+        q.refuse_held_out(range(lo, hi + 1))

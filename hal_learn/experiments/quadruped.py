@@ -69,6 +69,8 @@ __all__ = [
     "SHIPPED_ADVICE_DIR",
     "SCRATCH_ADVICE_DIR",
     "HAL_REWARD_FILE",
+    "HELD_OUT_TEXT",
+    "refuse_held_out",
     "hal_reward",
     "save_hal_reward",
 ]
@@ -113,6 +115,18 @@ HELDOUT_SEEDS = tuple(range(5000, 5100))
 HARD_SEEDS = tuple(range(6000, 6050))
 #: The harder held-out group's difficulty (harder than the testing board).
 HARD_DIFFICULTY = 1.0
+#: Table 1's held-out seeds as the docs name them.
+HELD_OUT_TEXT = f"{HELDOUT_SEEDS[0]}-{HELDOUT_SEEDS[-1]} and {HARD_SEEDS[0]}-{HARD_SEEDS[-1]}"
+
+
+def refuse_held_out(seeds, what: str = "--seeds") -> None:
+    """ValueError if any of ``seeds`` is one of Table 1's held-out seeds: development tools
+    (benchmarks/bench_gait_boards.py, benchmarks/expert_ceiling.py) never walk them."""
+    bad = sorted(set(HELDOUT_SEEDS).union(HARD_SEEDS).intersection(seeds))
+    if bad:
+        raise ValueError(f"{what} includes Table 1's held-out seeds ({HELD_OUT_TEXT}), e.g. {bad[0]}: use development seeds")
+
+
 #: Group names of the held-out boards in the leaderboard.
 GROUP_TESTING = "heldout-testing-difficulty"
 GROUP_HARD = "heldout-difficulty-1.0"
