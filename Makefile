@@ -23,9 +23,10 @@ $(BIN)/python:
 	$(BIN)/python -m pip install --quiet --upgrade pip
 
 # torch is pinned in the 'baselines' extra to the CPU build (torch==2.13.0); an unpinned
-# torch would pull a multi-GB CUDA wheel.
-$(VENV)/.installed: pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e '.[test,studio,baselines,ray,video,datasets]'
+# torch would pull a multi-GB CUDA wheel. constraints.txt holds the numerical stack at the
+# versions the leaderboards were made with (MuJoCo 4.2.0, for one, changes every crossing).
+$(VENV)/.installed: pyproject.toml constraints.txt | $(BIN)/python
+	$(BIN)/python -m pip install --quiet -c constraints.txt -e '.[test,studio,baselines,ray,video,datasets]'
 	touch $@
 
 # The studio's browser tests drive Debian's Chromium (Playwright never downloads one here).

@@ -213,8 +213,23 @@ def path_demo_from_episode(episode, env_or_mdp, *, domain: str, name: str = "", 
 
 
 # --- MDPs by recipe --------------------------------------------------------------------------
-def mdp_digest(mdp: TabularMDP) -> str:
-    """SHA-256 of what a PathDemo's constraint reads: features, start, terminal, transitions."""
+DIGEST_DECIMALS = 6  #: float entries are hashed rounded to this many decimals (see mdp_digest)
+
+
+def _digest_bytes(arr: np.ndarray) -> bytes:
+    a = np.ascontiguousarray(arr)
+    if a.dtype.kind == "f":
+        # The same env computes its features with different last bits on different CPUs (numpy's
+        # reductions take another SIMD path without AVX-512: one ulp apart on 5 of 175,000 body-path
+        # features); rounding keeps the digest a test of "the same MDP", not of the machine. + 0.0
+        # folds -0.0 into 0.0.
+        a = np.round(a.astype(np.float64), DIGEST_DECIMALS) + 0.0
+    return str((a.dtype.str, a.shape)).encode() + a.tobytes()
+
+
+def _exact_digest(mdp: TabularMDP) -> str:
+    """The digest version-1 documents written before rounding carry (raw bytes); still accepted
+    on load, so a dataset exported then stays readable on the machine that wrote it."""
     h = hashlib.sha256()
     for arr in (mdp.features, mdp.start, mdp.terminal):
         a = np.ascontiguousarray(arr)
@@ -223,6 +238,19 @@ def mdp_digest(mdp: TabularMDP) -> str:
     for m in mdp.transitions:
         for arr in (m.data, m.indices, m.indptr):
             h.update(np.ascontiguousarray(arr).tobytes())
+    return h.hexdigest()
+
+
+def mdp_digest(mdp: TabularMDP) -> str:
+    """SHA-256 of what a PathDemo's constraint reads: features, start, terminal, transitions
+    (float entries rounded to ``DIGEST_DECIMALS``, so a machine's last-bit rounding does not
+    count as another MDP)."""
+    h = hashlib.sha256()
+    for arr in (mdp.features, mdp.start, mdp.terminal):
+        h.update(_digest_bytes(arr))
+    for m in mdp.transitions:
+        for arr in (m.data, m.indices, m.indptr):
+            h.update(_digest_bytes(arr))
     return h.hexdigest()
 
 
@@ -309,7 +337,7 @@ def advice_from_json(doc: Mapping[str, Any], source: str = "the dataset's advice
             if key not in built:
                 built[key] = MdpRecipe(r["env_id"], r.get("env_kwargs") or {}, r.get("options")).build()
             mdp = built[key]
-            if mdp_digest(mdp) != it.get("mdp_sha256"):
+            if it.get("mdp_sha256") not in (mdp_digest(mdp), _exact_digest(mdp)):
                 raise ValueError(f"{where}: {r['env_id']} now builds another MDP than the one the demonstration was "
                                  "recorded in (its digest differs); the dataset is from another version of the env")
             try:

@@ -195,3 +195,26 @@ def test_import_hal_learn_does_not_import_minari():
     code = "import sys, hal_learn; print('minari' in sys.modules, 'hal_learn.datasets' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
     assert out == ["False", "False"]
+
+
+def test_digest_is_the_same_mdp_across_last_bit_rounding_but_not_across_a_changed_feature():
+    """Another CPU computes the same env's features a few ulps apart (seen: 5 of 175,000 body-path
+    features on an AVX2-only machine against the shipped advice); that is the same MDP. A feature
+    changed in its sixth decimal is not."""
+    import dataclasses
+
+    from hal_envs.tabular import TabularMDP
+
+    rng = np.random.default_rng(0)
+    phi = rng.uniform(-3, 3, size=(6, 4))
+    mdp = TabularMDP.from_next_states(rng.integers(0, 6, size=(6, 2)), phi, start=np.eye(6)[0], terminal=np.eye(6)[5] > 0)
+    ulp = dataclasses.replace(mdp, features=np.nextafter(phi, np.inf))
+    moved = phi.copy()
+    moved[2, 1] += 1e-5
+    assert D.mdp_digest(ulp) == D.mdp_digest(mdp)
+    assert D.mdp_digest(dataclasses.replace(mdp, features=moved)) != D.mdp_digest(mdp)
+    negzero = phi.copy()
+    negzero[0, 0] = -0.0
+    zero = phi.copy()
+    zero[0, 0] = 0.0
+    assert D.mdp_digest(dataclasses.replace(mdp, features=negzero)) == D.mdp_digest(dataclasses.replace(mdp, features=zero))

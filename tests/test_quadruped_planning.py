@@ -301,15 +301,21 @@ def test_candidate_features_properties(testing_plan, frac):
 
 # --- the fast planner against the implementation from before issue 14 ----------------------
 # ``plan_crossing(..., reference=True)`` (hal_envs.quadruped._reference and the reference=True
-# builders) computes every quantity the straightforward way; the fast planner must give the
-# same plans bit for bit. One board here, three in tests/test_slow.py.
+# builders) computes every quantity the straightforward way; the fast planner must make the
+# same choices (legs, footholds, body path) exactly, and give the same floats to 1e-12: bit for
+# bit on the AVX-512 machine that wrote them, a few ulps apart on an AVX2-only one (numpy's
+# SIMD reductions round differently there). One board here, three in tests/test_slow.py.
+FLOAT_RTOL = 1e-12
 
 
 def _assert_same_plan(fast, ref):
-    for name in ("legs", "actions", "footholds", "features", "stances", "rewards", "stuck"):
+    for name in ("legs", "actions", "footholds", "stuck"):
         np.testing.assert_array_equal(getattr(fast.footstep_plan, name), getattr(ref.footstep_plan, name), err_msg=name)
+    for name in ("features", "stances", "rewards"):
+        np.testing.assert_allclose(getattr(fast.footstep_plan, name), getattr(ref.footstep_plan, name), rtol=FLOAT_RTOL,
+                                   atol=FLOAT_RTOL, err_msg=name)
     np.testing.assert_array_equal(fast.body_states, ref.body_states)
-    np.testing.assert_array_equal(fast.poses, ref.poses)
+    np.testing.assert_allclose(fast.poses, ref.poses, rtol=FLOAT_RTOL, atol=FLOAT_RTOL)
 
 
 def test_fast_planner_gives_the_reference_plan_on_the_testing_board(testing_plan):

@@ -36,7 +36,7 @@ def test_figure2_quick_profiles_on_the_process_backend(tmp_path):
 def test_fast_planner_gives_the_reference_footholds_on_three_boards(board_name):
     """The planner of issue 14 against the implementation from before it (reference=True) on
     the committed training and testing boards and a held-out procedural board: the same body
-    path, footholds and features, bit for bit, under the default weights, w = 0 (every
+    path and footholds exactly (features to 1e-12), under the default weights, w = 0 (every
     sequence ties), a seeded random cost vector and the five weight vectors the committed
     Table 1 learned; and the same expert crossing."""
     import json
@@ -56,8 +56,10 @@ def test_fast_planner_gives_the_reference_footholds_on_three_boards(board_name):
     for name, w in weights.items():
         fast, ref = plan_crossing(board, w), plan_crossing(board, w, reference=True)
         np.testing.assert_array_equal(fast.body_states, ref.body_states, err_msg=name)
-        for field in ("actions", "footholds", "features", "stuck"):
+        for field in ("actions", "footholds", "stuck"):
             np.testing.assert_array_equal(getattr(fast.footstep_plan, field), getattr(ref.footstep_plan, field), err_msg=f"{name}: {field}")
+        # Floats to 1e-12: a few ulps apart on AVX2-only machines (see test_quadruped_planning).
+        np.testing.assert_allclose(fast.footstep_plan.features, ref.footstep_plan.features, rtol=1e-12, atol=1e-12, err_msg=name)
     # The expert and the advice read candidate_features (stance features and mask of every
     # candidate): along the expert's crossing they must be the reference's.
     from hal_envs.quadruped._reference import stance_feasibility_reference, support_reference
