@@ -212,6 +212,24 @@ def test_leaderboard_from_rows(tmp_path, tiny_problems):
     assert json.loads((tmp_path / "sb3.json").read_text())["entries"][0]["env_steps"] == 0
 
 
+def test_leaderboard_reads_a_failed_episode_by_its_scored_return(tmp_path):
+    """An agent that stops early collects less cost than the planner that walks to the goal: its
+    raw return (-10) looks better than V* (-300); the scored return (-10 plus the cost of
+    finishing, -500) is what its suboptimality 0.667 reads, and is the column that ranks."""
+    rows_file = tmp_path / "sb3.rows.jsonl"
+    failed = {"problem": "p0", "suboptimality": 2 / 3, "true_return": -10.0, "scored_return": -500.0, "v_star": -300.0,
+              "success": False, "steps": 3}
+    arrived = {"problem": "p1", "suboptimality": 0.0, "true_return": -300.0, "v_star": -300.0, "success": True, "steps": 9}
+    row = {"id": "tiny/early-stopper", "kind": "sb3", "kwargs": {"command": "test"}, "status": "ok",
+           "result": {"algo": "PPO", "reward": "true", "benchmark": "tiny", "env_steps": 64, "wall_seconds": 1.0,
+                      "suboptimality": 1 / 3, "mean_return": -155.0, "success_rate": 0.5, "per_problem": [failed, arrived]}}
+    harness.write_row(rows_file, row)
+    doc = harness.build_leaderboard(rows_file, tmp_path)
+    (e,) = doc["entries"]
+    assert e["mean_scored_return"] == pytest.approx(-400.0) and e["mean_return"] == pytest.approx(-155.0)
+    assert "| -400.0 | -155.0 |" in (tmp_path / "sb3.md").read_text()
+
+
 def test_parse_args_from_dataclass():
     pytest.importorskip("stable_baselines3")  # the script imports SB3 at the top
     mod = _load_script("gridworld_ppo")

@@ -112,6 +112,7 @@ def build_leaderboard(rows_file: str | Path, out_dir: str | Path, *, name: str =
                 "per_seed_suboptimality": None if sub_mean is None else [round(v, 6) for v in subs],
                 "success_rate": round(float(np.mean([r["result"]["success_rate"] for r in g])), 6),
                 "mean_return": round(float(np.mean([r["result"]["mean_return"] for r in g])), 4),
+                "mean_scored_return": _mean_scored_return(g),
                 "train_success_rate": None if any(v is None for v in tr) else round(float(np.mean(tr)), 4),
                 "problems": len(g[0]["result"].get("per_problem", [])),
                 "env_steps": int(np.mean([r["result"]["env_steps"] for r in g])),
@@ -141,6 +142,28 @@ def build_leaderboard(rows_file: str | Path, out_dir: str | Path, *, name: str =
     atomic_write_bytes(out / f"{name}.timings.json", dump_json({"benchmark": name, "entries": timings}, name))
     atomic_write_bytes(out / f"{name}.md", markdown(doc, timings).encode())
     return doc
+
+
+def _scored_return(p: Mapping[str, Any]) -> float | None:
+    """The V^pi a problem's suboptimality is computed from: the return of a success, a failure's
+    return plus the cost of finishing (``scored_return``); None where the row cannot tell (a
+    failure evaluated before the failure-scoring fix)."""
+    if p.get("success", True):
+        return p["true_return"]
+    return p.get("scored_return")
+
+
+def _mean_scored_return(rows: Sequence[Mapping[str, Any]]) -> float | None:
+    """Mean over runs of the mean scored return over problems, the return the suboptimality
+    column reads (a failed episode's raw return can look better than the planner's: it stopped
+    before paying for the rest of the way)."""
+    per_run = []
+    for r in rows:
+        vals = [_scored_return(p) for p in r["result"].get("per_problem", [])]
+        if not vals or any(v is None for v in vals):
+            return None
+        per_run.append(float(np.mean(vals)))
+    return round(float(np.mean(per_run)), 4)
 
 
 def _old_rule(rows: Sequence[Mapping[str, Any]]) -> bool:
@@ -208,7 +231,10 @@ def markdown(doc: dict, timings: Sequence[Mapping[str, Any]] = ()) -> str:
         "",
         "Planners use no environment steps; their wall time is planning plus evaluation. SB3 wall",
         "time is reward learning, training and evaluation on one CPU thread of a shared machine.",
-        "'train reached' is the share of training episodes that ended at the goal.",
+        "'train reached' is the share of training episodes that ended at the goal. 'mean scored",
+        "return' is the true return the suboptimality is computed from (a failed episode's return",
+        "plus the cost of finishing); 'mean raw return' is what the episodes collected, which for",
+        "an episode that stopped early can look better than the planner's.",
         "",
     ]
     order = ("gridworld", "footstep", "littledog")
@@ -219,8 +245,8 @@ def markdown(doc: dict, timings: Sequence[Mapping[str, Any]] = ()) -> str:
         lines += [
             f"## {bench}",
             "",
-            "| agent | reward | obs | suboptimality | success | mean true return | problems | runs | env steps | wall time (s) | train reached |",
-            "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+            "| agent | reward | obs | suboptimality | success | mean scored return | mean raw return | problems | runs | env steps | wall time (s) | train reached |",
+            "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
         ]
         apart = _distinguishing(rows)
         for e in rows:
@@ -230,7 +256,7 @@ def markdown(doc: dict, timings: Sequence[Mapping[str, Any]] = ()) -> str:
                 sub += f" ± {e['suboptimality_se']:.4f}"
             lines.append(
                 f"| {e['algo']}{apart.get(id(e), '')} | {_REWARD_LABEL.get(e['reward'], e['reward'])} | {e['obs'] or '-'} | "
-                f"{sub} | {100 * e['success_rate']:.0f}% | {_fmt(e.get('mean_return'), '.1f')} | "
+                f"{sub} | {100 * e['success_rate']:.0f}% | {_fmt(e.get('mean_scored_return'), '.1f')} | {_fmt(e.get('mean_return'), '.1f')} | "
                 f"{e['problems']} | {e['seeds']} | {e['env_steps']:,} | {_fmt(wall.get(_entry_key(e)), '.1f')} | "
                 f"{'-' if tr is None else f'{100 * tr:.0f}%'} |"
             )
