@@ -149,7 +149,7 @@ def _scored_return(p: Mapping[str, Any]) -> float | None:
     return plus the cost of finishing (``scored_return``); None where the row cannot tell (a
     failure evaluated before the failure-scoring fix)."""
     if p.get("success", True):
-        return p["true_return"]
+        return p.get("true_return")
     return p.get("scored_return")
 
 
