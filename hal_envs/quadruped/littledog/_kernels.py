@@ -34,7 +34,7 @@ from hal_envs.quadruped._stance_kernel import inward_normal  # the planner's, so
 from hal_envs.quadruped.robot import GAIT, TRUNK
 
 __all__ = ["joint_targets", "joint_targets_fb", "events", "check_events", "may_have_fallen", "all_reachable",
-           "choose_body_xy", "inward_edges", "max_ground", "ik_leg"]
+           "choose_body_xy", "inward_edges", "max_ground", "ik_leg", "overlap_act", "segment_position", "swing_at", "com_margin"]
 
 _L1 = K.UPPER_LEG_LENGTH
 _L2 = K.LOWER_LEG_LENGTH
@@ -445,3 +445,154 @@ def max_terrain_along(block, res, width, x0, y0, x1, y1, n, stencil, r):
         if h > best:
             best = h
     return best
+
+
+# --- the overlapped gait's control tick in one call -----------------------------------------------
+# Phases (``controller.Phase``) and what ``overlap_act`` asks the controller to do in Python.
+_P_SHIFT, _P_STEP, _P_SEARCH, _P_DONE = 0, 6, 4, 5
+ACT_DONE = 0  #: the tick's targets are written (run the physics)
+ACT_LIFT = 1  #: the foot lifts now: begin the swing, then write the targets
+ACT_TOUCHDOWN = 2  #: the swing foot touched down: the tick ends before any physics
+ACT_SEARCH = 3  #: the swing ran its course without contact: search downwards, then write the targets
+ACT_MISSED = 4  #: the search reached its depth without contact: a missed touchdown
+ACT_PYTHON = 5  #: a state the kernel does not handle: nothing changed, run the Python tick
+# prm: the float parameters of ``overlap_act`` (``controller.CrawlController._act_params``)
+PRM_DT, PRM_TOUCH, PRM_LIFT_MARGIN, PRM_SEARCH_SPEED, PRM_SEARCH_DEPTH, PRM_GAIN, PRM_LIM, PRM_STEP, PRM_LIFT_LOAD, \
+    PRM_LOAD_DECAY, PRM_LIFT_TIMEOUT, PRM_PRE_LIFT, N_PRM = range(13)
+
+
+@njit(cache=True, nogil=True)
+def _pymax(a, b):
+    """Python's ``max(a, b)`` for floats (the first unless the second is larger)."""
+    return b if b > a else a
+
+
+@njit(cache=True, nogil=True)
+def _pymin(a, b):
+    """Python's ``min(a, b)`` for floats (the first unless the second is smaller)."""
+    return b if b < a else a
+
+
+@njit(cache=True, nogil=True)
+def _mj_clipped(u):
+    """``controller._mj``: the minimum-jerk profile of u clipped to [0, 1]."""
+    u = _pymin(_pymax(u, 0.0), 1.0)
+    return u * u * u * (10.0 + u * (-15.0 + 6.0 * u))
+
+
+@njit(cache=True, nogil=True)
+def segment_position(seg, t, out, o):
+    """``controller._MinJerk.position(t)`` of a segment's rows ``seg`` (dims, 10: t0, T, t1, p1,
+    c0..c5 per dimension), written to out[o:o + dims]."""
+    for d in range(seg.shape[0]):
+        u = t - seg[d, 0]
+        if u >= seg[d, 1]:
+            out[o + d] = seg[d, 3]
+        else:
+            u = _pymax(u, 0.0)
+            out[o + d] = seg[d, 4] + u * (seg[d, 5] + u * (seg[d, 6] + u * (seg[d, 7] + u * (seg[d, 8] + u * seg[d, 9]))))
+
+
+@njit(cache=True, nogil=True)
+def swing_at(sw, tau, out, o):
+    """``CrawlController._swing_at(tau)`` of the blended swing ``sw`` (13,: top, aim, t_up, t_dn,
+    h0, h1, T, start xyz, goal xyz), written to out[o:o + 3]."""
+    top, aim, t_up, t_dn, h0, h1, T = sw[0], sw[1], sw[2], sw[3], sw[4], sw[5], sw[6]
+    if tau < T - t_dn:
+        z = sw[9] + (top - sw[9]) * _mj_clipped(tau / t_up)
+    else:
+        z = top + (aim - top) * _mj_clipped((tau - (T - t_dn)) / t_dn)
+    u = _mj_clipped((tau - h0) / _pymax(h1 - h0, 1e-9))
+    out[o] = sw[7] + u * (sw[10] - sw[7])
+    out[o + 1] = sw[8] + u * (sw[11] - sw[8])
+    out[o + 2] = z
+
+
+@njit(cache=True, nogil=True)
+def com_margin(geom_xpos, kidx, subtree_com, swing_leg):
+    """``CrawlController._com_margin``: the measured centre of mass's margin in the measured
+    support triangle of the swing (kidx: touch sensor addresses 0-3, foot geoms 4-7, trunk body 8)."""
+    tri = np.empty((3, 2))
+    k = 0
+    for leg in range(4):
+        if leg != swing_leg:
+            g = kidx[4 + leg]
+            tri[k, 0], tri[k, 1] = geom_xpos[g, 0], geom_xpos[g, 1]
+            k += 1
+    pts = np.empty((1, 2))
+    pts[0, 0], pts[0, 1] = subtree_com[kidx[8], 0], subtree_com[kidx[8], 1]
+    out = np.empty(1)
+    edge_margins(tri, pts, out)
+    return out[0]
+
+
+@njit(cache=True, nogil=True)
+def overlap_act(t, phase, t0, lift_at, swing_leg, version, x, y, z, pitch, yaw, has_seg, seg_xy, seg_z, sw, out, load,
+                prm, kidx, sensordata, geom_xpos, subtree_com, feet, qpos, last, q, tmp, ctrl):
+    """``CrawlController._act_once`` of the overlapped gait (``_act_once_reference``, the Python
+    it replaces, operation for operation) in one call: the trunk's pose on its minimum-jerk
+    segments, the phase's per-tick work (SHIFT: the feet's decaying load peaks and the lift-off
+    test; STEP: the blended swing's foot position and the touchdown test; SEARCH: the foot's
+    way down) and ``joint_targets_fb`` into ``q`` and MuJoCo's ``ctrl``.
+
+    The trunk pose (x, y, z, pitch, yaw) is the controller's current one; the new pose goes to
+    out[0:5] while the trunk moves, the swing foot's target to out[5:8] in STEP and SEARCH.
+    Returns (ACT_* code, IK failures, flags: 1 the trunk moved, 2 the controller's ``_moved``). A
+    phase change (lift-off, touchdown, search, missed touchdown) returns before the targets,
+    for the controller to make it in Python; ACT_PYTHON returns with nothing changed."""
+    if not (phase == _P_SHIFT or phase == _P_STEP or phase == _P_SEARCH or phase == _P_DONE):
+        return ACT_PYTHON, 0, 0
+    if phase == _P_SHIFT and swing_leg < 0:
+        return ACT_PYTHON, 0, 0
+    dt = prm[PRM_DT]
+    moving = has_seg and (t < seg_xy[0, 2] + dt or t < seg_z[0, 2] + dt)
+    if moving:
+        segment_position(seg_xy, t, out, 0)
+        segment_position(seg_z, t, out, 2)
+        x, y, z, pitch, yaw = out[0], out[1], out[2], out[3], out[4]
+    flags = 1 if moving else 0
+    if phase != _P_DONE:
+        el = t - t0
+        if phase == _P_SHIFT:
+            decay = prm[PRM_LOAD_DECAY]
+            for leg in range(4):
+                load[leg] = _pymax(decay * load[leg], sensordata[kidx[leg]])
+            if t >= lift_at - 1e-9:
+                lift = t >= lift_at + prm[PRM_LIFT_TIMEOUT]
+                if not lift:  # CrawlController._ready_to_lift
+                    low = np.inf
+                    first = True
+                    for leg in range(4):
+                        if leg != swing_leg:
+                            if first or load[leg] < low:
+                                low = load[leg]
+                            first = False
+                    lift = not (low < prm[PRM_LIFT_LOAD]) and (
+                        com_margin(geom_xpos, kidx, subtree_com, swing_leg) >= prm[PRM_LIFT_MARGIN])
+                if lift:
+                    return ACT_LIFT, 0, flags
+        elif phase == _P_STEP:
+            swing_at(sw, el, out, 5)
+            if el >= sw[5] and sensordata[kidx[swing_leg]] > prm[PRM_TOUCH]:
+                return ACT_TOUCHDOWN, 0, flags
+            elif el >= sw[6]:
+                return ACT_SEARCH, 0, flags
+        else:  # SEARCH
+            full = prm[PRM_SEARCH_DEPTH] + 0.005
+            depth = _pymin(el * prm[PRM_SEARCH_SPEED], full)
+            out[5], out[6], out[7] = sw[10], sw[11], sw[12] + 0.005 - depth
+            if sensordata[kidx[swing_leg]] > prm[PRM_TOUCH]:
+                return ACT_TOUCHDOWN, 0, flags
+            elif depth >= full:
+                return ACT_MISSED, 0, flags
+    moved = moving or phase == _P_STEP or phase == _P_SEARCH
+    fails = 0
+    if moved:
+        flags |= 2
+    if moved or phase == _P_DONE:
+        swinging = swing_leg >= 0 and phase != _P_SHIFT
+        fails = joint_targets_fb(x, y, z, pitch, yaw, prm[PRM_GAIN], prm[PRM_LIM], prm[PRM_STEP], qpos, last, version,
+                                 feet, swing_leg, swinging, out[5], out[6], out[7], q, tmp, prm[PRM_PRE_LIFT] != 0.0)
+        for i in range(12):
+            ctrl[i] = q[i]
+    return ACT_DONE, fails, flags

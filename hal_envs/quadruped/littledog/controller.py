@@ -169,7 +169,7 @@ class _MinJerk:
     Plain floats: evaluated every control tick.
     """
 
-    __slots__ = ("t0", "T", "c", "p1", "t1")
+    __slots__ = ("t0", "T", "c", "p1", "t1", "rows")
 
     def __init__(self, t0: float, T: float, p0: Sequence[float], v0: Sequence[float], a0: Sequence[float], p1: Sequence[float]):
         T = max(float(T), 1e-6)
@@ -184,6 +184,8 @@ class _MinJerk:
             da = -a
             self.c.append((p, v, 0.5 * a, (10 * h - 4 * dv * T + 0.5 * da * T2) / T3,
                            (-15 * h + 7 * dv * T - da * T2) / T4, (6 * h - 3 * dv * T + 0.5 * da * T2) / T5))
+        #: per dimension (t0, T, t1, p1, c0..c5): the segment as ``_kernels.segment_position`` reads it
+        self.rows = np.array([(self.t0, T, self.t1, q, *c) for q, c in zip(self.p1, self.c)], dtype=float).reshape(-1, 10)
 
     def sample(self, taus: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Positions and accelerations (len(taus), dims) at times t0 + taus, taus within [0, T]."""
@@ -384,6 +386,9 @@ def _edge_margins_reference(tri: np.ndarray, pts: np.ndarray) -> np.ndarray:
             n = -n
         out = np.minimum(out, (pts - p) @ n)
     return out
+
+
+_ACT_DONE, _ACT_LIFT, _ACT_TOUCHDOWN, _ACT_SEARCH, _ACT_MISSED, _ACT_PYTHON = range(6)  # _kernels.ACT_*
 
 
 def _kernels():
@@ -610,7 +615,16 @@ class CrawlController:
         self._seg_z: Optional[_MinJerk] = None
         self._lift_at = 0.0
         self._raise_to: Optional[tuple] = None
-        self._load = [0.0] * 4  # decaying peaks of the touch forces (N)
+        self._load = np.zeros(4)  # decaying peaks of the touch forces (N)
+        # the overlapped gait's tick kernel (``_kernels.overlap_act``): its outputs (trunk pose,
+        # swing foot target), the blended swing (shape, start, goal) and its parameters
+        self._act_out = np.zeros(8)
+        self._swing_rows = np.zeros(13)
+        self._no_seg = np.zeros((1, 10))
+        self._k_act = self._k.overlap_act
+        self._act_params_for: Optional[GaitParams] = None
+        self._act_prm = np.zeros(self._k.N_PRM)
+        self.fast_tick = True  #: run the overlapped gait's tick in the kernel (False: ``_act_once_reference``, the Python)
         self._along_key: Optional[tuple] = None
         self._along = 0.0
         if self.queue:
@@ -897,6 +911,9 @@ class CrawlController:
         self._swing_start, self._swing_top = start.tolist(), float(top)
         self._goal = goal.tolist()
         self._swing_shape = shape
+        self._swing_rows[:7] = shape
+        self._swing_rows[7:10] = self._swing_start
+        self._swing_rows[10:] = self._goal
         self.swing_pos = start.tolist()
         self.phase = _STEP
         self._t0 = self.sim.time
@@ -983,7 +1000,7 @@ class CrawlController:
             if self.phase == _SHIFT:
                 # the touch sensors chatter: a decaying peak of each foot's load
                 f = self._sensordata[self._touch_adr].tolist()
-                self._load = [max(LOAD_DECAY * a, b) for a, b in zip(self._load, f)]
+                self._load[:] = [max(LOAD_DECAY * a, b) for a, b in zip(self._load.tolist(), f)]
                 if t >= self._lift_at - 1e-9 and (t >= self._lift_at + LIFT_TIMEOUT or self._ready_to_lift()):
                     self._begin_step_swing()
                 return
@@ -993,8 +1010,7 @@ class CrawlController:
                 if el >= self._swing_shape[5] and self._touching():  # down over the target, not on the way
                     self._touchdown()
                 elif el >= T:
-                    self._goal = [self._goal[0], self._goal[1], self._swing_shape[1] - 0.005]
-                    self.phase, self._t0 = _SEARCH, t
+                    self._search_from_step(t)
                 return
         if self.phase == _SHIFT:
             if el < self._shift_time + self._dt:
@@ -1033,6 +1049,12 @@ class CrawlController:
             elif depth >= p.search_depth + 0.005:
                 self.events.missed_touchdowns += 1
                 self._touchdown()
+
+    def _search_from_step(self, t: float) -> None:
+        """A blended swing that ran its course without contact: search downwards from its end."""
+        self._goal = [self._goal[0], self._goal[1], self._swing_shape[1] - 0.005]
+        self._swing_rows[10:] = self._goal
+        self.phase, self._t0 = _SEARCH, t
 
     def _touching(self) -> bool:
         return self.sim.data.sensordata[self.sim.idx.touch_adr[self.swing_leg]] > self.params.touch_force
@@ -1124,7 +1146,73 @@ class CrawlController:
 
     def _act_once(self) -> bool:
         """Phase update and joint targets of one tick; True if a touchdown ended it before any
-        joint target was written (the tick's physics is then skipped)."""
+        joint target was written (the tick's physics is then skipped).
+
+        The overlapped gait's tick runs in one kernel call (``_kernels.overlap_act``: the trunk's
+        segments, the phase's per-tick tests, the joint targets); the phase changes it reports
+        (lift-off, touchdown, search) are made here in Python, as ``_act_once_reference`` (the
+        whole tick in Python, which the slow gait runs) makes them."""
+        if self.sim.data is not self._data:
+            self._bind(self.sim.data)
+        p = self.params
+        if not (p.overlap and self.fast_tick):
+            return self._act_once_reference()
+        if p is not self._act_params_for:
+            self._set_act_params(p)
+        seg_xy, seg_z = self._seg_xy, self._seg_z
+        has_seg = seg_xy is not None
+        x, y, z, pitch, yaw = self.body
+        out = self._act_out
+        t = self._data.time
+        phase = int(self.phase)
+        code, fails, flags = self._k_act(
+            t, phase, self._t0, self._lift_at, self.swing_leg, self._stance_version, x, y, z, pitch, yaw, has_seg,
+            seg_xy.rows if has_seg else self._no_seg, seg_z.rows if has_seg else self._no_seg, self._swing_rows, out,
+            self._load, self._act_prm, self._kidx, self._sensordata, self._geom_xpos, self._subtree_com, self.feet,
+            self._qpos, self._last_key, self._q, self._q_tmp, self._ctrl)
+        if flags & 1:
+            self.body = out[:5].tolist()
+        if phase == _STEP or phase == _SEARCH:
+            self.swing_pos = out[5:].tolist()
+        if code == _ACT_DONE:
+            self._moved = flags & 2 != 0
+            if fails:
+                self.events.ik_failures += fails
+            return False
+        if code == _ACT_TOUCHDOWN or code == _ACT_MISSED:
+            if code == _ACT_MISSED:
+                self.events.missed_touchdowns += 1
+            self._touchdown()
+            return True  # the next footstep starts at this instant (see _act_once_reference)
+        if code == _ACT_PYTHON:
+            return self._act_once_reference()
+        if code == _ACT_LIFT:
+            self._begin_step_swing()
+        else:  # _ACT_SEARCH
+            self._search_from_step(t)
+        self._moved = True
+        self._ctrl[:] = self.joint_targets()
+        return False
+
+    def _set_act_params(self, p: GaitParams) -> None:
+        prm, k = self._act_prm, self._k
+        prm[k.PRM_DT] = self._dt
+        prm[k.PRM_TOUCH] = p.touch_force
+        prm[k.PRM_LIFT_MARGIN] = LIFT_CHECK * p.swing_margin
+        prm[k.PRM_SEARCH_SPEED] = p.search_speed
+        prm[k.PRM_SEARCH_DEPTH] = p.search_depth
+        prm[k.PRM_GAIN] = p.trunk_feedback
+        prm[k.PRM_LIM] = p.max_feedback
+        prm[k.PRM_STEP] = FEEDBACK_STEP
+        prm[k.PRM_LIFT_LOAD] = LIFT_LOAD
+        prm[k.PRM_LOAD_DECAY] = LOAD_DECAY
+        prm[k.PRM_LIFT_TIMEOUT] = LIFT_TIMEOUT
+        prm[k.PRM_PRE_LIFT] = 1.0 if p.pre_lift_reach else 0.0
+        self._act_params_for = p
+
+    def _act_once_reference(self) -> bool:
+        """``_act_once`` in Python (the slow gait's tick, and the overlapped gait's kernel's
+        reference)."""
         sim = self.sim
         if sim.data is not self._data:
             self._bind(sim.data)
@@ -1162,7 +1250,11 @@ class CrawlController:
         self._data = data
         self._ctrl, self._qpos, self._xmat = data.ctrl, data.qpos, data.xmat
         self._geom_xpos, self._sensordata = data.geom_xpos, data.sensordata
-        self._touch_adr = self.sim.idx.touch_adr
+        self._subtree_com = data.subtree_com
+        idx = self.sim.idx
+        self._touch_adr = idx.touch_adr
+        # overlap_act's indices: touch sensor addresses, foot geoms, trunk body
+        self._kidx = np.array([*idx.touch_adr.tolist(), *idx.foot_geoms.tolist(), int(idx.trunk_body)], dtype=np.int64)
 
     def check_events(self) -> None:
         """Slip and fall bookkeeping after the physics of a control period (``tick`` calls it;
