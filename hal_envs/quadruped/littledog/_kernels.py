@@ -34,7 +34,7 @@ from hal_envs.quadruped._stance_kernel import inward_normal  # the planner's, so
 from hal_envs.quadruped.robot import GAIT, TRUNK
 
 __all__ = ["joint_targets", "joint_targets_fb", "events", "check_events", "may_have_fallen", "all_reachable",
-           "choose_body_xy", "inward_edges", "max_ground", "ik_leg", "overlap_act", "segment_position", "swing_at", "com_margin"]
+           "choose_body_xy", "inward_edges", "max_ground", "ik_leg", "overlap_act", "segment_position", "swing_at", "com_margin", "tick_events"]
 
 _L1 = K.UPPER_LEG_LENGTH
 _L2 = K.LOWER_LEG_LENGTH
@@ -456,9 +456,33 @@ ACT_TOUCHDOWN = 2  #: the swing foot touched down: the tick ends before any phys
 ACT_SEARCH = 3  #: the swing ran its course without contact: search downwards, then write the targets
 ACT_MISSED = 4  #: the search reached its depth without contact: a missed touchdown
 ACT_PYTHON = 5  #: a state the kernel does not handle: nothing changed, run the Python tick
-# prm: the float parameters of ``overlap_act`` (``controller.CrawlController._act_params``)
+# The controller's per-tick state, one float array (``CrawlController._st``; the controller keeps
+# views of its parts): offsets of the parts in it. PRM: the float parameters of ``overlap_act``
+# (``CrawlController._set_act_params``); OUT: its outputs (trunk pose, swing foot target); SWING:
+# the blended swing (shape, start, goal); LOAD: the feet's decaying load peaks; LAST: the joint
+# target cache key; Q: the joint targets; TMP: IK scratch; SEG: the trunk's minimum-jerk segments
+# (xy: 2 rows, z/pitch/yaw: 3 rows, as ``segment_position`` reads them) and HAS_SEG (0: none);
+# REF and SLIP: the stance feet's touchdown xy and slipped flags; SLIP_DIST and MIN_CLEAR: the
+# slip and collapse thresholds.
 PRM_DT, PRM_TOUCH, PRM_LIFT_MARGIN, PRM_SEARCH_SPEED, PRM_SEARCH_DEPTH, PRM_GAIN, PRM_LIM, PRM_STEP, PRM_LIFT_LOAD, \
     PRM_LOAD_DECAY, PRM_LIFT_TIMEOUT, PRM_PRE_LIFT, N_PRM = range(13)
+ST_PRM = 0
+ST_OUT = ST_PRM + N_PRM
+ST_SWING = ST_OUT + 8
+ST_LOAD = ST_SWING + 13
+ST_LAST = ST_LOAD + 4
+ST_Q = ST_LAST + 7
+ST_TMP = ST_Q + 12
+ST_SEG = ST_TMP + 6
+ST_HAS_SEG = ST_SEG + 50
+ST_REF = ST_HAS_SEG + 1
+ST_SLIP = ST_REF + 8
+ST_SLIP_DIST = ST_SLIP + 4
+ST_MIN_CLEAR = ST_SLIP_DIST + 1
+N_ST = ST_MIN_CLEAR + 1
+# kidx: the MuJoCo indices the tick reads (touch sensor addresses 0-3, foot geoms 4-7, trunk body 8,
+# trunk touch sensor address 9)
+KIDX_TOUCH, KIDX_FOOT, KIDX_TRUNK, KIDX_TRUNK_TOUCH, N_KIDX = 0, 4, 8, 9, 10
 
 
 @njit(cache=True, nogil=True)
@@ -511,77 +535,80 @@ def swing_at(sw, tau, out, o):
 @njit(cache=True, nogil=True)
 def com_margin(geom_xpos, kidx, subtree_com, swing_leg):
     """``CrawlController._com_margin``: the measured centre of mass's margin in the measured
-    support triangle of the swing (kidx: touch sensor addresses 0-3, foot geoms 4-7, trunk body 8)."""
+    support triangle of the swing (``kidx`` as ``overlap_act``'s)."""
     tri = np.empty((3, 2))
     k = 0
     for leg in range(4):
         if leg != swing_leg:
-            g = kidx[4 + leg]
+            g = kidx[KIDX_FOOT + leg]
             tri[k, 0], tri[k, 1] = geom_xpos[g, 0], geom_xpos[g, 1]
             k += 1
     pts = np.empty((1, 2))
-    pts[0, 0], pts[0, 1] = subtree_com[kidx[8], 0], subtree_com[kidx[8], 1]
+    pts[0, 0], pts[0, 1] = subtree_com[kidx[KIDX_TRUNK], 0], subtree_com[kidx[KIDX_TRUNK], 1]
     out = np.empty(1)
     edge_margins(tri, pts, out)
     return out[0]
 
 
 @njit(cache=True, nogil=True)
-def overlap_act(t, phase, t0, lift_at, swing_leg, version, x, y, z, pitch, yaw, has_seg, seg_xy, seg_z, sw, out, load,
-                prm, kidx, sensordata, geom_xpos, subtree_com, feet, qpos, last, q, tmp, ctrl):
+def overlap_act(t, phase, t0, lift_at, swing_leg, version, x, y, z, pitch, yaw, st, kidx, sensordata, geom_xpos,
+                subtree_com, feet, qpos, ctrl):
     """``CrawlController._act_once`` of the overlapped gait (``_act_once_reference``, the Python
     it replaces, operation for operation) in one call: the trunk's pose on its minimum-jerk
     segments, the phase's per-tick work (SHIFT: the feet's decaying load peaks and the lift-off
     test; STEP: the blended swing's foot position and the touchdown test; SEARCH: the foot's
-    way down) and ``joint_targets_fb`` into ``q`` and MuJoCo's ``ctrl``.
+    way down) and ``joint_targets_fb`` into the targets and MuJoCo's ``ctrl``.
 
-    The trunk pose (x, y, z, pitch, yaw) is the controller's current one; the new pose goes to
-    out[0:5] while the trunk moves, the swing foot's target to out[5:8] in STEP and SEARCH.
-    Returns (ACT_* code, IK failures, flags: 1 the trunk moved, 2 the controller's ``_moved``). A
-    phase change (lift-off, touchdown, search, missed touchdown) returns before the targets,
-    for the controller to make it in Python; ACT_PYTHON returns with nothing changed."""
+    (x, y, z, pitch, yaw) is the controller's current trunk pose; ``st`` its state (ST_*
+    offsets), ``kidx`` the MuJoCo indices (KIDX_*). The new pose goes to st's OUT[0:5] while the
+    trunk moves, the swing foot's target to OUT[5:8] in STEP and SEARCH. Returns (ACT_* code,
+    IK failures, flags: 1 the trunk moved, 2 the controller's ``_moved``). A phase change
+    (lift-off, touchdown, search, missed touchdown) returns before the targets, for the
+    controller to make it in Python; ACT_PYTHON returns with nothing changed."""
     if not (phase == _P_SHIFT or phase == _P_STEP or phase == _P_SEARCH or phase == _P_DONE):
         return ACT_PYTHON, 0, 0
     if phase == _P_SHIFT and swing_leg < 0:
         return ACT_PYTHON, 0, 0
-    dt = prm[PRM_DT]
-    moving = has_seg and (t < seg_xy[0, 2] + dt or t < seg_z[0, 2] + dt)
+    out = st[ST_OUT:ST_OUT + 8]
+    sw = st[ST_SWING:ST_SWING + 13]
+    load = st[ST_LOAD:ST_LOAD + 4]
+    moving = st[ST_HAS_SEG] != 0.0 and (t < st[ST_SEG + 2] + st[PRM_DT] or t < st[ST_SEG + 22] + st[PRM_DT])
     if moving:
-        segment_position(seg_xy, t, out, 0)
-        segment_position(seg_z, t, out, 2)
+        segment_position(st[ST_SEG:ST_SEG + 20].reshape((2, 10)), t, out, 0)
+        segment_position(st[ST_SEG + 20:ST_SEG + 50].reshape((3, 10)), t, out, 2)
         x, y, z, pitch, yaw = out[0], out[1], out[2], out[3], out[4]
     flags = 1 if moving else 0
     if phase != _P_DONE:
         el = t - t0
         if phase == _P_SHIFT:
-            decay = prm[PRM_LOAD_DECAY]
+            decay = st[PRM_LOAD_DECAY]
             for leg in range(4):
-                load[leg] = _pymax(decay * load[leg], sensordata[kidx[leg]])
+                load[leg] = _pymax(decay * load[leg], sensordata[kidx[KIDX_TOUCH + leg]])
             if t >= lift_at - 1e-9:
-                lift = t >= lift_at + prm[PRM_LIFT_TIMEOUT]
+                lift = t >= lift_at + st[PRM_LIFT_TIMEOUT]
                 if not lift:  # CrawlController._ready_to_lift
                     low = np.inf
                     first = True
                     for leg in range(4):
                         if leg != swing_leg:
-                            if first or load[leg] < low:
+                            if first or load[leg] < low:  # Python's min(): the first unless a later one is smaller
                                 low = load[leg]
                             first = False
-                    lift = not (low < prm[PRM_LIFT_LOAD]) and (
-                        com_margin(geom_xpos, kidx, subtree_com, swing_leg) >= prm[PRM_LIFT_MARGIN])
+                    lift = not (low < st[PRM_LIFT_LOAD]) and (
+                        com_margin(geom_xpos, kidx, subtree_com, swing_leg) >= st[PRM_LIFT_MARGIN])
                 if lift:
                     return ACT_LIFT, 0, flags
         elif phase == _P_STEP:
             swing_at(sw, el, out, 5)
-            if el >= sw[5] and sensordata[kidx[swing_leg]] > prm[PRM_TOUCH]:
+            if el >= sw[5] and sensordata[kidx[KIDX_TOUCH + swing_leg]] > st[PRM_TOUCH]:
                 return ACT_TOUCHDOWN, 0, flags
             elif el >= sw[6]:
                 return ACT_SEARCH, 0, flags
         else:  # SEARCH
-            full = prm[PRM_SEARCH_DEPTH] + 0.005
-            depth = _pymin(el * prm[PRM_SEARCH_SPEED], full)
+            full = st[PRM_SEARCH_DEPTH] + 0.005
+            depth = _pymin(el * st[PRM_SEARCH_SPEED], full)
             out[5], out[6], out[7] = sw[10], sw[11], sw[12] + 0.005 - depth
-            if sensordata[kidx[swing_leg]] > prm[PRM_TOUCH]:
+            if sensordata[kidx[KIDX_TOUCH + swing_leg]] > st[PRM_TOUCH]:
                 return ACT_TOUCHDOWN, 0, flags
             elif depth >= full:
                 return ACT_MISSED, 0, flags
@@ -591,8 +618,18 @@ def overlap_act(t, phase, t0, lift_at, swing_leg, version, x, y, z, pitch, yaw, 
         flags |= 2
     if moved or phase == _P_DONE:
         swinging = swing_leg >= 0 and phase != _P_SHIFT
-        fails = joint_targets_fb(x, y, z, pitch, yaw, prm[PRM_GAIN], prm[PRM_LIM], prm[PRM_STEP], qpos, last, version,
-                                 feet, swing_leg, swinging, out[5], out[6], out[7], q, tmp, prm[PRM_PRE_LIFT] != 0.0)
+        q = st[ST_Q:ST_Q + 12]
+        fails = joint_targets_fb(x, y, z, pitch, yaw, st[PRM_GAIN], st[PRM_LIM], st[PRM_STEP], qpos,
+                                 st[ST_LAST:ST_LAST + 7], version, feet, swing_leg, swinging, out[5], out[6], out[7], q,
+                                 st[ST_TMP:ST_TMP + 6], st[PRM_PRE_LIFT] != 0.0)
         for i in range(12):
             ctrl[i] = q[i]
     return ACT_DONE, fails, flags
+
+
+@njit(cache=True, nogil=True)
+def tick_events(st, kidx, geom_xpos, qpos, xmat, sensordata, swing_leg, cos_tilt):
+    """``events`` on the controller's state ``st`` and indices ``kidx`` (as ``overlap_act``'s)."""
+    return events(geom_xpos, kidx[KIDX_FOOT:KIDX_FOOT + 4], st[ST_REF:ST_REF + 8].reshape((4, 2)),
+                  st[ST_SLIP:ST_SLIP + 4], swing_leg, st[ST_SLIP_DIST], qpos, xmat, kidx[KIDX_TRUNK], sensordata,
+                  kidx[KIDX_TRUNK_TOUCH], cos_tilt, st[ST_MIN_CLEAR])

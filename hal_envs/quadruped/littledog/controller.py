@@ -169,7 +169,7 @@ class _MinJerk:
     Plain floats: evaluated every control tick.
     """
 
-    __slots__ = ("t0", "T", "c", "p1", "t1", "rows")
+    __slots__ = ("t0", "T", "c", "p1", "t1")
 
     def __init__(self, t0: float, T: float, p0: Sequence[float], v0: Sequence[float], a0: Sequence[float], p1: Sequence[float]):
         T = max(float(T), 1e-6)
@@ -184,8 +184,10 @@ class _MinJerk:
             da = -a
             self.c.append((p, v, 0.5 * a, (10 * h - 4 * dv * T + 0.5 * da * T2) / T3,
                            (-15 * h + 7 * dv * T - da * T2) / T4, (6 * h - 3 * dv * T + 0.5 * da * T2) / T5))
-        #: per dimension (t0, T, t1, p1, c0..c5): the segment as ``_kernels.segment_position`` reads it
-        self.rows = np.array([(self.t0, T, self.t1, q, *c) for q, c in zip(self.p1, self.c)], dtype=float).reshape(-1, 10)
+
+    def rows(self) -> np.ndarray:
+        """Per dimension (t0, T, t1, p1, c0..c5): the segment as ``_kernels.segment_position`` reads it."""
+        return np.array([(self.t0, self.T, self.t1, q, *c) for q, c in zip(self.p1, self.c)], dtype=float)
 
     def sample(self, taus: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Positions and accelerations (len(taus), dims) at times t0 + taus, taus within [0, T]."""
@@ -394,9 +396,15 @@ _ACT_DONE, _ACT_LIFT, _ACT_TOUCHDOWN, _ACT_SEARCH, _ACT_MISSED, _ACT_PYTHON = ra
 def _kernels():
     """The compiled kernels (``_kernels``, numba), imported on first use so that importing the
     package does not pay for numba."""
-    from . import _kernels as kernels
+    global _KERNELS
+    if _KERNELS is None:
+        from . import _kernels as kernels
 
-    return kernels
+        _KERNELS = kernels
+    return _KERNELS
+
+
+_KERNELS = None
 
 
 FEEDBACK_STEP = 0.0005  # m, resolution of the trunk-feedback correction
@@ -590,8 +598,14 @@ class CrawlController:
         self.footsteps_done = 0
         self.feet = sim.foot_positions()  # stance foot-centre targets (world)
         self.feet[:, 2] -= params.preload
-        self._stance_ref = self.feet[:, :2].copy()  # touchdown xy, for slip detection
-        self._slipped = np.zeros(4, dtype=bool)
+        k = self._k = _kernels()
+        # the per-tick state in one array (``_kernels.ST_*``; the kernels take it in one argument)
+        # and views of its parts
+        st = self._st = np.zeros(k.N_ST)
+        self._stance_ref = st[k.ST_REF:k.ST_REF + 8].reshape(4, 2)  # touchdown xy, for slip detection
+        self._stance_ref[:] = self.feet[:, :2]
+        self._slipped = st[k.ST_SLIP:k.ST_SLIP + 4]  # 1.0: the stance foot slipped since its touchdown
+        st[k.ST_SLIP_DIST], st[k.ST_MIN_CLEAR] = SLIP_DISTANCE, MIN_BODY_CLEARANCE
         self.swing_leg = -1
         self.swing_pos = [0.0, 0.0, 0.0]  # plain lists in the per-tick path: numpy is slower for 3 numbers
         pos = sim.body_position()
@@ -600,35 +614,57 @@ class CrawlController:
         self._moved = True
         self._stance_version = 0  # bumped whenever self.feet changes (joint-target cache key)
         # the joint-target cache key: trunk x, y, z, pitch, yaw, stance version, swing leg (NaN: none)
-        self._last_key = np.full(7, np.nan)
+        self._last_key = st[k.ST_LAST:k.ST_LAST + 7]
+        self._last_key[:] = np.nan
         self.phase = _DONE
         self._t0 = 0.0
-        self._k = _kernels()
-        self._k_targets, self._k_targets_fb, self._k_events = self._k.joint_targets, self._k.joint_targets_fb, self._k.events
-        self._q = sim.data.ctrl.astype(float)  # the joint targets, updated in place tick by tick
-        self._q_tmp = np.empty(6)
+        self._k_targets, self._k_targets_fb, self._k_events = k.joint_targets, k.joint_targets_fb, k.tick_events
+        self._q = st[k.ST_Q:k.ST_Q + 12]  # the joint targets, updated in place tick by tick
+        self._q[:] = sim.data.ctrl
+        self._q_tmp = st[k.ST_TMP:k.ST_TMP + 6]
         self._bind(sim.data)
         self._dt = sim.model.opt.timestep * params.control_decimation
         self.fallen = False
+        self._lift_at = 0.0
+        self._raise_to: Optional[tuple] = None
+        self._load = st[k.ST_LOAD:k.ST_LOAD + 4]  # decaying peaks of the touch forces (N)
+        # the overlapped gait's tick kernel (``_kernels.overlap_act``): its outputs (trunk pose,
+        # swing foot target), the blended swing (shape, start, goal) and its parameters
+        self._act_out = st[k.ST_OUT:k.ST_OUT + 8]
+        self._swing_rows = st[k.ST_SWING:k.ST_SWING + 13]
+        self._seg_rows = st[k.ST_SEG:k.ST_SEG + 50].reshape(5, 10)
         # overlapped gait: the trunk's minimum-jerk segments (xy; z, pitch, yaw), None = at rest
         self._seg_xy: Optional[_MinJerk] = None
         self._seg_z: Optional[_MinJerk] = None
-        self._lift_at = 0.0
-        self._raise_to: Optional[tuple] = None
-        self._load = np.zeros(4)  # decaying peaks of the touch forces (N)
-        # the overlapped gait's tick kernel (``_kernels.overlap_act``): its outputs (trunk pose,
-        # swing foot target), the blended swing (shape, start, goal) and its parameters
-        self._act_out = np.zeros(8)
-        self._swing_rows = np.zeros(13)
-        self._no_seg = np.zeros((1, 10))
-        self._k_act = self._k.overlap_act
+        self._k_act = k.overlap_act
         self._act_params_for: Optional[GaitParams] = None
-        self._act_prm = np.zeros(self._k.N_PRM)
         self.fast_tick = True  #: run the overlapped gait's tick in the kernel (False: ``_act_once_reference``, the Python)
         self._along_key: Optional[tuple] = None
         self._along = 0.0
         if self.queue:
             self._begin_step()
+
+    # the trunk's segments: also copied into the per-tick state (``_seg_rows``) for the tick kernel
+    @property
+    def _seg_xy(self) -> Optional[_MinJerk]:
+        return self._seg_xy_now
+
+    @_seg_xy.setter
+    def _seg_xy(self, seg: Optional[_MinJerk]) -> None:
+        self._seg_xy_now = seg
+        if seg is not None:
+            self._seg_rows[:2] = seg.rows()
+        self._st[self._k.ST_HAS_SEG] = 0.0 if seg is None else 1.0
+
+    @property
+    def _seg_z(self) -> Optional[_MinJerk]:
+        return self._seg_z_now
+
+    @_seg_z.setter
+    def _seg_z(self, seg: Optional[_MinJerk]) -> None:
+        self._seg_z_now = seg
+        if seg is not None:
+            self._seg_rows[2:] = seg.rows()
 
     # --- plan handling -------------------------------------------------------------------------
     def push(self, steps: Iterable) -> None:
@@ -1159,21 +1195,16 @@ class CrawlController:
             return self._act_once_reference()
         if p is not self._act_params_for:
             self._set_act_params(p)
-        seg_xy, seg_z = self._seg_xy, self._seg_z
-        has_seg = seg_xy is not None
         x, y, z, pitch, yaw = self.body
-        out = self._act_out
         t = self._data.time
         phase = int(self.phase)
-        code, fails, flags = self._k_act(
-            t, phase, self._t0, self._lift_at, self.swing_leg, self._stance_version, x, y, z, pitch, yaw, has_seg,
-            seg_xy.rows if has_seg else self._no_seg, seg_z.rows if has_seg else self._no_seg, self._swing_rows, out,
-            self._load, self._act_prm, self._kidx, self._sensordata, self._geom_xpos, self._subtree_com, self.feet,
-            self._qpos, self._last_key, self._q, self._q_tmp, self._ctrl)
+        code, fails, flags = self._k_act(t, phase, self._t0, self._lift_at, self.swing_leg, self._stance_version,
+                                         x, y, z, pitch, yaw, self._st, self._kidx, self._sensordata, self._geom_xpos,
+                                         self._subtree_com, self.feet, self._qpos, self._ctrl)
         if flags & 1:
-            self.body = out[:5].tolist()
+            self.body = self._act_out[:5].tolist()
         if phase == _STEP or phase == _SEARCH:
-            self.swing_pos = out[5:].tolist()
+            self.swing_pos = self._act_out[5:].tolist()
         if code == _ACT_DONE:
             self._moved = flags & 2 != 0
             if fails:
@@ -1195,7 +1226,7 @@ class CrawlController:
         return False
 
     def _set_act_params(self, p: GaitParams) -> None:
-        prm, k = self._act_prm, self._k
+        prm, k = self._st, self._k
         prm[k.PRM_DT] = self._dt
         prm[k.PRM_TOUCH] = p.touch_force
         prm[k.PRM_LIFT_MARGIN] = LIFT_CHECK * p.swing_margin
@@ -1253,18 +1284,17 @@ class CrawlController:
         self._subtree_com = data.subtree_com
         idx = self.sim.idx
         self._touch_adr = idx.touch_adr
-        # overlap_act's indices: touch sensor addresses, foot geoms, trunk body
-        self._kidx = np.array([*idx.touch_adr.tolist(), *idx.foot_geoms.tolist(), int(idx.trunk_body)], dtype=np.int64)
+        # the tick kernels' indices (_kernels.KIDX_*): touch sensor addresses, foot geoms, trunk body, trunk touch sensor
+        self._kidx = np.array([*idx.touch_adr.tolist(), *idx.foot_geoms.tolist(), int(idx.trunk_body),
+                               int(idx.trunk_touch_adr)], dtype=np.int64)
 
     def check_events(self) -> None:
         """Slip and fall bookkeeping after the physics of a control period (``tick`` calls it;
         a caller that steps the physics itself after ``act`` calls it once per period)."""
-        idx = self.sim.idx
-        slips, maybe_fallen = self._k_events(self._geom_xpos, idx.foot_geoms, self._stance_ref, self._slipped,
-                                             self.swing_leg, SLIP_DISTANCE, self._qpos, self._xmat, idx.trunk_body,
-                                             self._sensordata, idx.trunk_touch_adr, math.cos(self.fall_tilt),
-                                             MIN_BODY_CLEARANCE)
-        self.events.slips += slips
+        slips, maybe_fallen = self._k_events(self._st, self._kidx, self._geom_xpos, self._qpos, self._xmat,
+                                             self._sensordata, self.swing_leg, math.cos(self.fall_tilt))
+        if slips:
+            self.events.slips += slips
         if maybe_fallen and not self.fallen:
             reason = fall_reason(self.sim, self.fall_tilt)
             if reason:
