@@ -419,3 +419,134 @@ def test_segment_sample_times_are_numpys_linspace(T):
     taus = C._SEGMENT_STEPS * (T / (C._SEGMENT_SAMPLES - 1))
     taus[-1] = T
     np.testing.assert_array_equal(taus, np.linspace(0.0, T, C._SEGMENT_SAMPLES))
+
+
+# --- the overlapped gait's tick kernel equals the Python tick ---------------------------------------
+@settings(max_examples=150, deadline=None)
+@given(st.lists(st.tuples(finite, finite, finite, finite), min_size=2, max_size=3), st.floats(0.05, 2.0),
+       st.floats(0.0, 10.0), st.floats(-0.5, 2.5))
+def test_segment_kernel_equals_the_min_jerk_position(dims, T, t0, share):
+    """``_kernels.segment_position`` on a segment's rows is ``_MinJerk.position``, bit for bit,
+    before the start, inside and after the end."""
+    from hal_envs.quadruped.littledog import _kernels
+
+    p0, v0, a0, p1 = (list(x) for x in zip(*dims))
+    seg = C._MinJerk(t0, T, p0, v0, a0, p1)
+    for t in (t0 + share * T, t0, seg.t1, t0 - 0.1):
+        out = np.full(len(dims) + 1, np.nan)
+        _kernels.segment_position(seg.rows(), t, out, 1)
+        assert out[1:].tolist() == seg.position(t)
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.lists(st.floats(-1.0, 1.0), min_size=6, max_size=6), st.floats(0.0, 1.0), st.floats(0.0, 1.0),
+       st.floats(-0.2, 1.3))
+def test_swing_kernel_equals_the_python_swing(v, beta, lift_share, share):
+    """``_kernels.swing_at`` on the swing rows is ``CrawlController._swing_at``, bit for bit."""
+    from hal_envs.quadruped.littledog import _kernels
+
+    ctrl = CrawlController(LittleDogSim(flat_board()), ())
+    start = [0.3 + 0.05 * v[0], 0.05 * v[1], 0.02 + 0.01 * v[2]]
+    goal = [start[0] + 0.1 * v[3], start[1] + 0.05 * v[4], 0.02 + 0.01 * v[5]]
+    top, aim = max(start[2], goal[2]) + 0.03, goal[2] - C.LAND_DEPTH
+    t_up, t_dn = 0.02 + 0.2 * lift_share, 0.2 - 0.15 * lift_share
+    t_h = 0.05 + 0.2 * abs(v[3])
+    T = max((1.0 - beta) * (t_up + t_dn) + t_h, t_up + t_dn)
+    ctrl._swing_start, ctrl._goal = start, goal
+    ctrl._swing_shape = (top, aim, t_up, t_dn, (1.0 - beta) * t_up, T - (1.0 - beta) * t_dn, T)
+    rows = np.array([*ctrl._swing_shape, *start, *goal])
+    for tau in (share * T, 0.0, T - t_dn, T):
+        out = np.full(4, np.nan)
+        _kernels.swing_at(rows, tau, out, 1)
+        assert out[1:].tolist() == ctrl._swing_at(tau)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**31 - 1))
+def test_com_margin_kernel_equals_the_python_one(seed):
+    """``_kernels.com_margin`` is ``CrawlController._com_margin`` for any swing leg and any feet
+    and centre of mass."""
+    from hal_envs.quadruped.littledog import _kernels
+
+    rng = np.random.default_rng(seed)
+    sim = LittleDogSim(flat_board())
+    ctrl = CrawlController(sim, ())
+    d, idx = sim.data, sim.idx
+    d.geom_xpos[idx.foot_geoms, :2] += rng.normal(0.0, 0.05, (4, 2))
+    d.subtree_com[idx.trunk_body, :2] += rng.normal(0.0, 0.05, 2)
+    for leg in range(4):
+        ctrl.swing_leg = leg
+        assert _kernels.com_margin(d.geom_xpos, ctrl._kidx, d.subtree_com, leg) == ctrl._com_margin()
+
+
+def _tick_trace(board, steps, fast_tick: bool, n_ticks: int):
+    sim = LittleDogSim(board)
+    ctrl = CrawlController(sim, steps, GaitParams.profile("fast"))
+    ctrl.fast_tick = fast_tick
+    trace = []
+    for _ in range(n_ticks):
+        if ctrl.fallen or ctrl.idle:
+            break
+        ctrl.tick()
+        trace.append((sim.time, sim.data.qpos.tobytes(), sim.data.ctrl.tobytes(), ctrl.phase, ctrl.footsteps_done,
+                      tuple(ctrl.body), tuple(ctrl.swing_pos), ctrl._moved, ctrl._load.tobytes()))
+    return trace, ctrl.events
+
+
+@pytest.mark.parametrize("board_name", ["flat", "procedural-2030"])
+def test_tick_kernel_crosses_as_the_python_tick(board_name):
+    """The overlapped gait's crossing with its tick in the kernel (``_kernels.overlap_act``) is the
+    one of the Python tick (``_act_once_reference``), bit for bit: every tick's qpos, targets,
+    phase, trunk command, swing foot and load peaks, and the events (the rough development board
+    has searches, a missed touchdown, slips, IK failures and a fall within the compared ticks)."""
+    from hal_envs.quadruped.terrain import procedural_board
+
+    if board_name == "flat":
+        board = flat_board()
+        steps = nominal_footsteps(board)[:24]
+    else:
+        board = procedural_board(2030, 0.75)
+        steps = nominal_footsteps(board)[:40]
+    a, ev_a = _tick_trace(board, steps, True, 1500)
+    b, ev_b = _tick_trace(board, steps, False, 1500)
+    assert a[-1][4] >= 12  # footsteps done within the compared ticks
+    assert {r[3] for r in a} >= {C.Phase.SHIFT, C.Phase.STEP}
+    if board_name != "flat":
+        assert ev_a.missed_touchdowns and ev_a.slips and ev_a.ik_failures and ev_a.falls
+    assert len(a) == len(b)
+    for ra, rb in zip(a, b):
+        assert ra == rb
+    assert ev_a == ev_b
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.floats(0.05, 2.0), st.floats(0.0, 0.005))
+def test_trunk_move_kernels_equal_their_numpy_references(seed, T, d_z):
+    """``_kernels.segment_samples`` is ``_MinJerk.sample`` and the zero-moment point, and
+    ``_kernels.lift_index`` is ``CrawlController._lift_index_reference`` on the margins that
+    ``_plan_overlapped`` computes (numpy's matrix products with the triangles' normals), bit for bit."""
+    from hal_envs.quadruped.littledog import _kernels
+
+    rng = np.random.default_rng(seed)
+    p0, v0, a0, p1 = (rng.normal(0.0, s, 2).tolist() for s in (0.05, 0.1, 1.0, 0.05))
+    seg = C._MinJerk(0.0, T, p0, v0, a0, p1)
+    taus = np.linspace(0.0, T, C._SEGMENT_SAMPLES)
+    h_g = rng.uniform(0.05, 0.2) / 9.81
+    pts, accs, zmp = (np.full((len(taus), 2), np.nan) for _ in range(3))
+    _kernels.segment_samples(seg.rows(), taus, h_g, pts, accs, zmp)
+    want_pts, want_accs = seg.sample(taus)
+    np.testing.assert_array_equal(pts, want_pts)
+    np.testing.assert_array_equal(accs, want_accs)
+    np.testing.assert_array_equal(zmp, want_pts - h_g * want_accs)
+    home = C.K.home_foot_world(C.K.BodyPose(0.0, 0.0, 0.0))[:, :2]
+    tri = home[rng.permutation(4)[:3]] + rng.normal(0.0, 0.02, (3, 2))
+    edges, edges_end = C._inward_edges(tri), C._inward_edges(tri - rng.normal(0.0, 0.01, 2))
+    (n1, off1), (n2, off2) = edges, edges_end
+    acc_n = np.hypot(accs[:, 0], accs[:, 1])
+    m_swing, m_zmp, swing_accel = rng.uniform(-0.01, 0.03), rng.uniform(-0.01, 0.02), rng.uniform(0.0, 3.0)
+    margin = lambda q: np.minimum(C._margins_to(edges, q), C._margins_to(edges_end, q))  # noqa: E731
+    want = CrawlController._lift_index_reference(taus, T, d_z, margin(pts), margin(zmp), acc_n, m_swing, m_zmp,
+                                                 swing_accel)
+    got = _kernels.lift_index(taus, T, d_z, pts @ n1.T, pts @ n2.T, zmp @ n1.T, zmp @ n2.T, off1, off2, acc_n, m_swing,
+                              m_zmp, swing_accel + 1e-9, C.LIFT_HEIGHT_TOLERANCE)
+    assert got == want

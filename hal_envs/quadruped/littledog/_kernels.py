@@ -34,7 +34,8 @@ from hal_envs.quadruped._stance_kernel import inward_normal  # the planner's, so
 from hal_envs.quadruped.robot import GAIT, TRUNK
 
 __all__ = ["joint_targets", "joint_targets_fb", "events", "check_events", "may_have_fallen", "all_reachable",
-           "choose_body_xy", "inward_edges", "max_ground", "ik_leg", "overlap_act", "segment_position", "swing_at", "com_margin", "tick_events"]
+           "choose_body_xy", "inward_edges", "max_ground", "ik_leg", "overlap_act", "segment_position", "swing_at", "com_margin", "tick_events",
+           "segment_samples", "lift_index"]
 
 _L1 = K.UPPER_LEG_LENGTH
 _L2 = K.LOWER_LEG_LENGTH
@@ -633,3 +634,63 @@ def tick_events(st, kidx, geom_xpos, qpos, xmat, sensordata, swing_leg, cos_tilt
     return events(geom_xpos, kidx[KIDX_FOOT:KIDX_FOOT + 4], st[ST_REF:ST_REF + 8].reshape((4, 2)),
                   st[ST_SLIP:ST_SLIP + 4], swing_leg, st[ST_SLIP_DIST], qpos, xmat, kidx[KIDX_TRUNK], sensordata,
                   kidx[KIDX_TRUNK_TOUCH], cos_tilt, st[ST_MIN_CLEAR])
+
+
+# --- the overlapped gait's trunk move: samples and lift-off index (per footstep) ---------------------
+@njit(cache=True, nogil=True)
+def segment_samples(rows, taus, h_g, pts, accs, zmp):
+    """``_MinJerk.sample(taus)`` of a segment's rows (dims, 10, as ``segment_position``'s) into
+    ``pts`` and ``accs`` (n, dims), and the cart-table zero-moment point ``pts - h_g * accs``
+    into ``zmp``: numpy's broadcast arithmetic, element by element."""
+    for k in range(taus.shape[0]):
+        u = taus[k]
+        for d in range(rows.shape[0]):
+            c0, c1, c2, c3, c4, c5 = rows[d, 4], rows[d, 5], rows[d, 6], rows[d, 7], rows[d, 8], rows[d, 9]
+            p = c0 + u * (c1 + u * (c2 + u * (c3 + u * (c4 + u * c5))))
+            a = 2 * c2 + u * (6 * c3 + u * (12 * c4 + u * 20 * c5))
+            pts[k, d] = p
+            accs[k, d] = a
+            zmp[k, d] = p - h_g * a
+
+
+@njit(cache=True, nogil=True)
+def _npmin(a, b):
+    """numpy's ``minimum`` for floats (NaN if either is NaN)."""
+    if a != a or b != b:
+        return np.nan
+    return b if b < a else a
+
+
+@njit(cache=True, nogil=True)
+def _swing_margin(p1, off1, p2, off2, k):
+    """``np.minimum((p1 - off1).min(axis=1), (p2 - off2).min(axis=1))[k]``: the margin of a point in
+    two triangles from its products with their inward normals (p1, p2: (n, 3), numpy's matrix
+    products, kept there: BLAS rounds them with fused multiply-adds) less the edges' offsets."""
+    a = p1[k, 0] - off1[0]
+    a = _npmin(a, p1[k, 1] - off1[1])
+    a = _npmin(a, p1[k, 2] - off1[2])
+    b = p2[k, 0] - off2[0]
+    b = _npmin(b, p2[k, 1] - off2[1])
+    b = _npmin(b, p2[k, 2] - off2[2])
+    return _npmin(a, b)
+
+
+@njit(cache=True, nogil=True)
+def lift_index(taus, T, d_z, p1, p2, z1, z2, off1, off2, acc_n, m_swing, m_zmp, accel_limit, height_tol):
+    """``CrawlController._plan_overlapped``'s lift-off sample of a trunk move (``lift_index_reference``,
+    the numpy it replaces): the first sample from which on the trunk centre's margin (products
+    p1, p2 of the samples with the two triangles' normals) and its zero-moment point's (z1, z2)
+    stay inside (down to the end's if that is less), the trunk's acceleration ``acc_n`` stays
+    under ``accel_limit`` and its height has at most ``height_tol`` to go (of ``d_z``)."""
+    n = taus.shape[0]
+    thr_m = _pymin(m_swing, _swing_margin(p1, off1, p2, off2, n - 1)) - 1e-6
+    thr_z = _pymin(m_zmp, _swing_margin(z1, off1, z2, off2, n - 1)) - 1e-6
+    bad = -1
+    for k in range(n):
+        u = taus[k] / T
+        left = (1.0 - u * u * u * (10.0 + u * (-15.0 + 6.0 * u))) * d_z
+        ok = (_swing_margin(p1, off1, p2, off2, k) >= thr_m and _swing_margin(z1, off1, z2, off2, k) >= thr_z
+              and acc_n[k] <= accel_limit and left <= height_tol)
+        if not ok:
+            bad = k
+    return min(bad + 1, n - 1) if bad >= 0 else 0

@@ -873,25 +873,26 @@ class CrawlController:
         # segment is slowed down until both hold (Kalakrishnan et al. 2010 plan the COM so).
         h_g = max(z - float(self.feet[:, 2].mean()), 0.05) / 9.81
         quad = np.ascontiguousarray(self.feet[:, :2] if to_trunk is None else to_trunk(self.feet[:, :2]))
-        hull_inside = self._k.hull_margins_at_least
+        k = self._k
+        hull_inside = k.hull_margins_at_least
         m_zmp = p.zmp_margin * scale
         goal_t = (float(goal[0]), float(goal[1]))
+        (n1, off1), (n2, off2) = edges, edges_end
+        n1, n2 = n1.T, n2.T
+        accel_limit = p.swing_accel + 1e-9
+        pts, accs, zmp = np.empty((_SEGMENT_SAMPLES, 2)), np.empty((_SEGMENT_SAMPLES, 2)), np.empty((_SEGMENT_SAMPLES, 2))
         for _ in range(_ZMP_RETRIES):
             seg = _MinJerk(t, T_xy, pos[:2], vel[:2], acc[:2], goal_t)
             taus = _SEGMENT_STEPS * (T_xy / (_SEGMENT_SAMPLES - 1))  # np.linspace(0.0, T_xy, n), its arithmetic
             taus[-1] = T_xy
-            pts, accs = seg.sample(taus)
-            zmp = pts - h_g * accs
-            m = margin(pts)
-            mz = margin(zmp)
+            # seg.sample(taus) and the zero-moment point pts - h_g * accs, in one kernel call;
+            # the margins' matrix products stay numpy's (as in margin()), the rest is
+            # lift_index_reference in one kernel call
+            k.segment_samples(seg.rows(), taus, h_g, pts, accs, zmp)
             acc_n = np.hypot(accs[:, 0], accs[:, 1])
             # the foot also waits for the trunk's height and pitch (a raise clears its path)
-            u = taus / T_xy
-            left = (1.0 - u * u * u * (10.0 + u * (-15.0 + 6.0 * u))) * d_z
-            in_swing = ((m >= min(m_swing, float(m[-1])) - 1e-6) & (mz >= min(m_zmp, float(mz[-1])) - 1e-6)
-                        & (acc_n <= p.swing_accel + 1e-9) & (left <= LIFT_HEIGHT_TOLERANCE))
-            bad = np.flatnonzero(~in_swing)
-            i_lift = min(int(bad[-1]) + 1, len(taus) - 1) if bad.size else 0
+            i_lift = k.lift_index(taus, T_xy, d_z, pts @ n1, pts @ n2, zmp @ n1, zmp @ n2, off1, off2, acc_n, m_swing,
+                                  m_zmp, accel_limit, LIFT_HEIGHT_TOLERANCE)
             if hull_inside(quad, zmp[:i_lift], m_zmp):  # np.all(_hull_margins(quad, zmp[:i_lift]) >= m_zmp)
                 break
             T_xy *= 1.3
@@ -902,6 +903,18 @@ class CrawlController:
         self._shift_to = [float(goal[0]), float(goal[1]), z, pitch, yaw]
         self.phase = _SHIFT
         self._t0 = t
+
+    @staticmethod
+    def _lift_index_reference(taus: np.ndarray, T_xy: float, d_z: float, m: np.ndarray, mz: np.ndarray,
+                              acc_n: np.ndarray, m_swing: float, m_zmp: float, swing_accel: float) -> int:
+        """``_kernels.lift_index`` in numpy, from the margins ``m`` (trunk centre) and ``mz`` (its
+        zero-moment point) of the samples at ``taus``: the sample the foot may lift at."""
+        u = taus / T_xy
+        left = (1.0 - u * u * u * (10.0 + u * (-15.0 + 6.0 * u))) * d_z
+        in_swing = ((m >= min(m_swing, float(m[-1])) - 1e-6) & (mz >= min(m_zmp, float(mz[-1])) - 1e-6)
+                    & (acc_n <= swing_accel + 1e-9) & (left <= LIFT_HEIGHT_TOLERANCE))
+        bad = np.flatnonzero(~in_swing)
+        return min(int(bad[-1]) + 1, len(taus) - 1) if bad.size else 0
 
     def _ready_to_lift(self) -> bool:
         """Closed-loop lift-off check: the three stance feet carry load and the measured centre of
