@@ -522,9 +522,10 @@ def test_tick_kernel_crosses_as_the_python_tick(board_name):
 @settings(max_examples=100, deadline=None)
 @given(st.integers(0, 2**31 - 1), st.floats(0.05, 2.0), st.floats(0.0, 0.005))
 def test_trunk_move_kernels_equal_their_numpy_references(seed, T, d_z):
-    """``_kernels.segment_samples`` is ``_MinJerk.sample`` and the zero-moment point, and
+    """``_kernels.segment_samples`` is ``_MinJerk.sample`` and the zero-moment point,
     ``_kernels.lift_index`` is ``CrawlController._lift_index_reference`` on the margins that
-    ``_plan_overlapped`` computes (numpy's matrix products with the triangles' normals), bit for bit."""
+    ``_plan_overlapped`` computes, and ``_kernels.swing_margins`` those margins (from numpy's
+    matrix products with the triangles' normals), bit for bit."""
     from hal_envs.quadruped.littledog import _kernels
 
     rng = np.random.default_rng(seed)
@@ -550,3 +551,14 @@ def test_trunk_move_kernels_equal_their_numpy_references(seed, T, d_z):
     got = _kernels.lift_index(taus, T, d_z, pts @ n1.T, pts @ n2.T, zmp @ n1.T, zmp @ n2.T, off1, off2, acc_n, m_swing,
                               m_zmp, swing_accel + 1e-9, C.LIFT_HEIGHT_TOLERANCE)
     assert got == want
+    # the margins themselves (NaN rows propagate as numpy's minimum does)
+    q = np.vstack([pts, zmp, rng.normal(0.0, 0.1, (5, 2)), [[np.nan, 0.0], [0.0, np.nan]]])
+    np.testing.assert_array_equal(_kernels.swing_margins(q @ n1.T, off1, q @ n2.T, off2, np.empty(len(q))), margin(q))
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.floats(0.0, 5.0), st.floats(0.0, 5.0))
+def test_swing_sample_times_are_numpys_linspace(a, b):
+    """_swing_clears's sample times (_inner_linspace) are np.linspace's inner points, bit for bit."""
+    np.testing.assert_array_equal(C._inner_linspace(a, b), np.linspace(a, b, C._SWING_SAMPLES)[1:-1])
+    np.testing.assert_array_equal(C._inner_linspace(a, a + 1e-310), np.linspace(a, a + 1e-310, C._SWING_SAMPLES)[1:-1])

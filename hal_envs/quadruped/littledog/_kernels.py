@@ -35,7 +35,7 @@ from hal_envs.quadruped.robot import GAIT, TRUNK
 
 __all__ = ["joint_targets", "joint_targets_fb", "events", "check_events", "may_have_fallen", "all_reachable",
            "choose_body_xy", "inward_edges", "max_ground", "ik_leg", "overlap_act", "segment_position", "swing_at", "com_margin", "tick_events",
-           "segment_samples", "lift_index"]
+           "segment_samples", "lift_index", "swing_margins"]
 
 _L1 = K.UPPER_LEG_LENGTH
 _L2 = K.LOWER_LEG_LENGTH
@@ -694,3 +694,11 @@ def lift_index(taus, T, d_z, p1, p2, z1, z2, off1, off2, acc_n, m_swing, m_zmp, 
         if not ok:
             bad = k
     return min(bad + 1, n - 1) if bad >= 0 else 0
+
+
+@njit(cache=True, nogil=True)
+def swing_margins(p1, off1, p2, off2, out):
+    """``_swing_margin`` of every point (rows of p1, p2) into ``out``."""
+    for k in range(p1.shape[0]):
+        out[k] = _swing_margin(p1, off1, p2, off2, k)
+    return out

@@ -515,6 +515,7 @@ _LEG_COM_SHIFT = (R.THIGH_MASS * 0.25 + R.SHANK_MASS * ((1.0 - R.FOOT_MASS_FRACT
 _COM_FOLLOW = (R.TRUNK_MASS + 4 * (R.HIP_MASS + 0.75 * R.THIGH_MASS + 0.25 * (1.0 - R.FOOT_MASS_FRACTION) * R.SHANK_MASS)) / R.TOTAL_MASS
 # --- the overlapped (fast) gait's knobs that are not timings -------------------------------------
 _SWING_SAMPLES = 24  # points of a blended swing checked against the height map
+_SWING_STEPS = np.arange(_SWING_SAMPLES, dtype=float)[1:-1]  # its inner points' indices (np.linspace's arange)
 _SEGMENT_SAMPLES = 13  # points of a trunk move checked against the support polygon
 _SEGMENT_STEPS = np.arange(_SEGMENT_SAMPLES, dtype=float)
 _ZMP_RETRIES = 5  # times a trunk move is slowed down (x 1.3) to keep its zero-moment point inside
@@ -529,6 +530,17 @@ _RAISE_FRACTIONS = np.linspace(0.0, 1.0, 6)  # trunk heights tried while the swi
 # the overlapped drift, furthest first.
 _DRIFT_FRACTIONS = np.array([1.0, 0.75, 0.5, 0.25])
 _STENCIL = np.array([[dx, dy] for dx in (-1.0, 0.0, 1.0) for dy in (-1.0, 0.0, 1.0)])
+
+
+def _inner_linspace(a: float, b: float) -> np.ndarray:
+    """``np.linspace(a, b, _SWING_SAMPLES)[1:-1]``, its arithmetic (arange times the step, plus
+    the start; arange over the count, times the difference, where the step underflows), without
+    its overhead: the swing check runs a few times per footstep."""
+    delta = float(np.subtract(b, a, dtype=float))
+    step = delta / (_SWING_SAMPLES - 1)
+    if step == 0:
+        return _SWING_STEPS / (_SWING_SAMPLES - 1) * delta + a
+    return _SWING_STEPS * step + a
 
 
 def _lift_limit(leg: int, bx: float, by: float, under_trunk: float) -> float:
@@ -767,7 +779,7 @@ class CrawlController:
         # Raise the trunk over obstacles under its path (logs, boulders) if the feet still reach.
         board = self.sim.board
         mid = 0.5 * (xy + np.asarray(self.body[:2]))
-        ground = _trunk_ground(board, np.stack([np.asarray(self.body[:2]), mid, xy]), yaw)
+        ground = _trunk_ground(board, np.array([self.body[:2], mid, xy]), yaw)
         ground += TRUNK_HALF_LENGTH * abs(math.sin(pitch))
         if z - ground < TRUNK_RAISE_CLEARANCE:
             z_up = ground + TRUNK_RAISE_CLEARANCE
@@ -831,9 +843,14 @@ class CrawlController:
         tri_end = tri - shift
         m_swing, m_aim = p.swing_margin * scale, p.stability_margin * scale
         edges, edges_end = _inward_edges(tri), _inward_edges(tri_end)
+        (n1, off1), (n2, off2) = edges, edges_end
+        n1, n2 = n1.T, n2.T
+        k = self._k
 
         def margin(pts: np.ndarray) -> np.ndarray:  # worst over the swing
-            return np.minimum(_margins_to(edges, pts), _margins_to(edges_end, pts))
+            # np.minimum(_margins_to(edges, pts), _margins_to(edges_end, pts)): the matrix
+            # products in numpy (BLAS), the rest in one kernel call
+            return k.swing_margins(pts @ n1, off1, pts @ n2, off2, np.empty(len(pts)))
 
         here = float(margin(xy[None])[0])
         goal = xy
@@ -873,12 +890,9 @@ class CrawlController:
         # segment is slowed down until both hold (Kalakrishnan et al. 2010 plan the COM so).
         h_g = max(z - float(self.feet[:, 2].mean()), 0.05) / 9.81
         quad = np.ascontiguousarray(self.feet[:, :2] if to_trunk is None else to_trunk(self.feet[:, :2]))
-        k = self._k
         hull_inside = k.hull_margins_at_least
         m_zmp = p.zmp_margin * scale
         goal_t = (float(goal[0]), float(goal[1]))
-        (n1, off1), (n2, off2) = edges, edges_end
-        n1, n2 = n1.T, n2.T
         accel_limit = p.swing_accel + 1e-9
         pts, accs, zmp = np.empty((_SEGMENT_SAMPLES, 2)), np.empty((_SEGMENT_SAMPLES, 2)), np.empty((_SEGMENT_SAMPLES, 2))
         for _ in range(_ZMP_RETRIES):
@@ -981,7 +995,7 @@ class CrawlController:
         """Whether a blended swing keeps GAIT.min_swing_clearance over the terrain near its path
         wherever the foot moves sideways (sampled; the foot sphere plus 5 mm around each point)."""
         top, aim, t_up, t_dn, h0, h1, T = shape
-        tau = np.linspace(h0, h1, _SWING_SAMPLES)[1:-1]
+        tau = _inner_linspace(h0, h1)
         block, res, width = _vertex_max(self.sim.board)
         return bool(self._k.swing_clears(tau, np.asarray(start, dtype=float), np.asarray(goal, dtype=float), top, aim,
                                          t_up, t_dn, h0, h1, T, block, res, width, _STENCIL, K.FOOT_RADIUS + 0.005,
@@ -1190,7 +1204,7 @@ class CrawlController:
         touchdown's instant."""
         if self._act_once():
             return
-        mujoco.mj_step(self.sim.model, self._data, self.params.control_decimation)
+        mujoco.mj_step(self._model, self._data, self.params.control_decimation)
         self.check_events()
 
     def _act_once(self) -> bool:
@@ -1291,7 +1305,7 @@ class CrawlController:
     def _bind(self, data) -> None:
         """Views of the MjData buffers read or written every tick (rebound if the simulator
         made a new MjData, e.g. for a board of another grid shape)."""
-        self._data = data
+        self._data, self._model = data, self.sim.model
         self._ctrl, self._qpos, self._xmat = data.ctrl, data.qpos, data.xmat
         self._geom_xpos, self._sensordata = data.geom_xpos, data.sensordata
         self._subtree_com = data.subtree_com
