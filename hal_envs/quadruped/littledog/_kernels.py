@@ -15,7 +15,13 @@ the simulated crossings do not change:
   MuJoCo's own buffers;
 * ``all_reachable``: ``kinematics.is_reachable`` of every foot for many candidate trunk
   positions (the trunk placement search, once or a few times a footstep);
-* ``max_ground``: ``kinematics.terrain_height``'s maximum over many points (swing paths).
+* ``max_ground``: ``kinematics.terrain_height``'s maximum over many points (swing paths);
+* ``overlap_act`` and ``tick_events``: the overlapped gait's whole control tick (trunk
+  segments, load peaks, lift-off, swing and touchdown tests, joint targets) and its slip and
+  fall tests, one call each, on the controller's per-tick state array (``ST_*``);
+* ``segment_samples``, ``lift_index``, ``swing_margins``: a trunk move's samples, zero-moment
+  points and lift-off sample (per footstep), after numpy's matrix products for the margins
+  (BLAS, kept in numpy: it rounds with fused multiply-adds).
 
 ``tests/test_gait.py`` checks each kernel against its reference on random inputs. numba is a
 dependency of the project; the module is imported lazily by the controller, so

@@ -41,9 +41,13 @@ fall tests) and the per-footstep geometry (the whole trunk placement search, sup
 edges and margins, terrain under the trunk and the swing) run in compiled kernels (``_kernels``,
 numba), the same formulae in the same order as the Python/numpy references kept beside them
 (``*_reference``, tested equal bit for bit), on MjData buffers bound once: a tick ends in one
-``mj_step`` call of ``control_decimation`` steps. The segment margins of ``_plan_overlapped``
-stay numpy: they are a BLAS matrix product (fused multiply-adds), which a kernel would round
-differently.
+``mj_step`` call of ``control_decimation`` steps. The overlapped gait's tick is one kernel call
+(``_kernels.overlap_act``: trunk segments, the phase's per-tick tests, joint targets; the phase
+changes it reports stay Python) and one for the events, on the per-tick state held in one array
+(``_st``); ``_act_once_reference`` is that tick in Python (the slow gait's tick, and the
+kernel's reference: ``fast_tick = False`` runs it). The segment margins of ``_plan_overlapped``
+stay numpy's matrix products (BLAS rounds with fused multiply-adds, which a kernel would not);
+only what follows them (minima, the lift-off sample) is compiled.
 """
 
 from __future__ import annotations
