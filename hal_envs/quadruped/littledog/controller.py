@@ -173,12 +173,13 @@ class _MinJerk:
     Plain floats: evaluated every control tick.
     """
 
-    __slots__ = ("t0", "T", "c", "p1", "t1")
+    __slots__ = ("t0", "T", "c", "p1", "t1", "_rows")
 
     def __init__(self, t0: float, T: float, p0: Sequence[float], v0: Sequence[float], a0: Sequence[float], p1: Sequence[float]):
         T = max(float(T), 1e-6)
         self.t0, self.T, self.p1 = float(t0), T, [float(q) for q in p1]
         self.t1 = self.t0 + T  #: end time (an attribute, not a property: read every control tick)
+        self._rows: Optional[np.ndarray] = None
         T2 = T * T
         T3, T4, T5 = T2 * T, T2 * T2, T2 * T2 * T
         self.c = []
@@ -190,8 +191,11 @@ class _MinJerk:
                            (-15 * h + 7 * dv * T - da * T2) / T4, (6 * h - 3 * dv * T + 0.5 * da * T2) / T5))
 
     def rows(self) -> np.ndarray:
-        """Per dimension (t0, T, t1, p1, c0..c5): the segment as ``_kernels.segment_position`` reads it."""
-        return np.array([(self.t0, self.T, self.t1, q, *c) for q, c in zip(self.p1, self.c)], dtype=float)
+        """Per dimension (t0, T, t1, p1, c0..c5): the segment as ``_kernels.segment_position`` reads it
+        (built once; do not modify)."""
+        if self._rows is None:
+            self._rows = np.array([(self.t0, self.T, self.t1, q, *c) for q, c in zip(self.p1, self.c)], dtype=float)
+        return self._rows
 
     def sample(self, taus: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Positions and accelerations (len(taus), dims) at times t0 + taus, taus within [0, T]."""
@@ -423,7 +427,7 @@ def _all_reachable(feet: np.ndarray, pts: np.ndarray, z, pitch: float, yaw: floa
     """Whether every foot of ``feet`` (k, 4) rows (leg, x, y, z centre) is in reach of a trunk at
     each of ``pts`` (n, 2), height z (a number or one per point), pitch and yaw: bool (n,)."""
     pts = np.ascontiguousarray(pts, dtype=float)
-    zs = np.broadcast_to(np.asarray(z, dtype=float), (len(pts),)).copy()
+    zs = np.full(len(pts), float(z)) if np.ndim(z) == 0 else np.broadcast_to(np.asarray(z, dtype=float), (len(pts),)).copy()
     ok = np.empty(len(pts), dtype=bool)
     _kernels().all_reachable(np.ascontiguousarray(feet, dtype=float), pts, zs, float(pitch), float(yaw),
                              REACH_MARGIN, JOINT_MARGIN, ok)
