@@ -10,6 +10,12 @@ two such files and prints Wilson intervals and the paired exact McNemar test::
 
     python benchmarks/expert_ceiling.py --seeds 3100-3149 --difficulty 1.0 --out runs/ceiling/a.jsonl
     python benchmarks/expert_ceiling.py --compare runs/ceiling/before.jsonl runs/ceiling/after.jsonl
+
+``--start-y-mm 0,1,-1`` walks each plan from several sideways starts of the robot (mm): the same
+plan and code, so what changes between them is the rollout's sensitivity alone. Read a
+difference between two versions against it: at difficulty 1.0 a 1 mm shift flips about 9 of
+100 expert crossings. The summary then counts boards that always cross, always fall, or
+depend on the start.
 """
 
 from __future__ import annotations
@@ -67,8 +73,8 @@ def _step_diagnosis(plan, k: int) -> dict:
     }
 
 
-def run_board(args: tuple[int, float, bool, str]) -> dict:
-    seed, difficulty, diagnose, plan_name = args
+def run_board(args: tuple[int, float, bool, str, float]) -> dict:
+    seed, difficulty, diagnose, plan_name, start_y_mm = args
     from hal_envs.quadruped.boards import get_board
     from hal_envs.quadruped.expert import expert_crossing
     from hal_envs.quadruped.littledog.rollout import run_plan
@@ -84,8 +90,8 @@ def run_board(args: tuple[int, float, bool, str]) -> dict:
 
         weights = json.loads(TABLE1_JSON.read_text())["weights"]
         plan = plan_crossing(board, np.asarray(weights[plan_name], dtype=np.float64))
-    r = run_plan(board, plan)
-    row = {"seed": seed, "difficulty": difficulty, "plan": plan_name, "success": bool(r.success), "falls": int(r.falls),
+    r = run_plan(board, plan, start_y=start_y_mm / 1000.0)
+    row = {"seed": seed, "difficulty": difficulty, "start_y_mm": start_y_mm, "plan": plan_name, "success": bool(r.success), "falls": int(r.falls),
            "slips": int(r.slips), "footsteps_done": int(r.footsteps_done), "footsteps_planned": int(plan.n_steps),
            "stuck": int(plan.footstep_plan.stuck.sum()),
            "crossing_time": round(float(r.crossing_time), 3) if r.success else None, "fall_reason": r.fall_reason}
@@ -95,9 +101,9 @@ def run_board(args: tuple[int, float, bool, str]) -> dict:
     return row
 
 
-def _load(path: str) -> dict[tuple[int, float], bool]:
+def _load(path: str) -> dict[tuple[int, float, float], bool]:
     rows = [json.loads(line) for line in Path(path).read_text().splitlines() if line.strip()]
-    return {(r["seed"], r["difficulty"]): r["success"] for r in rows}
+    return {(r["seed"], r["difficulty"], r.get("start_y_mm", 0.0)): r["success"] for r in rows}
 
 
 def compare(a_path: str, b_path: str) -> None:
@@ -124,6 +130,8 @@ def main() -> None:
     ap.add_argument("--plan", choices=("expert", "default") + CONDITIONS, default="expert",
                     help="the expert's own crossing, plan_crossing under the default weights, or under a Table 1 "
                          "condition's weights (read from leaderboards/littledog-table1.json)")
+    ap.add_argument("--start-y-mm", default="0", help="comma-separated sideways starts of the robot in mm (default 0): "
+                    "each board is walked from each")
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--diagnose", action="store_true", help="describe the footholds around each fall")
     ap.add_argument("--out", help="JSON lines file (default: print)")
@@ -134,7 +142,13 @@ def main() -> None:
         return
     if not args.seeds:
         ap.error("--seeds is required unless --compare is given")
-    jobs = [(s, args.difficulty, args.diagnose, args.plan) for s in _seeds(args.seeds)]
+    try:
+        offsets = [float(v) for v in args.start_y_mm.split(",")]
+    except ValueError:
+        ap.error(f"--start-y-mm must be comma-separated numbers (mm), got {args.start_y_mm!r}")
+    if any(abs(v) > 20 for v in offsets):
+        ap.error(f"--start-y-mm: offsets are meant to be small perturbations, at most 20 mm; got {args.start_y_mm!r}")
+    jobs = [(s, args.difficulty, args.diagnose, args.plan, v) for s in _seeds(args.seeds) for v in offsets]
     if args.workers > 1:
         with ProcessPoolExecutor(args.workers) as ex:
             rows = list(ex.map(run_board, jobs))
@@ -149,6 +163,16 @@ def main() -> None:
     n_ok = sum(r["success"] for r in rows)
     print(f"{args.plan} plan crossed {n_ok}/{len(rows)} ({100 * n_ok / max(1, len(rows)):.0f}%) at difficulty {args.difficulty}"
           f"; falls at {[(r['seed'], r['footsteps_done']) for r in rows if not r['success']]}")
+    if len(offsets) > 1:
+        for v in offsets:
+            ok = [r["success"] for r in rows if r["start_y_mm"] == v]
+            print(f"  start {v:+g} mm: crossed {sum(ok)}/{len(ok)}")
+        by_board: dict[int, list[bool]] = {}
+        for r in rows:
+            by_board.setdefault(r["seed"], []).append(r["success"])
+        always = sum(all(x) for x in by_board.values())
+        never = sum(not any(x) for x in by_board.values())
+        print(f"  boards: {always} always cross, {never} always fall, {len(by_board) - always - never} depend on the start")
 
 
 if __name__ == "__main__":
