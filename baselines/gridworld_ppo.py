@@ -17,6 +17,13 @@ training MDPs (one drawn per episode) and is scored on held-out ones.
 
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
+# `python benchmarks/x.py` puts the script's folder, not the cwd, first on sys.path, so an editable
+# install of another checkout would be what runs: this checkout's packages come first.
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
 from dataclasses import dataclass
 
 from stable_baselines3 import PPO

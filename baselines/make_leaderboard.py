@@ -15,8 +15,14 @@ always rebuilt from rows alone.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import sys
 from pathlib import Path
+
+# `python benchmarks/x.py` puts the script's folder, not the cwd, first on sys.path, so an editable
+# install of another checkout would be what runs: this checkout's packages come first.
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from dataclasses import dataclass
 
 from hal_learn.experiments import sb3 as harness
 from hal_learn.rewards import LinearReward

@@ -15,12 +15,18 @@ from run to run; the markdown adds nothing that depends on the machine.
 
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
+# `python benchmarks/x.py` puts the script's folder, not the cwd, first on sys.path, so an editable
+# install of another checkout would be what runs: this checkout's packages come first.
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
 import argparse
 import json
 import math
 import statistics
 from concurrent.futures import ProcessPoolExecutor
-from pathlib import Path
 
 from hal_envs._io import atomic_write_bytes
 

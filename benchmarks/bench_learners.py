@@ -19,6 +19,13 @@ Rows:
 
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
+# `python benchmarks/x.py` puts the script's folder, not the cwd, first on sys.path, so an editable
+# install of another checkout would be what runs: this checkout's packages come first.
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
 import argparse
 import importlib.util
 import io
@@ -26,11 +33,9 @@ import os
 import platform
 import statistics
 import subprocess
-import sys
 import tarfile
 import tempfile
 import time
-from pathlib import Path
 
 import numpy as np
 
@@ -50,7 +55,6 @@ PROTOCOL_TARGET_S = 30.0
 # spawned workers re-import this little driver and not the benchmark.
 _REFERENCE_DRIVER = """
 import json, sys, tempfile, time
-from pathlib import Path
 from hal_learn.experiments import gridworld as gw
 from hal_learn.runner import run_sweep
 jobs = list({j.id: j for j in gw.fig2b_jobs(gw.FIG2B_FULL) + gw.fig2c_jobs(gw.FIG2C_FULL)}.values())

@@ -26,12 +26,18 @@ depend on the machine; only the wall-clock columns do.
 
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
+# `python benchmarks/x.py` puts the script's folder, not the cwd, first on sys.path, so an editable
+# install of another checkout would be what runs: this checkout's packages come first.
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
 import argparse
 import math
 import os
 import platform
 import time
-from pathlib import Path
 
 import mujoco
 

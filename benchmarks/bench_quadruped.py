@@ -29,6 +29,13 @@ Run: ``python benchmarks/bench_quadruped.py`` (``--quick`` for fewer repeats, ``
 
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
+# `python benchmarks/x.py` puts the script's folder, not the cwd, first on sys.path, so an editable
+# install of another checkout would be what runs: this checkout's packages come first.
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
 import os
 
 # One core: the targets are for planning on one core.

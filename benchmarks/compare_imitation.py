@@ -22,13 +22,18 @@ standard error: "the same suboptimality within noise" reads as |difference| < 2 
 
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
+# `python benchmarks/x.py` puts the script's folder, not the cwd, first on sys.path, so an editable
+# install of another checkout would be what runs: this checkout's packages come first.
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
 import argparse
 import os
 import subprocess
-import sys
 import tempfile
 import time
-from pathlib import Path
 
 import numpy as np
 

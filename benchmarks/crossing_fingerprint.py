@@ -19,12 +19,17 @@ never Table 1's held-out ones.
 
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
+# `python benchmarks/x.py` puts the script's folder, not the cwd, first on sys.path, so an editable
+# install of another checkout would be what runs: this checkout's packages come first.
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
 import argparse
 import hashlib
 import json
 import math
-import sys
-from pathlib import Path
 
 TIME_LIMIT = 300.0  # simulated s per crossing, as benchmarks/bench_littledog.py
 PROCEDURAL = (("procedural-2030", 2030, 0.75), ("procedural-3148-1.0", 3148, 1.0), ("procedural-7010", 7010, 0.75))

@@ -20,11 +20,17 @@ depend on the start.
 
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
+# `python benchmarks/x.py` puts the script's folder, not the cwd, first on sys.path, so an editable
+# install of another checkout would be what runs: this checkout's packages come first.
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
 import argparse
 import json
 import math
 from concurrent.futures import ProcessPoolExecutor
-from pathlib import Path
 
 TABLE1_JSON = Path(__file__).resolve().parents[1] / "leaderboards" / "littledog-table1.json"
 CONDITIONS = ("hal", "feet", "path", "none", "maxent")

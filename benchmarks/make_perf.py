@@ -6,9 +6,14 @@ this index keeps them in one page, in a fixed order.
 
 from __future__ import annotations
 
-import re
 import sys
 from pathlib import Path
+
+# `python benchmarks/x.py` puts the script's folder, not the cwd, first on sys.path, so an editable
+# install of another checkout would be what runs: this checkout's packages come first.
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import re
 
 from hal_envs._io import atomic_write_bytes
 
