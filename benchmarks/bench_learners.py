@@ -55,6 +55,7 @@ PROTOCOL_TARGET_S = 30.0
 # spawned workers re-import this little driver and not the benchmark.
 _REFERENCE_DRIVER = """
 import json, sys, tempfile, time
+from pathlib import Path
 from hal_learn.experiments import gridworld as gw
 from hal_learn.runner import run_sweep
 jobs = list({j.id: j for j in gw.fig2b_jobs(gw.FIG2B_FULL) + gw.fig2c_jobs(gw.FIG2C_FULL)}.values())
