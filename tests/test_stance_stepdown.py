@@ -9,8 +9,10 @@ foot left behind its hip, the short stance a step's lip leaves, falls out of rea
 foothold below the step is masked and only the lip stays (development boards 3115 step 31 and
 3138 step 63, where the foot then slid off the lip). max_drop = 0.17 makes 4 of the 30 feasible
 but did not raise the expert's crossings on development boards and made the training board's
-LittleDogJoints crossing fall, so it is not the model; see benchmarks/expert_ceiling.py and
-the ceiling report of issue 11.
+LittleDogJoints crossing fall, so it is not the model; a trunk allowed to rise 1-3 cm towards the
+mean foot height makes 11 of the 30 feasible but crossed 69 of 100 development boards against
+71, within what a 1 mm shift of the start changes (9 of 100; expert_ceiling.py --start-y-mm).
+See benchmarks/expert_ceiling.py and the ceiling report of issue 11.
 """
 
 from __future__ import annotations
