@@ -405,30 +405,19 @@ def trunk_ground(block, res, width, samples, centres, c, s):
 
 
 @njit(cache=True, nogil=True)
-def _mj(u):
-    return u * u * u * (10.0 + u * (-15.0 + 6.0 * u))
-
-
-@njit(cache=True, nogil=True)
-def swing_clears(tau, start, goal, top, aim, t_up, t_dn, h0, h1, T, block, res, width, stencil, r, foot_radius,
-                 min_clearance):
-    """``CrawlController._swing_clears`` at the sample times ``tau``: whether the blended swing's
-    foot sphere keeps ``min_clearance`` over the highest terrain within ``r`` of each point."""
+def swing_clears(tau, sw, block, res, width, stencil, r, foot_radius, min_clearance):
+    """``CrawlController._swing_clears`` at the sample times ``tau``: whether the blended swing
+    ``sw`` (its rows, as ``swing_at`` reads them)'s foot sphere keeps ``min_clearance`` over the
+    highest terrain within ``r`` of each point."""
     xs = np.empty(stencil.shape[0])
     ys = np.empty(stencil.shape[0])
+    pos = np.empty(3)
     for k in range(tau.shape[0]):
-        t = tau[k]
-        u = _mj(min(max((t - h0) / max(h1 - h0, 1e-9), 0.0), 1.0))
-        if t < T - t_dn:
-            z = start[2] + (top - start[2]) * _mj(min(max(t / t_up, 0.0), 1.0))
-        else:
-            z = top + (aim - top) * _mj(min(max((t - (T - t_dn)) / t_dn, 0.0), 1.0))
-        x = start[0] + u * (goal[0] - start[0])
-        y = start[1] + u * (goal[1] - start[1])
+        swing_at(sw, tau[k], pos, 0)
         for i in range(stencil.shape[0]):
-            xs[i] = x + stencil[i, 0] * r
-            ys[i] = y + stencil[i, 1] * r
-        if not z - foot_radius - max_ground(block, res, width, xs, ys) >= min_clearance:
+            xs[i] = pos[0] + stencil[i, 0] * r
+            ys[i] = pos[1] + stencil[i, 1] * r
+        if not pos[2] - foot_radius - max_ground(block, res, width, xs, ys) >= min_clearance:
             return False
     return True
 

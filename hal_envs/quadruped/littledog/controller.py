@@ -1002,12 +1002,11 @@ class CrawlController:
     def _swing_clears(self, start: np.ndarray, goal: np.ndarray, shape: tuple) -> bool:
         """Whether a blended swing keeps GAIT.min_swing_clearance over the terrain near its path
         wherever the foot moves sideways (sampled; the foot sphere plus 5 mm around each point)."""
-        top, aim, t_up, t_dn, h0, h1, T = shape
-        tau = _inner_linspace(h0, h1)
+        tau = _inner_linspace(shape[4], shape[5])
         block, res, width = _vertex_max(self.sim.board)
-        return bool(self._k.swing_clears(tau, np.asarray(start, dtype=float), np.asarray(goal, dtype=float), top, aim,
-                                         t_up, t_dn, h0, h1, T, block, res, width, _STENCIL, K.FOOT_RADIUS + 0.005,
-                                         K.FOOT_RADIUS, GAIT.min_swing_clearance))
+        sw = np.array([*shape, *start, *goal], dtype=float)  # the swing's rows, as _kernels.swing_at reads them
+        return bool(self._k.swing_clears(tau, sw, block, res, width, _STENCIL, K.FOOT_RADIUS + 0.005, K.FOOT_RADIUS,
+                                         GAIT.min_swing_clearance))
 
     def _swing_clears_reference(self, start: np.ndarray, goal: np.ndarray, shape: tuple) -> bool:
         """``_swing_clears`` in numpy."""
