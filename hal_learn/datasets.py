@@ -216,9 +216,9 @@ def path_demo_from_episode(episode, env_or_mdp, *, domain: str, name: str = "", 
 DIGEST_DECIMALS = 6  #: float entries are hashed rounded to this many decimals (see mdp_digest)
 
 
-def _digest_bytes(arr: np.ndarray) -> bytes:
+def _digest_bytes(arr: np.ndarray, *, exact: bool = False) -> bytes:
     a = np.ascontiguousarray(arr)
-    if a.dtype.kind == "f":
+    if not exact and a.dtype.kind == "f":
         # The same env computes its features with different last bits on different CPUs (numpy's
         # reductions take another SIMD path without AVX-512: one ulp apart on 5 of 175,000 body-path
         # features); rounding keeps the digest a test of "the same MDP", not of the machine. + 0.0
@@ -227,31 +227,28 @@ def _digest_bytes(arr: np.ndarray) -> bytes:
     return str((a.dtype.str, a.shape)).encode() + a.tobytes()
 
 
+def _digest(mdp: TabularMDP, *, exact: bool) -> str:
+    h = hashlib.sha256()
+    for arr in (mdp.features, mdp.start, mdp.terminal):
+        h.update(_digest_bytes(arr, exact=exact))
+    for m in mdp.transitions:
+        for arr in (m.data, m.indices, m.indptr):
+            # the exact (version-1) digest hashed the transitions' raw bytes without a header
+            h.update(np.ascontiguousarray(arr).tobytes() if exact else _digest_bytes(arr))
+    return h.hexdigest()
+
+
 def _exact_digest(mdp: TabularMDP) -> str:
     """The digest version-1 documents written before rounding carry (raw bytes); still accepted
     on load, so a dataset exported then stays readable on the machine that wrote it."""
-    h = hashlib.sha256()
-    for arr in (mdp.features, mdp.start, mdp.terminal):
-        a = np.ascontiguousarray(arr)
-        h.update(str((a.dtype.str, a.shape)).encode())
-        h.update(a.tobytes())
-    for m in mdp.transitions:
-        for arr in (m.data, m.indices, m.indptr):
-            h.update(np.ascontiguousarray(arr).tobytes())
-    return h.hexdigest()
+    return _digest(mdp, exact=True)
 
 
 def mdp_digest(mdp: TabularMDP) -> str:
     """SHA-256 of what a PathDemo's constraint reads: features, start, terminal, transitions
     (float entries rounded to ``DIGEST_DECIMALS``, so a machine's last-bit rounding does not
     count as another MDP)."""
-    h = hashlib.sha256()
-    for arr in (mdp.features, mdp.start, mdp.terminal):
-        h.update(_digest_bytes(arr))
-    for m in mdp.transitions:
-        for arr in (m.data, m.indices, m.indptr):
-            h.update(_digest_bytes(arr))
-    return h.hexdigest()
+    return _digest(mdp, exact=False)
 
 
 @dataclass(frozen=True)
