@@ -162,3 +162,45 @@ def test_reset_options_swap_board_and_body_path_and_refuse_bad_paths():
         gym.make("hal/LittleDogCrossing-v0", board="flat", weights=np.zeros(3))
     env.reset(options={"board": "flat"})  # the body path of another board is dropped
     assert env.problem.n_steps == k_flat
+
+
+@pytest.mark.parametrize("how", ["deepcopy", "pickle"])
+def test_a_copied_crossing_env_walks_on_as_its_original_and_apart_from_it(how):
+    """A copy made mid-episode (``copy.deepcopy``, or a pickle round trip, as search-based agents
+    and process pools make them) continues the same crossing as the original, and stepping one
+    leaves the other alone: the controller's views of its state array and of the MjData buffers
+    belong to the copy, not to the env it was copied from."""
+    import copy
+    import pickle
+
+    def first_feasible(info):
+        return int(np.flatnonzero(info["action_mask"])[0])
+
+    def last_feasible(info):
+        return int(np.flatnonzero(info["action_mask"])[-1])
+
+    env = gym.make("hal/LittleDogCrossing-v0", board="training")
+    _, info = env.reset(seed=3)
+    for _ in range(4):
+        _, _, _, _, info = env.step(first_feasible(info))
+    clone = copy.deepcopy(env) if how == "deepcopy" else pickle.loads(pickle.dumps(env))
+    stray = copy.deepcopy(env) if how == "deepcopy" else pickle.loads(pickle.dumps(env))
+    info_s = dict(info)
+    for _ in range(3):  # another branch, from the same point: must not move the others
+        _, _, _, _, info_s = stray.step(last_feasible(info_s))
+    ref = gym.make("hal/LittleDogCrossing-v0", board="training")
+    _, info_r = ref.reset(seed=3)
+    for _ in range(4):
+        _, _, _, _, info_r = ref.step(first_feasible(info_r))
+    info_c = dict(info)
+    for _ in range(6):
+        out = env.step(first_feasible(info))
+        out_c = clone.step(first_feasible(info_c))
+        out_r = ref.step(first_feasible(info_r))
+        info, info_c, info_r = out[4], out_c[4], out_r[4]
+        for o in (out_c, out_r):
+            np.testing.assert_array_equal(o[0], out[0])
+            assert o[1:4] == out[1:4]
+        np.testing.assert_array_equal(env.unwrapped.sim.data.qpos, clone.unwrapped.sim.data.qpos)
+        np.testing.assert_array_equal(env.unwrapped.sim.data.qpos, ref.unwrapped.sim.data.qpos)
+    assert not np.array_equal(stray.unwrapped.sim.data.qpos, env.unwrapped.sim.data.qpos)

@@ -618,13 +618,12 @@ class CrawlController:
         self.footsteps_done = 0
         self.feet = sim.foot_positions()  # stance foot-centre targets (world)
         self.feet[:, 2] -= params.preload
-        k = self._k = _kernels()
-        # the per-tick state in one array (``_kernels.ST_*``; the kernels take it in one argument)
-        # and views of its parts
+        k = _kernels()
+        # the per-tick state in one array (``_kernels.ST_*``; the kernels take it in one argument);
+        # ``_attach`` makes the views of its parts and binds the kernels and the MjData buffers
         st = self._st = np.zeros(k.N_ST)
-        self._stance_ref = st[k.ST_REF:k.ST_REF + 8].reshape(4, 2)  # touchdown xy, for slip detection
+        self._attach()
         self._stance_ref[:] = self.feet[:, :2]
-        self._slipped = st[k.ST_SLIP:k.ST_SLIP + 4]  # 1.0: the stance foot slipped since its touchdown
         st[k.ST_SLIP_DIST], st[k.ST_MIN_CLEAR] = SLIP_DISTANCE, MIN_BODY_CLEARANCE
         self.swing_leg = -1
         self.swing_pos = [0.0, 0.0, 0.0]  # plain lists in the per-tick path: numpy is slower for 3 numbers
@@ -633,36 +632,66 @@ class CrawlController:
         self._yaw0 = self.body[4]
         self._moved = True
         self._stance_version = 0  # bumped whenever self.feet changes (joint-target cache key)
-        # the joint-target cache key: trunk x, y, z, pitch, yaw, stance version, swing leg (NaN: none)
-        self._last_key = st[k.ST_LAST:k.ST_LAST + 7]
         self._last_key[:] = np.nan
         self.phase = _DONE
         self._t0 = 0.0
-        self._k_targets, self._k_targets_fb, self._k_events = k.joint_targets, k.joint_targets_fb, k.tick_events
-        self._q = st[k.ST_Q:k.ST_Q + 12]  # the joint targets, updated in place tick by tick
         self._q[:] = sim.data.ctrl
-        self._q_tmp = st[k.ST_TMP:k.ST_TMP + 6]
-        self._bind(sim.data)
         self._dt = sim.model.opt.timestep * params.control_decimation
         self.fallen = False
         self._lift_at = 0.0
         self._raise_to: Optional[tuple] = None
-        self._load = st[k.ST_LOAD:k.ST_LOAD + 4]  # decaying peaks of the touch forces (N)
-        # the overlapped gait's tick kernel (``_kernels.overlap_act``): its outputs (trunk pose,
-        # swing foot target), the blended swing (shape, start, goal) and its parameters
-        self._act_out = st[k.ST_OUT:k.ST_OUT + 8]
-        self._swing_rows = st[k.ST_SWING:k.ST_SWING + 13]
-        self._seg_rows = st[k.ST_SEG:k.ST_SEG + 50].reshape(5, 10)
         # overlapped gait: the trunk's minimum-jerk segments (xy; z, pitch, yaw), None = at rest
         self._seg_xy: Optional[_MinJerk] = None
         self._seg_z: Optional[_MinJerk] = None
-        self._k_act = k.overlap_act
         self._act_params_for: Optional[GaitParams] = None
         self.fast_tick = True  #: run the overlapped gait's tick in the kernel (False: ``_act_once_reference``, the Python)
         self._along_key: Optional[tuple] = None
         self._along = 0.0
         if self.queue:
             self._begin_step()
+
+    # Views of ``_st`` (name, start, shape) that ``_attach`` makes.
+    _ST_VIEWS = (
+        ("_stance_ref", "ST_REF", (4, 2)),  # touchdown xy, for slip detection
+        ("_slipped", "ST_SLIP", (4,)),  # 1.0: the stance foot slipped since its touchdown
+        ("_last_key", "ST_LAST", (7,)),  # joint-target cache key: trunk x, y, z, pitch, yaw, stance version, swing leg (NaN: none)
+        ("_q", "ST_Q", (12,)),  # the joint targets, updated in place tick by tick
+        ("_q_tmp", "ST_TMP", (6,)),
+        ("_load", "ST_LOAD", (4,)),  # decaying peaks of the touch forces (N)
+        # the overlapped gait's tick kernel (``_kernels.overlap_act``): its outputs (trunk pose,
+        # swing foot target), the blended swing (shape, start, goal) and the trunk's segments
+        ("_act_out", "ST_OUT", (8,)),
+        ("_swing_rows", "ST_SWING", (13,)),
+        ("_seg_rows", "ST_SEG", (5, 10)),
+    )
+    # What ``_attach`` makes and a copy therefore leaves out: the views above, the compiled
+    # kernels (a module and numba dispatchers, which do not copy) and the views of the MjData buffers.
+    _ATTACHED = tuple(v[0] for v in _ST_VIEWS) + (
+        "_k", "_k_targets", "_k_targets_fb", "_k_events", "_k_act",
+        "_ctrl", "_qpos", "_xmat", "_geom_xpos", "_sensordata", "_subtree_com", "_touch_adr", "_kidx")
+
+    def _attach(self) -> None:
+        """Bind the compiled kernels, make the views of the per-tick state ``_st`` and bind the
+        MjData buffers (at construction, and again on a copy: a view copied on its own would no
+        longer be part of the copy's ``_st``, nor a buffer part of the copy's MjData)."""
+        k = self._k = _kernels()
+        self._k_targets, self._k_targets_fb, self._k_events = k.joint_targets, k.joint_targets_fb, k.tick_events
+        self._k_act = k.overlap_act
+        for name, start, shape in self._ST_VIEWS:
+            i = getattr(k, start)
+            setattr(self, name, self._st[i:i + math.prod(shape)].reshape(shape))
+        self._bind(self.sim.data)
+
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        for name in self._ATTACHED:
+            state.pop(name, None)
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        """``copy.deepcopy`` and pickle: the copy runs on its own simulator copy and state array."""
+        self.__dict__.update(state)
+        self._attach()
 
     # the trunk's segments: also copied into the per-tick state (``_seg_rows``) for the tick kernel
     @property
