@@ -16,6 +16,10 @@ plan and code, so what changes between them is the rollout's sensitivity alone. 
 difference between two versions against it: at difficulty 1.0 a 1 mm shift flips about 9 of
 100 expert crossings. The summary then counts boards that always cross, always fall, or
 depend on the start.
+
+``--variant NAME`` walks the plans with one of the controller variants measured and not merged
+(``benchmarks/_ceiling_variants.py``: ``leg-clear-swing``, ``grounded-resync``, ``reground``),
+so the findings recorded for them can be rerun.
 """
 
 from __future__ import annotations
@@ -34,6 +38,7 @@ from concurrent.futures import ProcessPoolExecutor
 
 TABLE1_JSON = Path(__file__).resolve().parents[1] / "leaderboards" / "littledog-table1.json"
 CONDITIONS = ("hal", "feet", "path", "none", "maxent")
+VARIANT_NAMES = ("leg-clear-swing", "grounded-resync", "reground")  # _ceiling_variants.VARIANTS, without importing MuJoCo at parse time
 
 
 def _seeds(spec: str) -> list[int]:
@@ -79,8 +84,9 @@ def _step_diagnosis(plan, k: int) -> dict:
     }
 
 
-def run_board(args: tuple[int, float, bool, str, float]) -> dict:
-    seed, difficulty, diagnose, plan_name, start_y_mm = args
+def run_board(args: tuple[int, float, bool, str, float, str]) -> dict:
+    seed, difficulty, diagnose, plan_name, start_y_mm, variant = args
+    from _ceiling_variants import controller_variant
     from hal_envs.quadruped.boards import get_board
     from hal_envs.quadruped.expert import expert_crossing
     from hal_envs.quadruped.littledog.rollout import run_plan
@@ -96,8 +102,10 @@ def run_board(args: tuple[int, float, bool, str, float]) -> dict:
 
         weights = json.loads(TABLE1_JSON.read_text())["weights"]
         plan = plan_crossing(board, np.asarray(weights[plan_name], dtype=np.float64))
-    r = run_plan(board, plan, start_y=start_y_mm / 1000.0)
-    row = {"seed": seed, "difficulty": difficulty, "start_y_mm": start_y_mm, "plan": plan_name, "success": bool(r.success), "falls": int(r.falls),
+    with controller_variant(variant):
+        r = run_plan(board, plan, start_y=start_y_mm / 1000.0)
+    row = {"seed": seed, "difficulty": difficulty, "start_y_mm": start_y_mm, "plan": plan_name, "variant": variant,
+           "success": bool(r.success), "falls": int(r.falls),
            "slips": int(r.slips), "footsteps_done": int(r.footsteps_done), "footsteps_planned": int(plan.n_steps),
            "stuck": int(plan.footstep_plan.stuck.sum()),
            "crossing_time": round(float(r.crossing_time), 3) if r.success else None, "fall_reason": r.fall_reason}
@@ -138,6 +146,8 @@ def main() -> None:
                          "condition's weights (read from leaderboards/littledog-table1.json)")
     ap.add_argument("--start-y-mm", default="0", help="comma-separated sideways starts of the robot in mm (default 0): "
                     "each board is walked from each")
+    ap.add_argument("--variant", choices=("default", *VARIANT_NAMES), default="default",
+                    help="walk the plans with a controller variant of benchmarks/_ceiling_variants.py (measured, not merged)")
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--diagnose", action="store_true", help="describe the footholds around each fall")
     ap.add_argument("--out", help="JSON lines file (default: print)")
@@ -154,7 +164,7 @@ def main() -> None:
         ap.error(f"--start-y-mm must be comma-separated numbers (mm), got {args.start_y_mm!r}")
     if any(abs(v) > 20 for v in offsets):
         ap.error(f"--start-y-mm: offsets are meant to be small perturbations, at most 20 mm; got {args.start_y_mm!r}")
-    jobs = [(s, args.difficulty, args.diagnose, args.plan, v) for s in _seeds(args.seeds) for v in offsets]
+    jobs = [(s, args.difficulty, args.diagnose, args.plan, v, args.variant) for s in _seeds(args.seeds) for v in offsets]
     if args.workers > 1:
         with ProcessPoolExecutor(args.workers) as ex:
             rows = list(ex.map(run_board, jobs))
