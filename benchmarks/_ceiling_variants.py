@@ -1,9 +1,9 @@
-"""Controller variants measured against the expert ceiling (issue 11 point 5) and not merged.
+"""Controller variants measured against the expert ceiling (issue 11 point 5).
 
 Each is a ``CrawlController`` subclass that changes one thing; ``expert_ceiling.py --variant
 NAME`` walks the expert's plans with it, so a finding recorded in the README or on the issue can
-be rerun. They live here, beside the benchmark, because none of them raised the ceiling beyond
-the rollout's own start-shift noise (``--start-y-mm 0,1,-1``); the default gait is unchanged.
+be rerun against the default gait on the same boards and starts (``--start-y-mm 0,1,-1``: a
+difference has to stand out of the rollout's own start-shift noise).
 
 * ``leg-clear-swing``: falls on development boards often begin with the swing leg's shank
   landing on the far edge of an obstacle it has just stepped over (MuJoCo contacts of the
@@ -11,14 +11,14 @@ the rollout's own start-shift noise (``--start-y-mm 0,1,-1``); the default gait 
   swing check looks at the foot sphere only; this variant also samples the whole leg
   (``kinematics.leg_terrain_collision_body``, the planner's stance collision test) along the
   blended swing at the trunk's commanded poses, and takes the most blended shape that keeps the
-  leg clear, raising the swing's top by 2 or 4 cm if none does.
-* ``grounded-resync``: before each footstep the default gait re-reads the stance feet
-  (``GaitParams.resync_stance``); while the trunk rocks, a stance foot can be in the air at that
-  moment and its airborne position becomes its target. This variant keeps the previous target
-  of a foot more than 5 mm above the height map.
-* ``reground``: ``grounded-resync`` plus a stance foot that hangs more than 8 mm above the height
-  map with no load on its touch sensor has its target lowered at 0.1 m/s (to 1 cm below the
-  ground at most) until it touches, so the stance keeps four feet on the ground.
+  leg clear, raising the swing's top by 2 or 4 cm if none does: 70 of 100 on 3100-3199 at 1.0
+  against 71 (measured on the gait before ``keep_feet_down``), so not merged.
+* ``feet-not-kept-down``: the default gait as it was before ``GaitParams.keep_feet_down``
+  (measured here as the variants ``grounded-resync``, 71 of 100, and ``reground``, 220 of 300
+  from three starts against 216 on 3100-3199 and 228 against 215 on 8000-8099, and merged): the
+  resync before each footstep adopts a stance foot that the rocking trunk has lifted as its
+  target, and nothing lowers a stance foot left hanging. It stays here so that the comparison
+  can be rerun.
 """
 
 from __future__ import annotations
@@ -35,9 +35,6 @@ from hal_envs.quadruped.littledog import rollout
 
 LEG_SAMPLES = 20  # points of a swing at which the leg is checked
 SWING_RAISES = (0.0, 0.02, 0.04)  # m added to the swing's top when no blend keeps the leg clear
-AIR_TOLERANCE = 0.005  # m above the height map from which a stance foot counts as in the air (resync)
-HANG = 0.008  # m above the height map from which an unloaded stance foot is lowered (reground)
-REGROUND_SPEED = 0.1  # m/s
 
 
 class LegClearSwing(C.CrawlController):
@@ -93,50 +90,14 @@ class LegClearSwing(C.CrawlController):
         self._swing_rows[:7] = best[1]
 
 
-class GroundedResync(C.CrawlController):
-    """Resync before each footstep only the stance feet that are on the ground."""
+class FeetNotKeptDown(C.CrawlController):
+    """The default gait with ``keep_feet_down`` off (whatever profile it is given)."""
 
-    def _begin_step(self) -> None:
-        p = self.params
-        if not p.resync_stance:
-            super()._begin_step()
-            return
-        meas = self.sim.data.geom_xpos[self.sim.idx.foot_geoms]
-        ground = K.terrain_height(self.sim.board, meas[:, 0], meas[:, 1]) + K.FOOT_RADIUS
-        down = meas[:, 2] - ground <= AIR_TOLERANCE
-        self.feet[down, :2] = meas[down, :2]
-        self.feet[down, 2] = meas[down, 2] - p.preload
-        self.params = C.GaitParams.profile("fast", **{**vars(p), "resync_stance": False})
-        try:
-            super()._begin_step()
-        finally:
-            self.params = p
+    def __init__(self, sim, footsteps=(), params: C.GaitParams = C.GaitParams()):
+        super().__init__(sim, footsteps, C.GaitParams.profile("fast", **{**vars(params), "keep_feet_down": False}))
 
 
-class Reground(GroundedResync):
-    """``GroundedResync``, and an unloaded stance foot hanging above the ground is lowered until it touches."""
-
-    def check_events(self) -> None:
-        super().check_events()
-        if self.fallen:
-            return
-        d, idx = self.sim.data, self.sim.idx
-        meas, touch = d.geom_xpos[idx.foot_geoms], d.sensordata[idx.touch_adr]
-        changed = False
-        for leg in range(4):
-            if leg == self.swing_leg:
-                continue
-            ground = float(K.terrain_height(self.sim.board, meas[leg, 0], meas[leg, 1])) + K.FOOT_RADIUS
-            if meas[leg, 2] - ground > HANG and touch[leg] <= 0.0:
-                floor = ground - self.params.preload - 0.01
-                if self.feet[leg, 2] > floor:
-                    self.feet[leg, 2] = max(floor, self.feet[leg, 2] - REGROUND_SPEED * self._dt)
-                    changed = True
-        if changed:
-            self._stance_version += 1  # the joint-target cache keys on it
-
-
-VARIANTS = {"leg-clear-swing": LegClearSwing, "grounded-resync": GroundedResync, "reground": Reground}
+VARIANTS = {"leg-clear-swing": LegClearSwing, "feet-not-kept-down": FeetNotKeptDown}
 
 
 @contextlib.contextmanager

@@ -17,9 +17,10 @@ difference between two versions against it: at difficulty 1.0 a 1 mm shift flips
 100 expert crossings. The summary then counts boards that always cross, always fall, or
 depend on the start.
 
-``--variant NAME`` walks the plans with one of the controller variants measured and not merged
-(``benchmarks/_ceiling_variants.py``: ``leg-clear-swing``, ``grounded-resync``, ``reground``),
-so the findings recorded for them can be rerun.
+``--variant NAME`` walks the plans with one of the controller variants of
+``benchmarks/_ceiling_variants.py`` (``leg-clear-swing``, measured and not merged;
+``feet-not-kept-down``, the default gait before ``GaitParams.keep_feet_down``), so the findings
+recorded for them can be rerun.
 """
 
 from __future__ import annotations
@@ -38,7 +39,7 @@ from concurrent.futures import ProcessPoolExecutor
 
 TABLE1_JSON = Path(__file__).resolve().parents[1] / "leaderboards" / "littledog-table1.json"
 CONDITIONS = ("hal", "feet", "path", "none", "maxent")
-VARIANT_NAMES = ("leg-clear-swing", "grounded-resync", "reground")  # _ceiling_variants.VARIANTS, without importing MuJoCo at parse time
+VARIANT_NAMES = ("leg-clear-swing", "feet-not-kept-down")  # _ceiling_variants.VARIANTS, without importing MuJoCo at parse time
 
 
 def _seeds(spec: str) -> list[int]:
@@ -147,7 +148,7 @@ def main() -> None:
     ap.add_argument("--start-y-mm", default="0", help="comma-separated sideways starts of the robot in mm (default 0): "
                     "each board is walked from each")
     ap.add_argument("--variant", choices=("default", *VARIANT_NAMES), default="default",
-                    help="walk the plans with a controller variant of benchmarks/_ceiling_variants.py (measured, not merged)")
+                    help="walk the plans with a controller variant of benchmarks/_ceiling_variants.py")
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--diagnose", action="store_true", help="describe the footholds around each fall")
     ap.add_argument("--out", help="JSON lines file (default: print)")

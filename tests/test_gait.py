@@ -22,7 +22,7 @@ FIRST_RELEASE = dict(
     control_decimation=5, stability_margin=0.04, shift_speed=0.15, min_shift_time=0.12, settle_time=0.2,
     swing_clearance=0.03, lift_speed=0.4, swing_speed=0.6, search_depth=0.03, search_speed=0.12, touch_force=1.0,
     preload=0.002, adjust_footholds=True, use_com=False, resync_stance=True, trunk_feedback=0.0, max_feedback=0.02,
-    heading_from_feet=False, overlap=False, pre_lift_reach=False,
+    heading_from_feet=False, overlap=False, pre_lift_reach=False, keep_feet_down=False,
 )
 
 
@@ -562,3 +562,96 @@ def test_swing_sample_times_are_numpys_linspace(a, b):
     """_swing_clears's sample times (_inner_linspace) are np.linspace's inner points, bit for bit."""
     np.testing.assert_array_equal(C._inner_linspace(a, b), np.linspace(a, b, C._SWING_SAMPLES)[1:-1])
     np.testing.assert_array_equal(C._inner_linspace(a, a + 1e-310), np.linspace(a, a + 1e-310, C._SWING_SAMPLES)[1:-1])
+
+
+# --- keep_feet_down: the stance stays on the ground when the trunk rocks ---------------------------
+def _standing_with_feet_in_the_air(params, lift=(2,), board=None):
+    """A controller standing on ``board`` (flat) after 0.5 s, then the knees of ``lift`` bent so
+    that those feet hang over 1 cm above the ground (as a rocking trunk leaves them)."""
+    import mujoco
+
+    sim = LittleDogSim(board if board is not None else flat_board())
+    sim.reset()
+    ctrl = CrawlController(sim, params=params)
+    while sim.time < 0.5:
+        ctrl.tick()
+    q, foot = sim.data.qpos, sim.idx.foot_geoms
+    for leg in lift:
+        knee = int(sim.idx.joint_qpos[3 * leg + 2])
+        z0 = float(sim.data.geom_xpos[foot[leg], 2])
+        for dq in (0.4, -0.4):
+            q[knee] += dq
+            mujoco.mj_forward(sim.model, sim.data)
+            if sim.data.geom_xpos[foot[leg], 2] > z0 + 0.01:
+                break
+            q[knee] -= dq
+        assert sim.data.geom_xpos[foot[leg], 2] > z0 + 0.01
+    return ctrl, sim.data.geom_xpos[foot].copy()
+
+
+@pytest.mark.parametrize("keep", [True, False])
+def test_the_stance_resync_adopts_an_airborne_foot_only_with_keep_feet_down_off(keep):
+    ctrl, meas = _standing_with_feet_in_the_air(GaitParams(keep_feet_down=keep), lift=(2,))
+    before = ctrl.feet.copy()
+    ctrl.push([Footstep(0, float(before[0, 0]) + 0.02, float(before[0, 1]), 0.0)])  # the resync runs here
+    np.testing.assert_allclose(ctrl.feet[1, :2], meas[1, :2])  # a foot on the ground is resynced either way
+    if keep:
+        np.testing.assert_array_equal(ctrl.feet[2], before[2])
+    else:  # the gait before keep_feet_down: the target goes where the foot hangs
+        np.testing.assert_allclose(ctrl.feet[2, 2], meas[2, 2] - ctrl.params.preload)
+
+
+def test_a_hanging_unloaded_stance_foot_goes_down_at_reground_speed_until_its_floor():
+    ctrl, meas = _standing_with_feet_in_the_air(GaitParams(), lift=(3,))
+    sim = ctrl.sim
+    ground = float(C._ground(sim.board, meas[3, 0], meas[3, 1])) + C.K.FOOT_RADIUS
+    floor = ground - ctrl.params.preload - C.REGROUND_DEPTH
+    z, version = float(ctrl.feet[3, 2]), ctrl._stance_version
+    sim.data.sensordata[sim.idx.touch_adr[3]] = 0.0
+    ctrl.check_events()
+    assert ctrl.feet[3, 2] == pytest.approx(z - ctrl.params.reground_speed * ctrl._dt, abs=1e-12)
+    assert ctrl._stance_version == version + 1  # the joint targets are solved again
+    for _ in range(100):
+        ctrl.check_events()
+    assert ctrl.feet[3, 2] == floor  # and no further
+    sim.data.sensordata[sim.idx.touch_adr[3]] = 5.0  # a loaded foot is left alone
+    ctrl.feet[3, 2] = z
+    ctrl.check_events()
+    assert ctrl.feet[3, 2] == z
+    off = CrawlController(sim, params=GaitParams(keep_feet_down=False))
+    off_z = float(off.feet[3, 2])
+    sim.data.sensordata[sim.idx.touch_adr[3]] = 0.0
+    off.check_events()
+    assert off.feet[3, 2] == off_z
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_hanging_feet_kernel_equals_its_python_reference(seed):
+    """``_kernels.lower_hanging_feet`` (what ``check_events`` calls) moves the same targets by the
+    same amounts, bit for bit, as ``_lower_hanging_feet_reference``: feet lifted or not, touch
+    sensors loaded or not, any swing leg, on rough ground."""
+    from hal_envs.quadruped.boards import get_board
+
+    rng = np.random.default_rng(seed)
+    board = get_board(f"procedural-{2000 + seed}")
+    lift = tuple(int(l) for l in np.flatnonzero(rng.random(4) < 0.5)) or (int(rng.integers(4)),)
+    ctrl, _ = _standing_with_feet_in_the_air(GaitParams(), lift=lift, board=board)
+    sim = ctrl.sim
+    moved = 0
+    for trial in range(8):
+        sim.data.sensordata[sim.idx.touch_adr] = np.where(rng.random(4) < 0.5, 0.0, rng.random(4) * 10)
+        ctrl.swing_leg = int(rng.integers(-1, 4))
+        ctrl.feet[:, 2] += rng.normal(0.0, 0.01, 4)
+        ref = CrawlController.__new__(CrawlController)
+        ref.__dict__.update(ctrl.__dict__)
+        ref.feet = ctrl.feet.copy()
+        n_ref = ref._lower_hanging_feet_reference()
+        block, res, width = C._vertex_max(board)
+        p = ctrl.params
+        n = C._kernels().lower_hanging_feet(block, res, width, sim.data.geom_xpos, sim.idx.foot_geoms, sim.data.sensordata,
+                                            sim.idx.touch_adr, ctrl.swing_leg, ctrl.feet, C.K.FOOT_RADIUS, p.preload,
+                                            C.REGROUND_HANG, p.reground_speed * ctrl._dt, C.REGROUND_DEPTH)
+        assert n == n_ref
+        np.testing.assert_array_equal(ctrl.feet, ref.feet)
+        moved += n
+    assert moved > 0  # the cases include feet that do go down

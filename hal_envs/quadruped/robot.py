@@ -248,7 +248,11 @@ class GaitParams:
       the obstacle under it (Rebula et al., ICRA 2007; Kolter, Rodgers and Ng, ICRA 2008).
       ``trunk_feedback`` pushes the commanded trunk against the servos' sag. ``pre_lift_reach``
       pulls a swing foot that is still down but out of the shifting trunk's reach towards home
-      (its leg would otherwise freeze into a strut that the trunk rolls over).
+      (its leg would otherwise freeze into a strut that the trunk rolls over). ``keep_feet_down``
+      keeps the stance's four feet on the ground when the trunk rocks (a shank landing on the
+      far edge of an obstacle just stepped over props the trunk up on its hind feet): a stance
+      foot left hanging with no load is lowered until it touches, and the resync of the stance
+      before a footstep does not adopt a foot that is in the air as its target.
     """
 
     control_decimation: int = 3  #: physics steps per control tick (12 ms at 4 ms: 83 Hz; a 0.15 s swing needs more than 50 Hz)
@@ -276,11 +280,14 @@ class GaitParams:
     zmp_margin: float = 0.01  #: m the zero-moment point of a trunk move keeps inside the support polygon (overlap only)
     swing_blend: float = 0.5  #: share of the lift (and of the lowering) during which the foot already moves horizontally (overlap only)
     pre_lift_reach: bool = True  #: a swing foot still down that the shifting trunk leaves out of reach goes towards home (a gentle early lift) instead of its leg freezing (off in the slow profile)
+    keep_feet_down: bool = True  #: keep the stance on the ground: a stance foot hanging above the height map with no load is lowered at ``reground_speed`` until it touches, and the resync before a footstep keeps the target of a foot that is in the air (off in the slow profile)
+    reground_speed: float = 0.1  #: m/s at which a hanging stance foot's target goes down (``keep_feet_down``)
 
     def __post_init__(self) -> None:
         if not (isinstance(self.control_decimation, int) and self.control_decimation >= 1):
             raise ValueError(f"control_decimation must be an int >= 1, got {self.control_decimation!r}")
-        for name in ("shift_speed", "lift_speed", "swing_speed", "search_speed", "shift_accel", "swing_accel"):
+        for name in ("shift_speed", "lift_speed", "swing_speed", "search_speed", "shift_accel", "swing_accel",
+                     "reground_speed"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}")
         for name in ("stability_margin", "swing_margin"):
@@ -312,6 +319,6 @@ GAIT_PROFILES: Mapping[str, GaitParams] = MappingProxyType({
     "slow": GaitParams(
         control_decimation=5, stability_margin=0.04, shift_speed=0.15, min_shift_time=0.12, settle_time=0.2,
         swing_clearance=0.03, lift_speed=0.4, swing_speed=0.6, use_com=False, trunk_feedback=0.0, overlap=False,
-        swing_blend=0.0, pre_lift_reach=False,
+        swing_blend=0.0, pre_lift_reach=False, keep_feet_down=False,
     ),
 })

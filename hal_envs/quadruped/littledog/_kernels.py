@@ -163,6 +163,33 @@ def check_events(geom_xpos, foot_geoms, stance_ref, slipped, swing_leg, slip_dis
 
 
 @njit(cache=True, nogil=True)
+def lower_hanging_feet(block, res, width, geom_xpos, foot_geoms, sensordata, touch_adr, swing_leg, feet, foot_radius,
+                       preload, hang, step, depth):
+    """``CrawlController._lower_hanging_feet_reference``: each stance foot whose centre hangs more
+    than ``hang`` above the height map (``block``, as ``max_ground``'s) with no load on its touch
+    sensor has its target ``feet[leg, 2]`` lowered by ``step``, to ``depth`` below the ground
+    (less the preload) at most. Returns how many targets moved."""
+    n = 0
+    n0, n1 = block.shape[0], block.shape[1]
+    for leg in range(4):
+        if leg == swing_leg:
+            continue
+        g = foot_geoms[leg]
+        x, y = geom_xpos[g, 0], geom_xpos[g, 1]
+        if not (math.isfinite(x) and math.isfinite(y)):
+            continue
+        ix = min(max(int(math.floor(x / res)) + 2, 0), n0 - 1)
+        iy = min(max(int(math.floor((y + width / 2.0) / res)) + 2, 0), n1 - 1)
+        ground = block[ix, iy] + foot_radius
+        if geom_xpos[g, 2] - ground > hang and sensordata[touch_adr[leg]] <= 0.0:
+            floor = ground - preload - depth
+            if feet[leg, 2] > floor:
+                feet[leg, 2] = max(floor, feet[leg, 2] - step)
+                n += 1
+    return n
+
+
+@njit(cache=True, nogil=True)
 def may_have_fallen(qpos, xmat, trunk_body, geom_xpos, foot_geoms, sensordata, trunk_touch_adr, cos_tilt, min_clearance):
     """Whether any test of ``controller.fall_reason`` fires (it then says which)."""
     x, y, z = qpos[0], qpos[1], qpos[2]

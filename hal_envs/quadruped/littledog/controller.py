@@ -533,6 +533,12 @@ LOAD_DECAY = 0.7  # per control tick, of that peak
 LIFT_TIMEOUT = 0.3  # s ... or this long after the planned lift-off at the latest
 LIFT_HEIGHT_TOLERANCE = 0.002  # m of trunk height (or pitch times half length) still to go that the foot need not wait for
 LAND_DEPTH = 0.003  # m below the expected ground an overlapped swing aims at (the servo's lag leaves the foot above its command)
+# GaitParams.keep_feet_down: a stance foot counts as in the air (not resynced) this far above the
+# height map; one hanging this far above it with no load on its touch sensor is lowered, at most
+# REGROUND_DEPTH below the ground.
+AIR_TOLERANCE = 0.005  # m
+REGROUND_HANG = 0.008  # m
+REGROUND_DEPTH = 0.01  # m
 _RAISE_FRACTIONS = np.linspace(0.0, 1.0, 6)  # trunk heights tried while the swing foot is still down
 # Shares of the way from a swing's trunk position towards the next support triangle tried for
 # the overlapped drift, furthest first.
@@ -667,8 +673,8 @@ class CrawlController:
     # What ``_attach`` makes and a copy therefore leaves out: the views above, the compiled
     # kernels (a module and numba dispatchers, which do not copy) and the views of the MjData buffers.
     _ATTACHED = tuple(v[0] for v in _ST_VIEWS) + (
-        "_k", "_k_targets", "_k_targets_fb", "_k_events", "_k_act",
-        "_ctrl", "_qpos", "_xmat", "_geom_xpos", "_sensordata", "_subtree_com", "_touch_adr", "_kidx")
+        "_k", "_k_targets", "_k_targets_fb", "_k_events", "_k_act", "_k_lower",
+        "_ctrl", "_qpos", "_xmat", "_geom_xpos", "_sensordata", "_subtree_com", "_touch_adr", "_foot_geoms", "_kidx")
 
     def _attach(self) -> None:
         """Bind the compiled kernels, make the views of the per-tick state ``_st`` and bind the
@@ -676,7 +682,7 @@ class CrawlController:
         longer be part of the copy's ``_st``, nor a buffer part of the copy's MjData)."""
         k = self._k = _kernels()
         self._k_targets, self._k_targets_fb, self._k_events = k.joint_targets, k.joint_targets_fb, k.tick_events
-        self._k_act = k.overlap_act
+        self._k_act, self._k_lower = k.overlap_act, k.lower_hanging_feet
         for name, start, shape in self._ST_VIEWS:
             i = getattr(k, start)
             setattr(self, name, self._st[i:i + math.prod(shape)].reshape(shape))
@@ -747,8 +753,13 @@ class CrawlController:
         step = self.queue.pop(0)
         if p.resync_stance:  # stance feet that crept since touchdown: stop the legs fighting them
             meas = self.sim.data.geom_xpos[self.sim.idx.foot_geoms]
-            self.feet[:, :2] = meas[:, :2]
-            self.feet[:, 2] = meas[:, 2] - p.preload
+            if p.keep_feet_down:  # but a foot the rocking trunk has lifted keeps its target on the ground
+                down = meas[:, 2] - (_ground(self.sim.board, meas[:, 0], meas[:, 1]) + K.FOOT_RADIUS) <= AIR_TOLERANCE
+                self.feet[down, :2] = meas[down, :2]
+                self.feet[down, 2] = meas[down, 2] - p.preload
+            else:
+                self.feet[:, :2] = meas[:, :2]
+                self.feet[:, 2] = meas[:, 2] - p.preload
         self._stance_version += 1
         self.swing_leg = step.leg
         self.target = np.array([step.x, step.y, step.z + K.FOOT_RADIUS])
@@ -1346,7 +1357,7 @@ class CrawlController:
         self._geom_xpos, self._sensordata = data.geom_xpos, data.sensordata
         self._subtree_com = data.subtree_com
         idx = self.sim.idx
-        self._touch_adr = idx.touch_adr
+        self._touch_adr, self._foot_geoms = idx.touch_adr, idx.foot_geoms
         # the tick kernels' indices (_kernels.KIDX_*): touch sensor addresses, foot geoms, trunk body, trunk touch sensor
         self._kidx = np.array([*idx.touch_adr.tolist(), *idx.foot_geoms.tolist(), int(idx.trunk_body),
                                int(idx.trunk_touch_adr)], dtype=np.int64)
@@ -1364,6 +1375,32 @@ class CrawlController:
                 self.fallen = True
                 self.events.falls += 1
                 self.events.fall_reason = reason
+        if self.params.keep_feet_down and not self.fallen:
+            block, res, width = _vertex_max(self.sim.board)
+            p = self.params
+            if self._k_lower(block, res, width, self._geom_xpos, self._foot_geoms, self._sensordata, self._touch_adr,
+                             self.swing_leg, self.feet, K.FOOT_RADIUS, p.preload, REGROUND_HANG,
+                             p.reground_speed * self._dt, REGROUND_DEPTH):
+                self._stance_version += 1  # the joint-target cache keys on it
+
+    def _lower_hanging_feet_reference(self) -> int:
+        """The ``keep_feet_down`` step of ``check_events`` in Python (``_kernels.lower_hanging_feet``'s
+        reference): lower the target of each stance foot hanging over REGROUND_HANG above the
+        height map with no load, by ``reground_speed`` per control period, to REGROUND_DEPTH below
+        the ground at most; the number of targets moved."""
+        d, idx, p = self.sim.data, self.sim.idx, self.params
+        meas, touch = d.geom_xpos[idx.foot_geoms], d.sensordata[idx.touch_adr]
+        n = 0
+        for leg in range(4):
+            if leg == self.swing_leg or not (math.isfinite(meas[leg, 0]) and math.isfinite(meas[leg, 1])):
+                continue
+            ground = float(_ground(self.sim.board, meas[leg, 0], meas[leg, 1])) + K.FOOT_RADIUS
+            if meas[leg, 2] - ground > REGROUND_HANG and touch[leg] <= 0.0:
+                floor = ground - p.preload - REGROUND_DEPTH
+                if self.feet[leg, 2] > floor:
+                    self.feet[leg, 2] = max(floor, self.feet[leg, 2] - p.reground_speed * self._dt)
+                    n += 1
+        return n
 
 
 def fall_reason(sim: LittleDogSim, fall_tilt: float = FALL_TILT) -> str:
