@@ -30,6 +30,11 @@ Most of the fast profile's falls on rough development boards tip the trunk durin
 four-footed shift, not during a swing: there, a swing foot still on the ground that the shifting
 trunk leaves out of reach is pulled towards its home point (a gentle early lift, as a foot in the
 air is) instead of its leg freezing into a rigid strut that the moving trunk rolls over.
+Others begin with the stance lifting off the ground: a shank lands on the far edge of an obstacle
+just stepped over and the trunk rocks back onto its hind feet; the resync of the stance before
+the next footstep used to take the lifted feet's airborne positions as their targets, so the
+robot stayed propped up until it tipped. With ``keep_feet_down`` (the default) a foot in the air
+keeps its target, and a stance foot left hanging with no load is lowered until it touches.
 Plans are plain sequences of ``(leg, x, y, z)`` with ``z`` the terrain height at the foothold, or
 a planner's ``CrossingPlan`` (its trunk poses are then used as references), so any planner can
 drive it. Falls and slips are detected here because they are the ground truth of a plan's
