@@ -18,7 +18,8 @@ the simulated crossings do not change:
 * ``max_ground``: ``kinematics.terrain_height``'s maximum over many points (swing paths);
 * ``overlap_act`` and ``tick_events``: the overlapped gait's whole control tick (trunk
   segments, load peaks, lift-off, swing and touchdown tests, joint targets) and its slip and
-  fall tests, one call each, on the controller's per-tick state array (``ST_*``);
+  fall tests with the hanging stance feet's targets (``lower_hanging_feet``), one call each, on
+  the controller's per-tick state array (``ST_*``);
 * ``segment_samples``, ``lift_index``, ``swing_margins``: a trunk move's samples, zero-moment
   points and lift-off sample (per footstep), after numpy's matrix products for the margins
   (BLAS, kept in numpy: it rounds with fused multiply-adds).
@@ -488,7 +489,8 @@ ACT_PYTHON = 5  #: a state the kernel does not handle: nothing changed, run the 
 # REF and SLIP: the stance feet's touchdown xy and slipped flags; SLIP_DIST and MIN_CLEAR: the
 # slip and collapse thresholds.
 PRM_DT, PRM_TOUCH, PRM_LIFT_MARGIN, PRM_SEARCH_SPEED, PRM_SEARCH_DEPTH, PRM_GAIN, PRM_LIM, PRM_STEP, PRM_LIFT_LOAD, \
-    PRM_LOAD_DECAY, PRM_LIFT_TIMEOUT, PRM_PRE_LIFT, N_PRM = range(13)
+    PRM_LOAD_DECAY, PRM_LIFT_TIMEOUT, PRM_PRE_LIFT, PRM_KEEP_DOWN, PRM_RES, PRM_WIDTH, PRM_FOOT_R, PRM_PRELOAD, \
+    PRM_HANG, PRM_REGROUND_STEP, PRM_REGROUND_DEPTH, N_PRM = range(21)
 ST_PRM = 0
 ST_OUT = ST_PRM + N_PRM
 ST_SWING = ST_OUT + 8
@@ -651,11 +653,21 @@ def overlap_act(t, phase, t0, lift_at, swing_leg, version, x, y, z, pitch, yaw, 
 
 
 @njit(cache=True, nogil=True)
-def tick_events(st, kidx, geom_xpos, qpos, xmat, sensordata, swing_leg, cos_tilt):
-    """``events`` on the controller's state ``st`` and indices ``kidx`` (as ``overlap_act``'s)."""
-    return events(geom_xpos, kidx[KIDX_FOOT:KIDX_FOOT + 4], st[ST_REF:ST_REF + 8].reshape((4, 2)),
-                  st[ST_SLIP:ST_SLIP + 4], swing_leg, st[ST_SLIP_DIST], qpos, xmat, kidx[KIDX_TRUNK], sensordata,
-                  kidx[KIDX_TRUNK_TOUCH], cos_tilt, st[ST_MIN_CLEAR])
+def tick_events(st, kidx, geom_xpos, qpos, xmat, sensordata, swing_leg, cos_tilt, block, feet):
+    """``events`` on the controller's state ``st`` and indices ``kidx`` (as ``overlap_act``'s), then,
+    where ``st[PRM_KEEP_DOWN]`` is set, ``lower_hanging_feet`` on the stance targets ``feet`` over
+    the height map ``block`` (one dispatch a tick): (newly slipped feet, whether a fall test
+    fires, how many targets went down)."""
+    foot = kidx[KIDX_FOOT:KIDX_FOOT + 4]
+    n, maybe = events(geom_xpos, foot, st[ST_REF:ST_REF + 8].reshape((4, 2)), st[ST_SLIP:ST_SLIP + 4], swing_leg,
+                      st[ST_SLIP_DIST], qpos, xmat, kidx[KIDX_TRUNK], sensordata, kidx[KIDX_TRUNK_TOUCH], cos_tilt,
+                      st[ST_MIN_CLEAR])
+    lowered = 0
+    if st[PRM_KEEP_DOWN] != 0.0:
+        lowered = lower_hanging_feet(block, st[PRM_RES], st[PRM_WIDTH], geom_xpos, foot, sensordata,
+                                     kidx[KIDX_TOUCH:KIDX_TOUCH + 4], swing_leg, feet, st[PRM_FOOT_R], st[PRM_PRELOAD],
+                                     st[PRM_HANG], st[PRM_REGROUND_STEP], st[PRM_REGROUND_DEPTH])
+    return n, maybe, lowered
 
 
 # --- the overlapped gait's trunk move: samples and lift-off index (per footstep) ---------------------

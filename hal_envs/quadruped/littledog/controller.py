@@ -42,7 +42,7 @@ quality; ``rollout.run_plan`` runs a whole plan and reports a ``CrossingResult``
 
 The per-tick work (joint targets for the commanded pose: trunk feedback, joint-target cache
 test, world-to-body transform, lift limit, IK of four legs, the swing foot's fallback; slip and
-fall tests) and the per-footstep geometry (the whole trunk placement search, support-triangle
+fall tests, hanging stance feet) and the per-footstep geometry (the whole trunk placement search, support-triangle
 edges and margins, terrain under the trunk and the swing) run in compiled kernels (``_kernels``,
 numba), the same formulae in the same order as the Python/numpy references kept beside them
 (``*_reference``, tested equal bit for bit), on MjData buffers bound once: a tick ends in one
@@ -655,6 +655,8 @@ class CrawlController:
         self._seg_xy: Optional[_MinJerk] = None
         self._seg_z: Optional[_MinJerk] = None
         self._act_params_for: Optional[GaitParams] = None
+        self._events_params_for: Optional[GaitParams] = None
+        self._block_board = None  # the board whose height map ``_block`` is (``_set_event_params``)
         self.fast_tick = True  #: run the overlapped gait's tick in the kernel (False: ``_act_once_reference``, the Python)
         self._along_key: Optional[tuple] = None
         self._along = 0.0
@@ -678,7 +680,7 @@ class CrawlController:
     # What ``_attach`` makes and a copy therefore leaves out: the views above, the compiled
     # kernels (a module and numba dispatchers, which do not copy) and the views of the MjData buffers.
     _ATTACHED = tuple(v[0] for v in _ST_VIEWS) + (
-        "_k", "_k_targets", "_k_targets_fb", "_k_events", "_k_act", "_k_lower",
+        "_k", "_k_targets", "_k_targets_fb", "_k_events", "_k_act",
         "_ctrl", "_qpos", "_xmat", "_geom_xpos", "_sensordata", "_subtree_com", "_touch_adr", "_foot_geoms", "_kidx")
 
     def _attach(self) -> None:
@@ -687,7 +689,7 @@ class CrawlController:
         longer be part of the copy's ``_st``, nor a buffer part of the copy's MjData)."""
         k = self._k = _kernels()
         self._k_targets, self._k_targets_fb, self._k_events = k.joint_targets, k.joint_targets_fb, k.tick_events
-        self._k_act, self._k_lower = k.overlap_act, k.lower_hanging_feet
+        self._k_act = k.overlap_act
         for name, start, shape in self._ST_VIEWS:
             i = getattr(k, start)
             setattr(self, name, self._st[i:i + math.prod(shape)].reshape(shape))
@@ -1370,23 +1372,35 @@ class CrawlController:
     def check_events(self) -> None:
         """Slip and fall bookkeeping after the physics of a control period (``tick`` calls it;
         a caller that steps the physics itself after ``act`` calls it once per period)."""
-        slips, maybe_fallen = self._k_events(self._st, self._kidx, self._geom_xpos, self._qpos, self._xmat,
-                                             self._sensordata, self.swing_leg, math.cos(self.fall_tilt))
+        if self.params is not self._events_params_for or self.sim.board is not self._block_board:
+            self._set_event_params()
+        # one kernel call: the slip and fall tests, and with keep_feet_down the hanging stance feet
+        slips, maybe_fallen, lowered = self._k_events(self._st, self._kidx, self._geom_xpos, self._qpos, self._xmat,
+                                                      self._sensordata, self.swing_leg, math.cos(self.fall_tilt),
+                                                      self._block, self.feet)
         if slips:
             self.events.slips += slips
+        if lowered:
+            self._stance_version += 1  # the joint-target cache keys on it
         if maybe_fallen and not self.fallen:
             reason = fall_reason(self.sim, self.fall_tilt)
             if reason:
                 self.fallen = True
                 self.events.falls += 1
                 self.events.fall_reason = reason
-        if self.params.keep_feet_down and not self.fallen:
-            block, res, width = _vertex_max(self.sim.board)
-            p = self.params
-            if self._k_lower(block, res, width, self._geom_xpos, self._foot_geoms, self._sensordata, self._touch_adr,
-                             self.swing_leg, self.feet, K.FOOT_RADIUS, p.preload, REGROUND_HANG,
-                             p.reground_speed * self._dt, REGROUND_DEPTH):
-                self._stance_version += 1  # the joint-target cache keys on it
+                self._st[self._k.PRM_KEEP_DOWN] = 0.0  # nothing to keep down after a fall
+
+    def _set_event_params(self) -> None:
+        """The parameters ``_kernels.tick_events`` reads from ``_st`` (the keep_feet_down step's)
+        and the height map it lowers feet over, for the current params and board."""
+        prm, k, p = self._st, self._k, self.params
+        block, res, width = _vertex_max(self.sim.board)
+        self._block, self._block_board = block, self.sim.board
+        prm[k.PRM_KEEP_DOWN] = 1.0 if p.keep_feet_down and not self.fallen else 0.0
+        prm[k.PRM_RES], prm[k.PRM_WIDTH], prm[k.PRM_FOOT_R], prm[k.PRM_PRELOAD] = res, width, K.FOOT_RADIUS, p.preload
+        prm[k.PRM_HANG], prm[k.PRM_REGROUND_DEPTH] = REGROUND_HANG, REGROUND_DEPTH
+        prm[k.PRM_REGROUND_STEP] = p.reground_speed * self._dt
+        self._events_params_for = p
 
     def _lower_hanging_feet_reference(self) -> int:
         """The ``keep_feet_down`` step of ``check_events`` in Python (``_kernels.lower_hanging_feet``'s
