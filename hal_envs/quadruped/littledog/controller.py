@@ -42,9 +42,9 @@ quality; ``rollout.run_plan`` runs a whole plan and reports a ``CrossingResult``
 
 The per-tick work (joint targets for the commanded pose: trunk feedback, joint-target cache
 test, world-to-body transform, lift limit, IK of four legs, the swing foot's fallback; slip and
-fall tests, hanging stance feet) and the per-footstep geometry (the whole trunk placement search, support-triangle
-edges and margins, terrain under the trunk and the swing) run in compiled kernels (``_kernels``,
-numba), the same formulae in the same order as the Python/numpy references kept beside them
+fall tests, hanging stance feet) and the per-footstep geometry (the whole trunk placement
+search, support-triangle edges and margins, terrain under the trunk and the swing) run in
+compiled kernels (``_kernels``, numba), the same formulae in the same order as the Python/numpy references kept beside them
 (``*_reference``, tested equal bit for bit), on MjData buffers bound once: a tick ends in one
 ``mj_step`` call of ``control_decimation`` steps. The overlapped gait's tick is one kernel call
 (``_kernels.overlap_act``: trunk segments, the phase's per-tick tests, joint targets; the phase
@@ -681,7 +681,7 @@ class CrawlController:
     # kernels (a module and numba dispatchers, which do not copy) and the views of the MjData buffers.
     _ATTACHED = tuple(v[0] for v in _ST_VIEWS) + (
         "_k", "_k_targets", "_k_targets_fb", "_k_events", "_k_act",
-        "_ctrl", "_qpos", "_xmat", "_geom_xpos", "_sensordata", "_subtree_com", "_touch_adr", "_foot_geoms", "_kidx")
+        "_ctrl", "_qpos", "_xmat", "_geom_xpos", "_sensordata", "_subtree_com", "_touch_adr", "_kidx")
 
     def _attach(self) -> None:
         """Bind the compiled kernels, make the views of the per-tick state ``_st`` and bind the
@@ -1364,7 +1364,7 @@ class CrawlController:
         self._geom_xpos, self._sensordata = data.geom_xpos, data.sensordata
         self._subtree_com = data.subtree_com
         idx = self.sim.idx
-        self._touch_adr, self._foot_geoms = idx.touch_adr, idx.foot_geoms
+        self._touch_adr = idx.touch_adr
         # the tick kernels' indices (_kernels.KIDX_*): touch sensor addresses, foot geoms, trunk body, trunk touch sensor
         self._kidx = np.array([*idx.touch_adr.tolist(), *idx.foot_geoms.tolist(), int(idx.trunk_body),
                                int(idx.trunk_touch_adr)], dtype=np.int64)
