@@ -24,6 +24,7 @@ difference has to stand out of the rollout's own start-shift noise).
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import math
 from typing import Iterator
 
@@ -94,7 +95,7 @@ class FeetNotKeptDown(C.CrawlController):
     """The default gait with ``keep_feet_down`` off (whatever profile it is given)."""
 
     def __init__(self, sim, footsteps=(), params: C.GaitParams = C.GaitParams()):
-        super().__init__(sim, footsteps, C.GaitParams.profile("fast", **{**vars(params), "keep_feet_down": False}))
+        super().__init__(sim, footsteps, dataclasses.replace(params, keep_feet_down=False))
 
 
 VARIANTS = {"leg-clear-swing": LegClearSwing, "feet-not-kept-down": FeetNotKeptDown}
