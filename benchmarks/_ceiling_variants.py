@@ -101,14 +101,44 @@ class FeetNotKeptDown(C.CrawlController):
 VARIANTS = {"leg-clear-swing": LegClearSwing, "feet-not-kept-down": FeetNotKeptDown}
 
 
+CONTACT_GAP = 0.2  # s without contact after which a leg geom's next contact counts as a new one
+
+
+def _recording(cls: type, log: list):
+    """A constructor of ``cls`` whose controllers append, after each control period's events, every
+    new contact of a leg's thigh or shank with the terrain to ``log`` as (time, geom, swing leg)."""
+
+    def make(sim, footsteps=(), params: C.GaitParams = C.GaitParams()):
+        ctrl = cls(sim, footsteps, params)
+        check, legs, terrain, last = ctrl.check_events, sim.idx.leg_geoms, sim.idx.terrain_geoms, {}
+
+        def check_events() -> None:
+            check()
+            d = sim.data
+            for i in range(d.ncon):
+                g1, g2 = int(d.contact[i].geom1), int(d.contact[i].geom2)
+                g = g1 if g1 in legs else (g2 if g2 in legs else -1)
+                if g >= 0 and (g1 in terrain or g2 in terrain):
+                    if sim.time - last.get(g, -math.inf) > CONTACT_GAP:
+                        log.append((round(float(sim.time), 3), g, int(ctrl.swing_leg)))
+                    last[g] = sim.time
+
+        ctrl.check_events = check_events  # tick() calls it through the instance
+        return ctrl
+
+    return make
+
+
 @contextlib.contextmanager
-def controller_variant(name: str) -> Iterator[None]:
-    """``rollout.run_plan`` drives the named variant inside the block (benchmark use only)."""
-    if name == "default":
+def controller_variant(name: str, contacts: list | None = None) -> Iterator[None]:
+    """``rollout.run_plan`` drives the named variant (or the default controller) inside the block,
+    recording the legs' terrain contacts into ``contacts`` if given (benchmark use only)."""
+    cls = C.CrawlController if name == "default" else VARIANTS[name]
+    if name == "default" and contacts is None:
         yield
         return
     saved = rollout.CrawlController
-    rollout.CrawlController = VARIANTS[name]
+    rollout.CrawlController = cls if contacts is None else _recording(cls, contacts)
     try:
         yield
     finally:

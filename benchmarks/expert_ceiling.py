@@ -20,7 +20,8 @@ depend on the start.
 ``--variant NAME`` walks the plans with one of the controller variants of
 ``benchmarks/_ceiling_variants.py`` (``leg-clear-swing``, measured and not merged;
 ``feet-not-kept-down``, the default gait before ``GaitParams.keep_feet_down``), so the findings
-recorded for them can be rerun.
+recorded for them can be rerun. ``--contacts`` records every thigh or shank contact with the
+terrain and counts the falls that had one in their last 3 s.
 """
 
 from __future__ import annotations
@@ -86,7 +87,7 @@ def _step_diagnosis(plan, k: int) -> dict:
 
 
 def run_board(args: tuple[int, float, bool, str, float, str]) -> dict:
-    seed, difficulty, diagnose, plan_name, start_y_mm, variant = args
+    seed, difficulty, diagnose, plan_name, start_y_mm, variant, contacts = args
     from _ceiling_variants import controller_variant
     from hal_envs.quadruped.boards import get_board
     from hal_envs.quadruped.expert import expert_crossing
@@ -103,13 +104,17 @@ def run_board(args: tuple[int, float, bool, str, float, str]) -> dict:
 
         weights = json.loads(TABLE1_JSON.read_text())["weights"]
         plan = plan_crossing(board, np.asarray(weights[plan_name], dtype=np.float64))
-    with controller_variant(variant):
+    log: list | None = [] if contacts else None
+    with controller_variant(variant, log):
         r = run_plan(board, plan, start_y=start_y_mm / 1000.0)
     row = {"seed": seed, "difficulty": difficulty, "start_y_mm": start_y_mm, "plan": plan_name, "variant": variant,
            "success": bool(r.success), "falls": int(r.falls),
            "slips": int(r.slips), "footsteps_done": int(r.footsteps_done), "footsteps_planned": int(plan.n_steps),
            "stuck": int(plan.footstep_plan.stuck.sum()),
            "crossing_time": round(float(r.crossing_time), 3) if r.success else None, "fall_reason": r.fall_reason}
+    if log is not None:
+        row["sim_time"] = round(float(r.sim_time), 3)
+        row["leg_contacts"] = log  # (time, geom, swing leg): a thigh or shank touching the terrain
     if diagnose and plan_name == "expert" and not r.success:
         k0 = int(r.footsteps_done)
         row["steps"] = [_step_diagnosis(plan, k) for k in range(max(0, k0 - 3), min(plan.n_steps, k0 + 2))]
@@ -138,6 +143,25 @@ def compare(a_path: str, b_path: str) -> None:
         print(f"  lost: {[k[0] for k in ks if a[k] and not b[k]]}  gained: {[k[0] for k in ks if b[k] and not a[k]]}")
 
 
+CONTACT_WINDOW = 3.0  # s before a fall in which a leg's terrain contact is counted
+
+
+def _contact_summary(rows: list[dict]) -> None:
+    """Falls with a thigh or shank contact in their last CONTACT_WINDOW s, against the share of such
+    windows (ending at every whole second from CONTACT_WINDOW on) in the crossings that made it."""
+    falls = [r for r in rows if not r["success"]]
+    near = sum(any(r["sim_time"] - CONTACT_WINDOW < c[0] <= r["sim_time"] for c in r["leg_contacts"]) for r in falls)
+    windows = hits = 0
+    for r in rows:
+        if r["success"]:
+            for end in range(int(CONTACT_WINDOW), int(r["sim_time"]) + 1):
+                windows += 1
+                hits += any(end - CONTACT_WINDOW < c[0] <= end for c in r["leg_contacts"])
+    print(f"  leg (thigh or shank) contact with the terrain in the last {CONTACT_WINDOW:g} s: {near} of {len(falls)} "
+          f"falls; in {hits} of {windows} ({100 * hits / max(1, windows):.1f}%) {CONTACT_WINDOW:g} s windows of the "
+          f"crossings that made it")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", help="development seeds, e.g. 3100-3149 or 3107,3115")
@@ -149,6 +173,9 @@ def main() -> None:
                     "each board is walked from each")
     ap.add_argument("--variant", choices=("default", *VARIANT_NAMES), default="default",
                     help="walk the plans with a controller variant of benchmarks/_ceiling_variants.py")
+    ap.add_argument("--contacts", action="store_true",
+                    help="record each thigh or shank contact with the terrain, and count the falls with one in their "
+                         "last 3 s against 3 s windows of the crossings that made it")
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--diagnose", action="store_true", help="describe the footholds around each fall")
     ap.add_argument("--out", help="JSON lines file (default: print)")
@@ -165,7 +192,8 @@ def main() -> None:
         ap.error(f"--start-y-mm must be comma-separated numbers (mm), got {args.start_y_mm!r}")
     if any(abs(v) > 20 for v in offsets):
         ap.error(f"--start-y-mm: offsets are meant to be small perturbations, at most 20 mm; got {args.start_y_mm!r}")
-    jobs = [(s, args.difficulty, args.diagnose, args.plan, v, args.variant) for s in _seeds(args.seeds) for v in offsets]
+    jobs = [(s, args.difficulty, args.diagnose, args.plan, v, args.variant, args.contacts)
+            for s in _seeds(args.seeds) for v in offsets]
     if args.workers > 1:
         with ProcessPoolExecutor(args.workers) as ex:
             rows = list(ex.map(run_board, jobs))
@@ -180,6 +208,8 @@ def main() -> None:
     n_ok = sum(r["success"] for r in rows)
     print(f"{args.plan} plan crossed {n_ok}/{len(rows)} ({100 * n_ok / max(1, len(rows)):.0f}%) at difficulty {args.difficulty}"
           f"; falls at {[(r['seed'], r['footsteps_done']) for r in rows if not r['success']]}")
+    if args.contacts:
+        _contact_summary(rows)
     if len(offsets) > 1:
         for v in offsets:
             ok = [r["success"] for r in rows if r["start_y_mm"] == v]

@@ -40,3 +40,22 @@ def test_each_variant_walks_the_flat_nominal_crawl_to_the_goal(name):
     with V.controller_variant(name):
         r = run_plan(board, plan)
     assert r.success and r.falls == 0
+
+
+def test_recording_leg_contacts_leaves_the_crossing_as_it_is():
+    """``--contacts`` watches, it does not steer: the same crossing with and without the log, and the
+    log holds (time, a thigh or shank geom, swing leg) rows in time order."""
+    from hal_envs.quadruped.boards import get_board
+    from hal_envs.quadruped.expert import expert_crossing
+
+    board = get_board("procedural-3112-1.0")  # a development board whose crossing touches a log with a shank
+    plan = expert_crossing(board)
+    plain = run_plan(board, plan)
+    log: list = []
+    with V.controller_variant("default", log):
+        watched = run_plan(board, plan)
+    assert (watched.success, watched.crossing_time, watched.slips, watched.footsteps_done) == \
+        (plain.success, plain.crossing_time, plain.slips, plain.footsteps_done)
+    sim = LittleDogSim(board)
+    assert log and all(g in sim.idx.leg_geoms and -1 <= sw < 4 for _, g, sw in log)
+    assert [t for t, _, _ in log] == sorted(t for t, _, _ in log)
