@@ -86,7 +86,7 @@ def _step_diagnosis(plan, k: int) -> dict:
     }
 
 
-def run_board(args: tuple[int, float, bool, str, float, str]) -> dict:
+def run_board(args: tuple[int, float, bool, str, float, str, bool]) -> dict:
     seed, difficulty, diagnose, plan_name, start_y_mm, variant, contacts = args
     from _ceiling_variants import controller_variant
     from hal_envs.quadruped.boards import get_board

@@ -482,8 +482,8 @@ ACT_MISSED = 4  #: the search reached its depth without contact: a missed touchd
 ACT_PYTHON = 5  #: a state the kernel does not handle: nothing changed, run the Python tick
 # The controller's per-tick state, one float array (``CrawlController._st``; the controller keeps
 # views of its parts): offsets of the parts in it. PRM: the float parameters of ``overlap_act``
-# (``CrawlController._set_act_params``) and, from KEEP_DOWN on, of ``tick_events``'s hanging-feet
-# step (``CrawlController._set_event_params``); OUT: its outputs (trunk pose, swing foot target); SWING:
+# and, from KEEP_DOWN on, of ``tick_events``'s hanging-feet step (``CrawlController._set_params``
+# writes them all); OUT: its outputs (trunk pose, swing foot target); SWING:
 # the blended swing (shape, start, goal); LOAD: the feet's decaying load peaks; LAST: the joint
 # target cache key; Q: the joint targets; TMP: IK scratch; SEG: the trunk's minimum-jerk segments
 # (xy: 2 rows, z/pitch/yaw: 3 rows, as ``segment_position`` reads them) and HAS_SEG (0: none);

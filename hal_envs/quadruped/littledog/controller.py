@@ -44,12 +44,12 @@ The per-tick work (joint targets for the commanded pose: trunk feedback, joint-t
 test, world-to-body transform, lift limit, IK of four legs, the swing foot's fallback; slip and
 fall tests, hanging stance feet) and the per-footstep geometry (the whole trunk placement
 search, support-triangle edges and margins, terrain under the trunk and the swing) run in
-compiled kernels (``_kernels``, numba), the same formulae in the same order as the Python/numpy references kept beside them
-(``*_reference``, tested equal bit for bit), on MjData buffers bound once: a tick ends in one
-``mj_step`` call of ``control_decimation`` steps. The overlapped gait's tick is one kernel call
-(``_kernels.overlap_act``: trunk segments, the phase's per-tick tests, joint targets; the phase
-changes it reports stay Python) and one for the events, on the per-tick state held in one array
-(``_st``); ``_act_once_reference`` is that tick in Python (the slow gait's tick, and the
+compiled kernels (``_kernels``, numba), the same formulae in the same order as the Python/numpy
+references kept beside them (``*_reference``, tested equal bit for bit), on MjData buffers bound
+once: a tick ends in one ``mj_step`` call of ``control_decimation`` steps. The overlapped gait's
+tick is one kernel call (``_kernels.overlap_act``: trunk segments, the phase's per-tick tests,
+joint targets; the phase changes it reports stay Python) and one for the events, on the
+per-tick state held in one array (``_st``); ``_act_once_reference`` is that tick in Python (the slow gait's tick, and the
 kernel's reference: ``fast_tick = False`` runs it). The segment margins of ``_plan_overlapped``
 stay numpy's matrix products (BLAS rounds with fused multiply-adds, which a kernel would not);
 only what follows them (minima, the lift-off sample) is compiled.
@@ -654,9 +654,8 @@ class CrawlController:
         # overlapped gait: the trunk's minimum-jerk segments (xy; z, pitch, yaw), None = at rest
         self._seg_xy: Optional[_MinJerk] = None
         self._seg_z: Optional[_MinJerk] = None
-        self._act_params_for: Optional[GaitParams] = None
-        self._events_params_for: Optional[GaitParams] = None
-        self._block_board = None  # the board whose height map ``_block`` is (``_set_event_params``)
+        self._params_for: Optional[GaitParams] = None  # the params the PRM slots of ``_st`` hold (``_set_params``)
+        self._block_board = None  # and the board whose height map ``_block`` is
         self.fast_tick = True  #: run the overlapped gait's tick in the kernel (False: ``_act_once_reference``, the Python)
         self._along_key: Optional[tuple] = None
         self._along = 0.0
@@ -760,13 +759,11 @@ class CrawlController:
         step = self.queue.pop(0)
         if p.resync_stance:  # stance feet that crept since touchdown: stop the legs fighting them
             meas = self.sim.data.geom_xpos[self.sim.idx.foot_geoms]
+            down = np.ones(4, dtype=bool)
             if p.keep_feet_down:  # but a foot the rocking trunk has lifted keeps its target on the ground
                 down = meas[:, 2] - (_ground(self.sim.board, meas[:, 0], meas[:, 1]) + K.FOOT_RADIUS) <= AIR_TOLERANCE
-                self.feet[down, :2] = meas[down, :2]
-                self.feet[down, 2] = meas[down, 2] - p.preload
-            else:
-                self.feet[:, :2] = meas[:, :2]
-                self.feet[:, 2] = meas[:, 2] - p.preload
+            self.feet[down, :2] = meas[down, :2]
+            self.feet[down, 2] = meas[down, 2] - p.preload
         self._stance_version += 1
         self.swing_leg = step.leg
         self.target = np.array([step.x, step.y, step.z + K.FOOT_RADIUS])
@@ -1274,8 +1271,8 @@ class CrawlController:
         p = self.params
         if not (p.overlap and self.fast_tick):
             return self._act_once_reference()
-        if p is not self._act_params_for:
-            self._set_act_params(p)
+        if p is not self._params_for:
+            self._set_params()
         x, y, z, pitch, yaw = self.body
         t = self._data.time
         phase = int(self.phase)
@@ -1306,8 +1303,11 @@ class CrawlController:
         self._ctrl[:] = self.joint_targets()
         return False
 
-    def _set_act_params(self, p: GaitParams) -> None:
-        prm, k = self._st, self._k
+    def _set_params(self) -> None:
+        """The parameters the tick kernels read from ``_st``'s PRM slots (``overlap_act``'s, and
+        ``tick_events``'s hanging-feet step's) and the height map that step lowers feet over, for
+        the current params and board."""
+        prm, k, p = self._st, self._k, self.params
         prm[k.PRM_DT] = self._dt
         prm[k.PRM_TOUCH] = p.touch_force
         prm[k.PRM_LIFT_MARGIN] = LIFT_CHECK * p.swing_margin
@@ -1320,7 +1320,13 @@ class CrawlController:
         prm[k.PRM_LOAD_DECAY] = LOAD_DECAY
         prm[k.PRM_LIFT_TIMEOUT] = LIFT_TIMEOUT
         prm[k.PRM_PRE_LIFT] = 1.0 if p.pre_lift_reach else 0.0
-        self._act_params_for = p
+        block, res, width = _vertex_max(self.sim.board)
+        self._block = block
+        prm[k.PRM_KEEP_DOWN] = 1.0 if p.keep_feet_down and not self.fallen else 0.0
+        prm[k.PRM_RES], prm[k.PRM_WIDTH], prm[k.PRM_FOOT_R], prm[k.PRM_PRELOAD] = res, width, K.FOOT_RADIUS, p.preload
+        prm[k.PRM_HANG], prm[k.PRM_REGROUND_DEPTH] = REGROUND_HANG, REGROUND_DEPTH
+        prm[k.PRM_REGROUND_STEP] = p.reground_speed * self._dt
+        self._params_for, self._block_board = p, self.sim.board
 
     def _act_once_reference(self) -> bool:
         """``_act_once`` in Python (the slow gait's tick, and the overlapped gait's kernel's
@@ -1372,8 +1378,8 @@ class CrawlController:
     def check_events(self) -> None:
         """Slip and fall bookkeeping after the physics of a control period (``tick`` calls it;
         a caller that steps the physics itself after ``act`` calls it once per period)."""
-        if self.params is not self._events_params_for or self.sim.board is not self._block_board:
-            self._set_event_params()
+        if self.params is not self._params_for or self.sim.board is not self._block_board:
+            self._set_params()
         # one kernel call: the slip and fall tests, and with keep_feet_down the hanging stance feet
         slips, maybe_fallen, lowered = self._k_events(self._st, self._kidx, self._geom_xpos, self._qpos, self._xmat,
                                                       self._sensordata, self.swing_leg, math.cos(self.fall_tilt),
@@ -1389,18 +1395,6 @@ class CrawlController:
                 self.events.falls += 1
                 self.events.fall_reason = reason
                 self._st[self._k.PRM_KEEP_DOWN] = 0.0  # nothing to keep down after a fall
-
-    def _set_event_params(self) -> None:
-        """The parameters ``_kernels.tick_events`` reads from ``_st`` (the keep_feet_down step's)
-        and the height map it lowers feet over, for the current params and board."""
-        prm, k, p = self._st, self._k, self.params
-        block, res, width = _vertex_max(self.sim.board)
-        self._block, self._block_board = block, self.sim.board
-        prm[k.PRM_KEEP_DOWN] = 1.0 if p.keep_feet_down and not self.fallen else 0.0
-        prm[k.PRM_RES], prm[k.PRM_WIDTH], prm[k.PRM_FOOT_R], prm[k.PRM_PRELOAD] = res, width, K.FOOT_RADIUS, p.preload
-        prm[k.PRM_HANG], prm[k.PRM_REGROUND_DEPTH] = REGROUND_HANG, REGROUND_DEPTH
-        prm[k.PRM_REGROUND_STEP] = p.reground_speed * self._dt
-        self._events_params_for = p
 
     def _lower_hanging_feet_reference(self) -> int:
         """The ``keep_feet_down`` step of ``check_events`` in Python (``_kernels.lower_hanging_feet``'s
