@@ -132,6 +132,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
         args.total_timesteps, args.progress,
         success=lambda info: harness.footstep_success(not info.get("TimeLimit.truncated", False), False, info),
     )
+    harness.quiet_logger(model)
     model.learn(total_timesteps=args.total_timesteps, callback=progress)
     model_path = out / f"{tag}.zip"
     harness.save_model(model, model_path)  # atomic: a kill mid-save keeps the old model whole

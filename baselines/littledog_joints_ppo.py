@@ -128,6 +128,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
         verbose=0,
     )
     progress = harness.progress_callback(args.total_timesteps, args.progress, success=lambda info: crossed(True, False, info))
+    harness.quiet_logger(model)
     model.learn(total_timesteps=args.total_timesteps, callback=progress)
     model_path = out / f"{tag}.zip"
     harness.save_model(model, model_path)  # atomic: a kill mid-save keeps the old model whole

@@ -7,6 +7,7 @@ The suite runs without the ``baselines`` extra: SB3 tests are skipped when SB3 i
 from __future__ import annotations
 
 import json
+import tempfile
 import warnings
 from pathlib import Path
 
@@ -284,6 +285,18 @@ def test_shaping_is_potential_based():
 
 
 # --- smoke runs of the scripts ---------------------------------------------------------------
+@pytest.fixture
+def temp_dir_watched(tmp_path, monkeypatch):
+    """The temp dir SB3 would put its default logger's folder in, checked for one after the test
+    (torch may put its own caches there, e.g. torchinductor_<user>, which are not ours)."""
+    tmp = tmp_path / "tempdir"
+    tmp.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp))
+    yield tmp
+    left = sorted(p.name for p in tmp.glob("SB3-*"))
+    assert left == [], f"training left SB3's default logger folders in the temp dir: {left}"
+
+
 @pytest.mark.parametrize(
     "script, extra",
     [
@@ -291,7 +304,7 @@ def test_shaping_is_potential_based():
         ("gridworld_dqn", ["--reward", "hal", "--budget", "25", "--learning-starts", "50"]),
     ],
 )
-def test_script_smoke(tmp_path, script, extra):
+def test_script_smoke(tmp_path, temp_dir_watched, script, extra):
     pytest.importorskip("stable_baselines3")
     mod = _load_script(script)
     rows_file = tmp_path / "rows.jsonl"
@@ -367,7 +380,7 @@ def test_footstep_planner_is_its_own_reference():
     assert row["result"]["success_rate"] == 1.0
 
 
-def test_footstep_and_littledog_smoke_and_leaderboard(tmp_path):
+def test_footstep_and_littledog_smoke_and_leaderboard(tmp_path, temp_dir_watched):
     pytest.importorskip("stable_baselines3")
     rows_file = tmp_path / "rows.jsonl"
     common = ["--out-dir", str(tmp_path / "out"), "--rows-file", str(rows_file), "--no-progress"]

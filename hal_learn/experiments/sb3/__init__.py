@@ -63,6 +63,7 @@ from .scripts import (
     command_line,
     parse_args,
     progress_callback,
+    quiet_logger,
     result_settings,
     row_id,
     rows_file_of,

@@ -42,6 +42,7 @@ from .scripts import (
     as_json_args,
     command_line,
     progress_callback,
+    quiet_logger,
     row_id,
     rows_file_of,
     save_model,
@@ -356,7 +357,7 @@ def train_gridworld_agent(args: GridworldArgs, *, algo: str, make_model: Callabl
     )
 
     # --- train ---------------------------------------------------------------------------
-    model = make_model(env)
+    model = quiet_logger(make_model(env))
     progress = progress_callback(args.total_timesteps, args.progress)
     model.learn(total_timesteps=args.total_timesteps, callback=progress)
     model_path = save_model(model, out / f"{tag}.zip")

@@ -6,6 +6,8 @@
 - :func:`progress_callback`: a tqdm bar as an SB3 callback (SB3's own needs ``rich``) that also
   counts how many training episodes succeeded;
 - :func:`save_model`: an SB3 model saved atomically;
+- :func:`quiet_logger`: an SB3 model's logger that writes no folder (SB3's default leaves an
+  empty ``SB3-<date>`` folder in the temp dir on every ``learn``);
 - :func:`command_line`, :func:`as_json_args`, :func:`write_row`: what a result row records;
 - :func:`result_settings`, :func:`row_id`, :func:`rows_file_of`: scratch by default. A script
   appends its row to ``runs/sb3/sb3.rows.jsonl`` (gitignored) unless ``--publish`` sends it to
@@ -34,6 +36,7 @@ __all__ = [
     "seed_everything",
     "progress_callback",
     "save_model",
+    "quiet_logger",
     "command_line",
     "write_row",
     "as_json_args",
@@ -173,6 +176,19 @@ def progress_callback(
             }
 
     return _Tqdm()
+
+
+def quiet_logger(model: Any) -> Any:
+    """Give an SB3 model a logger with no folder (stdout only if the model is verbose); returns it.
+
+    Without one, ``learn`` calls ``stable_baselines3.common.logger.configure(None, ...)``, which
+    creates ``<tempdir>/SB3-<date and time>`` even when nothing is logged there: one empty
+    folder per training run, never removed. The scripts record what they need in their rows.
+    """
+    from stable_baselines3.common.logger import HumanOutputFormat, Logger
+
+    model.set_logger(Logger(folder=None, output_formats=[HumanOutputFormat(sys.stdout)] if model.verbose else []))
+    return model
 
 
 def save_model(model: Any, path: str | Path) -> Path:
