@@ -19,6 +19,13 @@ difference has to stand out of the rollout's own start-shift noise).
   resync before each footstep adopts a stance foot that the rocking trunk has lifted as its
   target, and nothing lowers a stance foot left hanging. It stays here so that the comparison
   can be rerun.
+* ``placement-from-body-point``: the default gait as it was before ``GaitParams.placement_slack``
+  (measured as the prototype ``place-near-trunk``, the same crossings board for board, and
+  merged): each footstep's trunk placement is searched from the plan's body point, so the trunk
+  swings fore and aft by 3-6 cm between footsteps even where it already stood stable within the
+  slack the body-path level left it. With the slack, on the same plans and three starts:
+  239 against 220 of 300 on 3100-3199 at 1.0 (p = 0.023), 234 against 228 on 8000-8099
+  (p = 0.47), 282 against 284 on 2000-2099 and 282 against 280 on 7000-7099 at 0.75.
 """
 
 from __future__ import annotations
@@ -98,7 +105,15 @@ class FeetNotKeptDown(C.CrawlController):
         super().__init__(sim, footsteps, dataclasses.replace(params, keep_feet_down=False))
 
 
-VARIANTS = {"leg-clear-swing": LegClearSwing, "feet-not-kept-down": FeetNotKeptDown}
+class PlacementFromBodyPoint(C.CrawlController):
+    """The default gait with ``placement_slack`` off (whatever profile it is given)."""
+
+    def __init__(self, sim, footsteps=(), params: C.GaitParams = C.GaitParams()):
+        super().__init__(sim, footsteps, dataclasses.replace(params, placement_slack=False))
+
+
+VARIANTS = {"leg-clear-swing": LegClearSwing, "feet-not-kept-down": FeetNotKeptDown,
+            "placement-from-body-point": PlacementFromBodyPoint}
 
 
 CONTACT_GAP = 0.2  # s without contact after which a leg geom's next contact counts as a new one

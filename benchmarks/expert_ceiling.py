@@ -19,7 +19,8 @@ depend on the start.
 
 ``--variant NAME`` walks the plans with one of the controller variants of
 ``benchmarks/_ceiling_variants.py`` (``leg-clear-swing``, measured and not merged;
-``feet-not-kept-down``, the default gait before ``GaitParams.keep_feet_down``), so the findings
+``feet-not-kept-down`` and ``placement-from-body-point``, the default gait before
+``GaitParams.keep_feet_down`` and before ``GaitParams.placement_slack``), so the findings
 recorded for them can be rerun. ``--contacts`` records every thigh or shank contact with the
 terrain and counts the falls that had one in their last 3 s.
 """
@@ -40,7 +41,8 @@ from concurrent.futures import ProcessPoolExecutor
 
 TABLE1_JSON = Path(__file__).resolve().parents[1] / "leaderboards" / "littledog-table1.json"
 CONDITIONS = ("hal", "feet", "path", "none", "maxent")
-VARIANT_NAMES = ("leg-clear-swing", "feet-not-kept-down")  # _ceiling_variants.VARIANTS, without importing MuJoCo at parse time
+# _ceiling_variants.VARIANTS, without importing MuJoCo at parse time
+VARIANT_NAMES = ("leg-clear-swing", "feet-not-kept-down", "placement-from-body-point")
 
 
 def _seeds(spec: str) -> list[int]:

@@ -1,6 +1,7 @@
 """benchmarks/_ceiling_variants.py: the controller variants measured against the expert ceiling
 (issue 11 point 5) run, and ``expert_ceiling.py --variant`` offers exactly them. What the merged
-variant (``GaitParams.keep_feet_down``) does is tested with the gait, in tests/test_gait.py."""
+variants (``GaitParams.keep_feet_down``, ``GaitParams.placement_slack``) do is tested with the
+gait, in tests/test_gait.py."""
 
 from __future__ import annotations
 
@@ -8,11 +9,14 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+import dataclasses
+
 import pytest
 
 from hal_envs.quadruped.littledog.controller import nominal_footsteps
 from hal_envs.quadruped.littledog.model import LittleDogSim
 from hal_envs.quadruped.littledog.rollout import run_plan
+from hal_envs.quadruped.robot import GaitParams
 from hal_envs.quadruped.terrain import flat_board
 
 from _scripts import load_script
@@ -25,12 +29,14 @@ def test_the_script_offers_exactly_the_variants_there_are():
     assert CEILING.VARIANT_NAMES == tuple(V.VARIANTS)
 
 
-def test_feet_not_kept_down_is_the_gait_with_the_switch_off():
+@pytest.mark.parametrize("cls, switch", [("FeetNotKeptDown", "keep_feet_down"),
+                                         ("PlacementFromBodyPoint", "placement_slack")])
+def test_a_gait_before_is_the_gait_with_its_switch_off(cls, switch):
     sim = LittleDogSim(flat_board())
     sim.reset()
-    ctrl = V.FeetNotKeptDown(sim)
-    assert not ctrl.params.keep_feet_down
-    assert ctrl.params.resync_stance and ctrl.params.overlap  # the rest of the default gait
+    ctrl = getattr(V, cls)(sim)
+    assert not getattr(ctrl.params, switch)
+    assert ctrl.params == dataclasses.replace(GaitParams(), **{switch: False})  # the rest of the default gait
 
 
 @pytest.mark.parametrize("name", sorted(V.VARIANTS))

@@ -22,7 +22,7 @@ FIRST_RELEASE = dict(
     control_decimation=5, stability_margin=0.04, shift_speed=0.15, min_shift_time=0.12, settle_time=0.2,
     swing_clearance=0.03, lift_speed=0.4, swing_speed=0.6, search_depth=0.03, search_speed=0.12, touch_force=1.0,
     preload=0.002, adjust_footholds=True, use_com=False, resync_stance=True, trunk_feedback=0.0, max_feedback=0.02,
-    heading_from_feet=False, overlap=False, pre_lift_reach=False, keep_feet_down=False,
+    heading_from_feet=False, overlap=False, pre_lift_reach=False, keep_feet_down=False, placement_slack=False,
 )
 
 
@@ -655,3 +655,52 @@ def test_hanging_feet_kernel_equals_its_python_reference(seed):
         np.testing.assert_array_equal(ctrl.feet, ref.feet)
         moved += n
     assert moved > 0  # the cases include feet that do go down
+
+
+# --- placement_slack: the trunk placement starts from where the trunk is, within the body path's slack
+@settings(max_examples=100, deadline=None)
+@given(st.tuples(finite, finite), st.tuples(finite, finite), st.tuples(st.floats(0.0, 0.1), st.floats(0.0, 0.1)))
+def test_placement_start_is_the_nearest_point_of_the_slack_box(body, trunk, slack):
+    body, trunk = np.array(body), np.array(trunk)
+    p = C.placement_start(body, trunk, slack)
+    assert np.all(np.abs(p - body) <= np.array(slack) + 1e-12)  # inside the box
+    for i in range(2):  # per axis: the trunk's coordinate if the box holds it, else the box's nearest edge
+        if abs(trunk[i] - body[i]) <= slack[i]:
+            assert p[i] == pytest.approx(trunk[i], abs=1e-12)
+        else:
+            assert p[i] == pytest.approx(body[i] + math.copysign(slack[i], trunk[i] - body[i]), abs=1e-12)
+
+
+def test_placement_slack_is_the_body_path_margin():
+    assert C.PLACEMENT_SLACK == (robot.BODY_PATH_TRUNK_MARGIN.half_length, robot.BODY_PATH_TRUNK_MARGIN.half_width)
+    np.testing.assert_allclose(C.placement_start(np.zeros(2), [0.05, -0.01]), [0.02, -0.01])
+
+
+@pytest.mark.parametrize("slack", [True, False])
+def test_the_placement_search_starts_from_the_trunk_within_the_slack_only_with_placement_slack_on(flat, slack, monkeypatch):
+    sim = LittleDogSim(flat)
+    sim.reset()
+    ctrl = CrawlController(sim, params=GaitParams(placement_slack=slack))
+    while sim.time < 0.3:
+        ctrl.tick()
+    starts = []
+    choose = C.choose_body_xy
+
+    def spy(tri, p0, *args):
+        starts.append(np.array(p0, dtype=float))
+        return choose(tri, p0, *args)
+
+    monkeypatch.setattr(C, "choose_body_xy", spy)
+    trunk = np.array(ctrl._body_state(sim.time)[0][:2])
+    feet = ctrl.feet.copy()
+    body = trunk + np.array([0.03, -0.01])  # 3 cm ahead (beyond the 2 cm slack), 1 cm aside (within 1.5 cm)
+    ctrl.push([Footstep(0, float(feet[0, 0]) + 0.02, float(feet[0, 1]), 0.0, body_x=float(body[0]), body_y=float(body[1]))])
+    expected = trunk + np.array([0.01, 0.0]) if slack else body  # the box's near edge in x, the trunk's own y
+    np.testing.assert_allclose(starts[0], expected, atol=1e-12)
+    starts.clear()
+    ctrl2 = CrawlController(sim, params=GaitParams(placement_slack=slack))
+    monkeypatch.setattr(C, "choose_body_xy", spy)
+    ctrl2.push([Footstep(0, float(feet[0, 0]) + 0.02, float(feet[0, 1]), 0.0)])  # no body point: the feet's mean either way
+    after = ctrl2.feet[:, :2].copy()
+    after[0] = [float(feet[0, 0]) + 0.02, float(feet[0, 1])]
+    np.testing.assert_allclose(starts[0], after.mean(axis=0), atol=1e-12)
