@@ -620,6 +620,9 @@ def test_known_names_pass(name):
     assert check_benchmark_name(name) == name
 
 
+# The forged values overflow numpy's mean by design (its RuntimeWarning is the overflow itself);
+# what the test asserts is the clear error that follows it, and that nothing is written.
+@pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning")
 def test_a_forged_overflowing_row_cannot_write_non_standard_json(tmp_path):
     import sys as _sys
 
