@@ -72,7 +72,7 @@ full: install
 # The README's GIF of the expert's testing-board crossing and its strip (default gait; MuJoCo
 # renders offscreen, MUJOCO_GL=egl where there is no display).
 littledog-media: install
-	$(BIN)/python -m hal_envs.quadruped.littledog.rollout --board testing --plan expert --gif leaderboards/littledog-crossing-testing.gif
+	$(BIN)/python -m hal_envs.quadruped.littledog --board testing --plan expert --gif leaderboards/littledog-crossing-testing.gif
 
 bench: install
 	$(BIN)/python benchmarks/bench_gridworld.py

@@ -205,6 +205,21 @@ def test_render_crossing_writes_a_strip_and_a_gif(tmp_path):
     assert strip.shape[0] == 48 and strip.shape[1] == 3 * 64 + 2 * 4  # three frames and two gaps
 
 
+def test_the_crossing_command_line_runs_as_the_package_without_warnings():
+    """``python -m hal_envs.quadruped.littledog`` (the README's render command) parses its arguments
+    and refuses bad ones, with no runpy warning about the module being imported twice."""
+    import subprocess
+    import sys
+
+    ok = subprocess.run([sys.executable, "-W", "error", "-m", "hal_envs.quadruped.littledog", "--help"],
+                        capture_output=True, text=True, timeout=120)
+    assert ok.returncode == 0 and "--board" in ok.stdout and "--gif" in ok.stdout, ok.stderr
+    assert "RuntimeWarning" not in ok.stderr
+    bad = subprocess.run([sys.executable, "-m", "hal_envs.quadruped.littledog", "--frames", "0"],
+                         capture_output=True, text=True, timeout=120)
+    assert bad.returncode != 0 and "--frames" in bad.stderr
+
+
 # --- the compiled per-tick kernels equal their plain-Python references -------------------------------
 def _reference_targets(body, feet, swing_leg, swinging, swing_pos, last, pre_lift=False):
     """The joint-target law in plain Python (kinematics.ik_leg_fast and the controller's helpers),

@@ -4,9 +4,10 @@
 ``CrossingPlan``) with the crawl-gait controller from the nominal stance at the board's start
 and reports a :class:`CrossingResult`; ``render_crossing`` does the same with a camera and
 saves a Figure-4-style strip. This module sits above both ``controller`` and ``render``, which
-do not import each other. As a script it renders a named board's crossing::
+do not import each other. Its command line (``python -m hal_envs.quadruped.littledog``, the
+package's ``__main__``) renders a named board's crossing::
 
-    python -m hal_envs.quadruped.littledog.rollout --board testing --plan expert [--gait slow] [--gif crossing.gif]
+    python -m hal_envs.quadruped.littledog --board testing --plan expert [--gait slow] [--gif crossing.gif]
 """
 
 from __future__ import annotations
