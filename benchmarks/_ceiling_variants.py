@@ -26,6 +26,14 @@ difference has to stand out of the rollout's own start-shift noise).
   slack the body-path level left it. With the slack, on the same plans and three starts:
   239 against 220 of 300 on 3100-3199 at 1.0 (p = 0.023), 234 against 228 on 8000-8099
   (p = 0.47), 282 against 284 on 2000-2099 and 282 against 280 on 7000-7099 at 0.75.
+* ``preload-2mm``: the default gait as it was before ``GaitParams.preload`` went from 2 to 4 mm
+  (a new stance foot commanded 4 mm below its touchdown height). Chosen among seven one-knob
+  changes walked on 3100-3199 and 8000-8099 at 1.0 from one start (stability and swing margins
+  2.5 cm, trunk feedback 0.25 and 0.75, zero-moment margin 1.5 cm, preload 4 mm, swing
+  clearance 4 cm, reground speed 0.2 m/s: 153-163 of 200 against 153), then checked from three
+  starts: 255 against 239 of 300 on 3100-3199 (p = 0.020), 235 against 234 on 8000-8099, 285
+  against 282 and 288 against 282 at 0.75 (2000-2099, 7000-7099); slips 3 354 against 4 066 over
+  the four; the default weights' plans on 7000-7099 77 against 74 of 100.
 """
 
 from __future__ import annotations
@@ -112,8 +120,15 @@ class PlacementFromBodyPoint(C.CrawlController):
         super().__init__(sim, footsteps, dataclasses.replace(params, placement_slack=False))
 
 
+class Preload2mm(C.CrawlController):
+    """The default gait with the first release's 2 mm preload (whatever profile it is given)."""
+
+    def __init__(self, sim, footsteps=(), params: C.GaitParams = C.GaitParams()):
+        super().__init__(sim, footsteps, dataclasses.replace(params, preload=0.002))
+
+
 VARIANTS = {"leg-clear-swing": LegClearSwing, "feet-not-kept-down": FeetNotKeptDown,
-            "placement-from-body-point": PlacementFromBodyPoint}
+            "placement-from-body-point": PlacementFromBodyPoint, "preload-2mm": Preload2mm}
 
 
 CONTACT_GAP = 0.2  # s without contact after which a leg geom's next contact counts as a new one

@@ -29,14 +29,15 @@ def test_the_script_offers_exactly_the_variants_there_are():
     assert CEILING.VARIANT_NAMES == tuple(V.VARIANTS)
 
 
-@pytest.mark.parametrize("cls, switch", [("FeetNotKeptDown", "keep_feet_down"),
-                                         ("PlacementFromBodyPoint", "placement_slack")])
-def test_a_gait_before_is_the_gait_with_its_switch_off(cls, switch):
+@pytest.mark.parametrize("cls, field, before", [("FeetNotKeptDown", "keep_feet_down", False),
+                                                ("PlacementFromBodyPoint", "placement_slack", False),
+                                                ("Preload2mm", "preload", 0.002)])
+def test_a_gait_before_is_the_gait_with_its_one_field_as_it_was(cls, field, before):
     sim = LittleDogSim(flat_board())
     sim.reset()
     ctrl = getattr(V, cls)(sim)
-    assert not getattr(ctrl.params, switch)
-    assert ctrl.params == dataclasses.replace(GaitParams(), **{switch: False})  # the rest of the default gait
+    assert getattr(ctrl.params, field) == before != getattr(GaitParams(), field)
+    assert ctrl.params == dataclasses.replace(GaitParams(), **{field: before})  # the rest of the default gait
 
 
 @pytest.mark.parametrize("name", sorted(V.VARIANTS))

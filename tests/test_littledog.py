@@ -28,7 +28,8 @@ from hal_envs.quadruped.littledog.envs import NOMINAL_CANDIDATE
 from hal_envs.quadruped.terrain import Board, flat_board
 
 STAND_DRIFT_XY = 0.002  # m of horizontal trunk drift allowed over 10 s of standing
-STAND_DRIFT_Z = 0.003  # m of trunk height change allowed (servo sag under load)
+STAND_DRIFT_Z = 0.003  # m the settled trunk height may differ from the start plus the preload (servo sag under load)
+STAND_CREEP_Z = 0.001  # m of trunk height change allowed once settled (after 1 s)
 STAND_DRIFT_YAW = 0.005  # rad
 MAX_PENETRATION = 0.001  # m, the issue's bound
 STEP_EDGES = (0.60, 0.90, 1.20, 1.50)
@@ -79,13 +80,18 @@ def test_stands_still_for_10_seconds(flat):
     sim = LittleDogSim(flat)
     ctrl = CrawlController(sim)
     p0, yaw0 = sim.body_position(), sim.body_rpy()[2]
-    deepest = 0.0
+    deepest, z_settled = 0.0, None
     while sim.time < 10.0:
         ctrl.tick()
         deepest = max(deepest, sim.contact_summary()[0])
+        if z_settled is None and sim.time >= 1.0:
+            z_settled = float(sim.body_position()[2])
     p1 = sim.body_position()
     assert np.hypot(*(p1 - p0)[:2]) < STAND_DRIFT_XY
-    assert abs(p1[2] - p0[2]) < STAND_DRIFT_Z
+    # the stance feet are commanded ``preload`` below the ground, so the legs lift the trunk by
+    # about that much (less the servos' sag) within the first second; then it must hold
+    assert abs(z_settled - p0[2] - ctrl.params.preload) < STAND_DRIFT_Z
+    assert abs(p1[2] - z_settled) < STAND_CREEP_Z
     assert abs(sim.body_rpy()[2] - yaw0) < STAND_DRIFT_YAW
     assert not ctrl.fallen and ctrl.events.slips == 0
     assert deepest < MAX_PENETRATION

@@ -268,7 +268,7 @@ class GaitParams:
     search_depth: float = 0.03  #: m below the planned height searched for ground
     search_speed: float = 0.12  #: m/s while searching for touchdown
     touch_force: float = 1.0  #: N on the touch sensor that counts as touchdown
-    preload: float = 0.002  #: m the new stance foot is pushed below its touchdown height
+    preload: float = 0.004  #: m the new stance foot is pushed below its touchdown height (the servo's lag leaves a foot commanded onto the ground lightly loaded: 4 mm slip less than the first release's 2 mm, which the slow profile keeps)
     adjust_footholds: bool = True  #: pull a foothold towards home when no stable trunk position reaches it (off: execute as planned and fall)
     use_com: bool = True  #: balance the centre of mass (measured, and predicted as the trunk moves) rather than the trunk centre
     resync_stance: bool = True  #: re-read the stance feet before each footstep (else keep touchdown points)
@@ -322,6 +322,6 @@ GAIT_PROFILES: Mapping[str, GaitParams] = MappingProxyType({
     "slow": GaitParams(
         control_decimation=5, stability_margin=0.04, shift_speed=0.15, min_shift_time=0.12, settle_time=0.2,
         swing_clearance=0.03, lift_speed=0.4, swing_speed=0.6, use_com=False, trunk_feedback=0.0, overlap=False,
-        swing_blend=0.0, pre_lift_reach=False, keep_feet_down=False, placement_slack=False,
+        swing_blend=0.0, pre_lift_reach=False, keep_feet_down=False, placement_slack=False, preload=0.002,
     ),
 })
