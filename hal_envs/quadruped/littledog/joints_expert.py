@@ -10,8 +10,8 @@ is an ordinary Gymnasium rollout that any recorder (``hal_learn.datasets``, Mina
 any replay of its actions reproduces.
 
 The default gait is the fast profile with ``control_decimation = frame_skip`` (5 physics steps,
-20 ms, at the env's default): on the flat board it crosses at 5.3 cm/s without a fall or a slip
-(the fast profile's own 12 ms period gives 6.4 cm/s; ``frame_skip=3`` runs that one).
+20 ms, at the env's default): on the flat board it crosses at 6.0 cm/s without a fall or a slip
+(the fast profile's own 12 ms period gives 6.3 cm/s; ``frame_skip=3`` runs that one).
 """
 
 from __future__ import annotations
