@@ -38,8 +38,9 @@ keeps its target, and a stance foot left hanging with no load is lowered until i
 With ``placement_slack`` (the default) the placement search of (1) starts from where the trunk
 already is, moved into the box the body-path level checked clear around the plan's trunk point
 (``placement_start``), rather than from that point itself: a trunk already stable there does not
-swing fore and aft by 3-6 cm between footsteps, which makes the crossings 5-9% shorter and, on
-development boards at difficulty 1.0, fell less often.
+swing fore and aft by 3-6 cm between footsteps, which makes the crossings 5-9% shorter (on
+development boards at difficulty 1.0 it also fell less often; Table 1's held-out boards did not
+confirm that, README).
 Plans are plain sequences of ``(leg, x, y, z)`` with ``z`` the terrain height at the foothold, or
 a planner's ``CrossingPlan`` (its trunk poses are then used as references), so any planner can
 drive it. Falls and slips are detected here because they are the ground truth of a plan's
