@@ -15,7 +15,8 @@ the simulated crossings do not change:
   MuJoCo's own buffers;
 * ``all_reachable``: ``kinematics.is_reachable`` of every foot for many candidate trunk
   positions (the trunk placement search, once or a few times a footstep);
-* ``max_ground``: ``kinematics.terrain_height``'s maximum over many points (swing paths);
+* ``max_ground``: ``kinematics.terrain_height``'s maximum over many points (swing paths), from
+  ``ground_at``'s one-point lookup (which the hanging feet's step uses too);
 * ``overlap_act`` and ``tick_events``: the overlapped gait's whole control tick (trunk
   segments, load peaks, lift-off, swing and touchdown tests, joint targets) and its slip and
   fall tests with the hanging stance feet's targets (``lower_hanging_feet``), one call each, on
@@ -164,6 +165,15 @@ def check_events(geom_xpos, foot_geoms, stance_ref, slipped, swing_leg, slip_dis
 
 
 @njit(cache=True, nogil=True)
+def ground_at(block, res, width, x, y):
+    """``controller._ground`` at one point: the cell of ``_vertex_max``'s block (the highest of the
+    four grid vertices around it, 0 off the board) that holds (x, y)."""
+    ix = min(max(int(math.floor(x / res)) + 2, 0), block.shape[0] - 1)
+    iy = min(max(int(math.floor((y + width / 2.0) / res)) + 2, 0), block.shape[1] - 1)
+    return block[ix, iy]
+
+
+@njit(cache=True, nogil=True)
 def lower_hanging_feet(block, res, width, geom_xpos, foot_geoms, sensordata, touch_adr, swing_leg, feet, foot_radius,
                        preload, hang, step, depth):
     """``CrawlController._lower_hanging_feet_reference``: each stance foot whose centre hangs more
@@ -171,7 +181,6 @@ def lower_hanging_feet(block, res, width, geom_xpos, foot_geoms, sensordata, tou
     sensor has its target ``feet[leg, 2]`` lowered by ``step``, to ``depth`` below the ground
     (less the preload) at most. Returns how many targets moved."""
     n = 0
-    n0, n1 = block.shape[0], block.shape[1]
     for leg in range(4):
         if leg == swing_leg:
             continue
@@ -179,9 +188,7 @@ def lower_hanging_feet(block, res, width, geom_xpos, foot_geoms, sensordata, tou
         x, y = geom_xpos[g, 0], geom_xpos[g, 1]
         if not (math.isfinite(x) and math.isfinite(y)):
             continue
-        ix = min(max(int(math.floor(x / res)) + 2, 0), n0 - 1)
-        iy = min(max(int(math.floor((y + width / 2.0) / res)) + 2, 0), n1 - 1)
-        ground = block[ix, iy] + foot_radius
+        ground = ground_at(block, res, width, x, y) + foot_radius
         if geom_xpos[g, 2] - ground > hang and sensordata[touch_adr[leg]] <= 0.0:
             floor = ground - preload - depth
             if feet[leg, 2] > floor:
@@ -331,11 +338,8 @@ def joint_targets_fb(x, y, z, pitch, yaw, gain, lim, step, qpos, last, version, 
 def max_ground(block, res, width, xs, ys):
     """Maximum of ``controller._ground`` (``kinematics.terrain_height``) over the points (xs, ys)."""
     best = -np.inf
-    n0, n1 = block.shape[0], block.shape[1]
     for i in range(xs.shape[0]):
-        ix = min(max(int(math.floor(xs[i] / res)) + 2, 0), n0 - 1)
-        iy = min(max(int(math.floor((ys[i] + width / 2.0) / res)) + 2, 0), n1 - 1)
-        h = block[ix, iy]
+        h = ground_at(block, res, width, xs[i], ys[i])
         if h > best:
             best = h
     return best
