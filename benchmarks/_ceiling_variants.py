@@ -41,7 +41,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import math
-from typing import Iterator
+from typing import Callable, Iterator
 
 import numpy as np
 
@@ -106,25 +106,20 @@ class LegClearSwing(C.CrawlController):
         self._swing_rows[:7] = best[1]
 
 
-class FeetNotKeptDown(C.CrawlController):
-    """The default gait with ``keep_feet_down`` off (whatever profile it is given)."""
+def _gait_before(**fields):
+    """A constructor of the default controller with ``fields`` of its params as they were before a
+    merged change (whatever profile it is given): ``controller_variant`` and ``run_plan`` call it as
+    they call ``CrawlController``."""
 
-    def __init__(self, sim, footsteps=(), params: C.GaitParams = C.GaitParams()):
-        super().__init__(sim, footsteps, dataclasses.replace(params, keep_feet_down=False))
+    def make(sim, footsteps=(), params: C.GaitParams = C.GaitParams()) -> C.CrawlController:
+        return C.CrawlController(sim, footsteps, dataclasses.replace(params, **fields))
 
-
-class PlacementFromBodyPoint(C.CrawlController):
-    """The default gait with ``placement_slack`` off (whatever profile it is given)."""
-
-    def __init__(self, sim, footsteps=(), params: C.GaitParams = C.GaitParams()):
-        super().__init__(sim, footsteps, dataclasses.replace(params, placement_slack=False))
+    return make
 
 
-class Preload2mm(C.CrawlController):
-    """The default gait with the first release's 2 mm preload (whatever profile it is given)."""
-
-    def __init__(self, sim, footsteps=(), params: C.GaitParams = C.GaitParams()):
-        super().__init__(sim, footsteps, dataclasses.replace(params, preload=0.002))
+FeetNotKeptDown = _gait_before(keep_feet_down=False)
+PlacementFromBodyPoint = _gait_before(placement_slack=False)
+Preload2mm = _gait_before(preload=0.002)
 
 
 VARIANTS = {"leg-clear-swing": LegClearSwing, "feet-not-kept-down": FeetNotKeptDown,
@@ -134,7 +129,7 @@ VARIANTS = {"leg-clear-swing": LegClearSwing, "feet-not-kept-down": FeetNotKeptD
 CONTACT_GAP = 0.2  # s without contact after which a leg geom's next contact counts as a new one
 
 
-def _recording(cls: type, log: list):
+def _recording(cls: Callable[..., C.CrawlController], log: list):
     """A constructor of ``cls`` whose controllers append, after each control period's events, every
     new contact of a leg's thigh or shank with the terrain to ``log`` as (time, geom, swing leg)."""
 

@@ -1,7 +1,7 @@
 """benchmarks/_ceiling_variants.py: the controller variants measured against the expert ceiling
 (issue 11 point 5) run, and ``expert_ceiling.py --variant`` offers exactly them. What the merged
-variants (``GaitParams.keep_feet_down``, ``GaitParams.placement_slack``) do is tested with the
-gait, in tests/test_gait.py."""
+changes (``GaitParams.keep_feet_down``, ``placement_slack``, the 4 mm ``preload``) do is tested
+with the gait, in tests/test_gait.py and tests/test_littledog.py."""
 
 from __future__ import annotations
 
@@ -29,13 +29,13 @@ def test_the_script_offers_exactly_the_variants_there_are():
     assert CEILING.VARIANT_NAMES == tuple(V.VARIANTS)
 
 
-@pytest.mark.parametrize("cls, field, before", [("FeetNotKeptDown", "keep_feet_down", False),
+@pytest.mark.parametrize("make, field, before", [("FeetNotKeptDown", "keep_feet_down", False),
                                                 ("PlacementFromBodyPoint", "placement_slack", False),
                                                 ("Preload2mm", "preload", 0.002)])
-def test_a_gait_before_is_the_gait_with_its_one_field_as_it_was(cls, field, before):
+def test_a_gait_before_is_the_gait_with_its_one_field_as_it_was(make, field, before):
     sim = LittleDogSim(flat_board())
     sim.reset()
-    ctrl = getattr(V, cls)(sim)
+    ctrl = getattr(V, make)(sim)
     assert getattr(ctrl.params, field) == before != getattr(GaitParams(), field)
     assert ctrl.params == dataclasses.replace(GaitParams(), **{field: before})  # the rest of the default gait
 

@@ -714,7 +714,6 @@ def test_the_placement_search_starts_from_the_trunk_within_the_slack_only_with_p
     np.testing.assert_allclose(starts[0], expected, atol=1e-12)
     starts.clear()
     ctrl2 = CrawlController(sim, params=GaitParams(placement_slack=slack))
-    monkeypatch.setattr(C, "choose_body_xy", spy)
     ctrl2.push([Footstep(0, float(feet[0, 0]) + 0.02, float(feet[0, 1]), 0.0)])  # no body point: the feet's mean either way
     after = ctrl2.feet[:, :2].copy()
     after[0] = [float(feet[0, 0]) + 0.02, float(feet[0, 1])]
