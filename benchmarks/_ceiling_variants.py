@@ -34,6 +34,15 @@ difference has to stand out of the rollout's own start-shift noise).
   starts: 255 against 239 of 300 on 3100-3199 (p = 0.020), 235 against 234 on 8000-8099, 285
   against 282 and 288 against 282 at 0.75 (2000-2099, 7000-7099); slips 3 354 against 4 066 over
   the four; the default weights' plans on 7000-7099 77 against 74 of 100.
+* ``footholds-as-planned``: the default gait as it was before ``GaitParams.refine_edge_footholds``
+  (measured as a prototype that refined the popped footstep the same way, the same crossings on
+  the 8 boards checked): the foot is put down where the plan says even where that is a terrain
+  edge (a 1 cm slope between two levels of the height map). With the refinement, same plans,
+  three starts: 262 against 255 of 300 on 3100-3199 and 243 against 235 on 8000-8099 at 1.0,
+  291 against 285 on 2000-2099 and 288 against 288 on 7000-7099 at 0.75 (there no
+  run changed); 24 runs crossed only with it and 3 only
+  without (exact McNemar p = 5e-5), and 1 145 of the 1 200 runs end with the same crossing
+  time and slips.
 """
 
 from __future__ import annotations
@@ -120,10 +129,12 @@ def _gait_before(**fields):
 FeetNotKeptDown = _gait_before(keep_feet_down=False)
 PlacementFromBodyPoint = _gait_before(placement_slack=False)
 Preload2mm = _gait_before(preload=0.002)
+FootholdsAsPlanned = _gait_before(refine_edge_footholds=False)
 
 
 VARIANTS = {"leg-clear-swing": LegClearSwing, "feet-not-kept-down": FeetNotKeptDown,
-            "placement-from-body-point": PlacementFromBodyPoint, "preload-2mm": Preload2mm}
+            "placement-from-body-point": PlacementFromBodyPoint, "preload-2mm": Preload2mm,
+            "footholds-as-planned": FootholdsAsPlanned}
 
 
 CONTACT_GAP = 0.2  # s without contact after which a leg geom's next contact counts as a new one

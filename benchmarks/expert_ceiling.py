@@ -19,8 +19,9 @@ depend on the start.
 
 ``--variant NAME`` walks the plans with one of the controller variants of
 ``benchmarks/_ceiling_variants.py`` (``leg-clear-swing``, measured and not merged;
-``feet-not-kept-down``, ``placement-from-body-point`` and ``preload-2mm``, the default gait
-before ``GaitParams.keep_feet_down``, ``placement_slack`` and the 4 mm preload), so the findings
+``feet-not-kept-down``, ``placement-from-body-point``, ``preload-2mm`` and
+``footholds-as-planned``, the default gait before ``GaitParams.keep_feet_down``,
+``placement_slack``, the 4 mm preload and ``refine_edge_footholds``), so the findings
 recorded for them can be rerun. ``--contacts`` records every thigh or shank contact with the
 terrain and counts the falls that had one in their last 3 s.
 """
@@ -42,7 +43,8 @@ from concurrent.futures import ProcessPoolExecutor
 TABLE1_JSON = Path(__file__).resolve().parents[1] / "leaderboards" / "littledog-table1.json"
 CONDITIONS = ("hal", "feet", "path", "none", "maxent")
 # _ceiling_variants.VARIANTS, without importing MuJoCo at parse time
-VARIANT_NAMES = ("leg-clear-swing", "feet-not-kept-down", "placement-from-body-point", "preload-2mm")
+VARIANT_NAMES = ("leg-clear-swing", "feet-not-kept-down", "placement-from-body-point", "preload-2mm",
+                 "footholds-as-planned")
 
 
 def _seeds(spec: str) -> list[int]:

@@ -1,7 +1,8 @@
 """benchmarks/_ceiling_variants.py: the controller variants measured against the expert ceiling
 (issue 11 point 5) run, and ``expert_ceiling.py --variant`` offers exactly them. What the merged
-changes (``GaitParams.keep_feet_down``, ``placement_slack``, the 4 mm ``preload``) do is tested
-with the gait, in tests/test_gait.py and tests/test_littledog.py."""
+changes (``GaitParams.keep_feet_down``, ``placement_slack``, the 4 mm ``preload``,
+``refine_edge_footholds``) do is tested with the gait, in tests/test_gait.py,
+tests/test_littledog.py and tests/test_edge_footholds.py."""
 
 from __future__ import annotations
 
@@ -31,7 +32,8 @@ def test_the_script_offers_exactly_the_variants_there_are():
 
 @pytest.mark.parametrize("make, field, before", [("FeetNotKeptDown", "keep_feet_down", False),
                                                 ("PlacementFromBodyPoint", "placement_slack", False),
-                                                ("Preload2mm", "preload", 0.002)])
+                                                ("Preload2mm", "preload", 0.002),
+                                                ("FootholdsAsPlanned", "refine_edge_footholds", False)])
 def test_a_gait_before_is_the_gait_with_its_one_field_as_it_was(make, field, before):
     sim = LittleDogSim(flat_board())
     sim.reset()

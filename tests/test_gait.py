@@ -494,9 +494,9 @@ def test_com_margin_kernel_equals_the_python_one(seed):
         assert _kernels.com_margin(d.geom_xpos, ctrl._kidx, d.subtree_com, leg) == ctrl._com_margin()
 
 
-def _tick_trace(board, steps, fast_tick: bool, n_ticks: int):
+def _tick_trace(board, steps, fast_tick: bool, n_ticks: int, refine: bool = True):
     sim = LittleDogSim(board)
-    ctrl = CrawlController(sim, steps, GaitParams.profile("fast"))
+    ctrl = CrawlController(sim, steps, GaitParams.profile("fast", refine_edge_footholds=refine))
     ctrl.fast_tick = fast_tick
     trace = []
     for _ in range(n_ticks):
@@ -508,12 +508,15 @@ def _tick_trace(board, steps, fast_tick: bool, n_ticks: int):
     return trace, ctrl.events
 
 
-@pytest.mark.parametrize("board_name", ["flat", "procedural-2030"])
-def test_tick_kernel_crosses_as_the_python_tick(board_name):
+@pytest.mark.parametrize("board_name, refine", [("flat", True), ("procedural-2030", False), ("procedural-2030", True)])
+def test_tick_kernel_crosses_as_the_python_tick(board_name, refine):
     """The overlapped gait's crossing with its tick in the kernel (``_kernels.overlap_act``) is the
     one of the Python tick (``_act_once_reference``), bit for bit: every tick's qpos, targets,
-    phase, trunk command, swing foot and load peaks, and the events (the rough development board
-    has searches, a missed touchdown, slips, IK failures and a fall within the compared ticks)."""
+    phase, trunk command, swing foot and load peaks, and the events. On the rough development
+    board the nominal crawl's feet put down as planned (``refine_edge_footholds`` off) have
+    searches, a missed touchdown, slips, IK failures and a fall within the compared ticks; with
+    the default gait some of those footholds are moved off edges first (a per-footstep step in
+    Python that both ticks share) and the robot still slips and falls."""
     from hal_envs.quadruped.terrain import procedural_board
 
     if board_name == "flat":
@@ -522,12 +525,15 @@ def test_tick_kernel_crosses_as_the_python_tick(board_name):
     else:
         board = procedural_board(2030, 0.75)
         steps = nominal_footsteps(board)[:40]
-    a, ev_a = _tick_trace(board, steps, True, 1500)
-    b, ev_b = _tick_trace(board, steps, False, 1500)
+    a, ev_a = _tick_trace(board, steps, True, 1500, refine)
+    b, ev_b = _tick_trace(board, steps, False, 1500, refine)
     assert a[-1][4] >= 12  # footsteps done within the compared ticks
     assert {r[3] for r in a} >= {C.Phase.SHIFT, C.Phase.STEP}
-    if board_name != "flat":
+    if board_name != "flat" and not refine:
         assert ev_a.missed_touchdowns and ev_a.slips and ev_a.ik_failures and ev_a.falls
+        assert ev_a.refined_footholds == 0
+    elif board_name != "flat":
+        assert ev_a.refined_footholds and ev_a.slips and ev_a.ik_failures and ev_a.falls
     assert len(a) == len(b)
     for ra, rb in zip(a, b):
         assert ra == rb

@@ -25,6 +25,7 @@ from hal_envs.quadruped.littledog import (
     run_plan,
 )
 from hal_envs.quadruped.littledog.envs import NOMINAL_CANDIDATE
+from hal_envs.quadruped.robot import GaitParams
 from hal_envs.quadruped.terrain import Board, flat_board
 
 STAND_DRIFT_XY = 0.002  # m of horizontal trunk drift allowed over 10 s of standing
@@ -136,11 +137,16 @@ def _edge_plan(board, on_edges: bool):
 
 
 def test_good_plan_climbs_steps_and_edge_plan_fails(steps_board):
+    """Front feet planned right on the steps' edges fall when put down there; the default gait
+    moves them onto the flat ground 2 cm on (``GaitParams.refine_edge_footholds``) and crosses."""
     good = run_plan(steps_board, _edge_plan(steps_board, on_edges=False))
     assert good.success, good
-    bad = run_plan(steps_board, _edge_plan(steps_board, on_edges=True))
+    edge_plan = _edge_plan(steps_board, on_edges=True)
+    bad = run_plan(steps_board, edge_plan, params=GaitParams(refine_edge_footholds=False))
     assert not bad.success
     assert bad.falls + bad.slips > 0 and bad.fall_reason
+    refined = run_plan(steps_board, edge_plan)
+    assert refined.success and refined.falls == 0, refined
 
 
 def test_as_footsteps_forms(flat):
@@ -228,7 +234,9 @@ def test_crossing_env_nominal_actions_cross_flat(flat):
 
 
 def test_crossing_env_reports_fall_on_bad_footholds(steps_board):
-    env = gym.make("hal/LittleDogCrossing-v0", board=steps_board).unwrapped
+    # The candidates nearest the steps' edges, put down as chosen (the default gait would move
+    # them onto flat ground: test_good_plan_climbs_steps_and_edge_plan_fails).
+    env = gym.make("hal/LittleDogCrossing-v0", board=steps_board, gait=GaitParams(refine_edge_footholds=False)).unwrapped
     env.reset(seed=0)
     edges = np.array(STEP_EDGES)
     for _ in range(400):

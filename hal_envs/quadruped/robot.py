@@ -255,6 +255,10 @@ class GaitParams:
       before a footstep does not adopt a foot that is in the air as its target.
       ``placement_slack`` lets the trunk stay where it is for the next footstep when that is
       stable and within the slack the body-path level left around the plan's body point.
+      ``refine_edge_footholds`` moves a planned foothold that lies on a terrain edge (the 1 cm
+      slope between two levels of the height map, which a foot sphere slides down) to the
+      nearest flat vertex within 2 cm at the planned height (a local adjustment at execution;
+      the plan's choice of surface stays).
     """
 
     control_decimation: int = 3  #: physics steps per control tick (12 ms at 4 ms: 83 Hz; a 0.15 s swing needs more than 50 Hz)
@@ -285,6 +289,7 @@ class GaitParams:
     keep_feet_down: bool = True  #: keep the stance on the ground: a stance foot hanging above the height map with no load is lowered at ``reground_speed`` until it touches, and the resync before a footstep keeps the target of a foot that is in the air (off in the slow profile)
     reground_speed: float = 0.1  #: m/s at which a hanging stance foot's target goes down (``keep_feet_down``)
     placement_slack: bool = True  #: search a footstep's trunk placement from the commanded trunk's position kept within the body-path level's margin (:data:`BODY_PATH_TRUNK_MARGIN`, along x and y) of the plan's body point, rather than from the body point itself: the body-path level checked that whole box clear of the terrain, and a trunk already stable there need not move (off in the slow profile)
+    refine_edge_footholds: bool = True  #: move a planned foothold that lies on a terrain edge (a 1 cm slope between two levels, which a foot sphere slides down) to the nearest flat vertex within 2 cm at the planned height (``controller.refine_foothold``; off in the slow profile)
 
     def __post_init__(self) -> None:
         if not (isinstance(self.control_decimation, int) and self.control_decimation >= 1):
@@ -323,5 +328,6 @@ GAIT_PROFILES: Mapping[str, GaitParams] = MappingProxyType({
         control_decimation=5, stability_margin=0.04, shift_speed=0.15, min_shift_time=0.12, settle_time=0.2,
         swing_clearance=0.03, lift_speed=0.4, swing_speed=0.6, use_com=False, trunk_feedback=0.0, overlap=False,
         swing_blend=0.0, pre_lift_reach=False, keep_feet_down=False, placement_slack=False, preload=0.002,
+        refine_edge_footholds=False,
     ),
 })

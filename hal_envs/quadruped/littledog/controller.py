@@ -40,7 +40,9 @@ already is, moved into the box the body-path level checked clear around the plan
 (``placement_start``), rather than from that point itself: a trunk already stable there does not
 swing fore and aft by 3-6 cm between footsteps, which makes the crossings 5-9% shorter (on
 development boards at difficulty 1.0 it also fell less often; Table 1's held-out boards did not
-confirm that, README).
+confirm that, README). With ``refine_edge_footholds`` (the default) a planned foothold on a
+terrain edge, the 1 cm slope the heightfield makes between two levels that a foot sphere slides
+down, moves to the nearest flat vertex within 2 cm at the planned height (``refine_foothold``).
 Plans are plain sequences of ``(leg, x, y, z)`` with ``z`` the terrain height at the foothold, or
 a planner's ``CrossingPlan`` (its trunk poses are then used as references), so any planner can
 drive it. Falls and slips are detected here because they are the ground truth of a plan's
@@ -64,7 +66,7 @@ only what follows them (minima, the lift-off sample) is compiled.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from enum import IntEnum
 from typing import Iterable, Optional, Sequence
 
@@ -292,6 +294,58 @@ PLACEMENT_RADIUS = 0.075  # m (a multiple of the spacing: symmetric grid)
 CONTROLLER_DROPS = (0.01, 0.02)  # m, tried besides GAIT.body_drops
 BODY_RAISE = 0.01  # m
 BODY_HEIGHT_OFFSETS = tuple(0.0 - d for d in sorted(set(GAIT.body_drops) | set(CONTROLLER_DROPS))) + (BODY_RAISE,)
+
+
+# Edge footholds (``GaitParams.refine_edge_footholds``). The height map's vertices are 1 cm apart
+# and MuJoCo's heightfield is linear between them, so a step between two levels is a 1 cm slope;
+# a foot sphere (1 cm radius) centred on or beside it rests on that slope or on the step's
+# corner and slides down it. The planner may choose such a foothold when nothing safer is
+# feasible in its candidate window (3 of the 8 falls of the expert's plans on development boards
+# 3000-3039 at difficulty 1.0 came right after one). Where the terrain offers flat ground a
+# little further on, the foot goes there: the foothold moves to the nearest vertex within
+# REFINE_CELLS that is flat at the planned height, a local adjustment at execution that leaves
+# the plan's choice of surface as it is.
+EDGE_SPREAD = 0.015  # m: a vertex is on an edge when the heights within one cell of it spread more (the expert's EDGE_SPREAD)
+FLAT_SPREAD = 0.005  # m: a vertex whose heights within one cell spread no more is flat under the foot sphere
+REFINE_CELLS = 2  # grid cells (2 cm on the 1 cm boards): the furthest a foothold moves
+REFINE_HEIGHT_TOLERANCE = 0.005  # m: the refined foothold's ground is the planned one within this
+# Offsets (cells) tried, nearest first, ties in a fixed order: the same plan refines the same way.
+_REFINE_OFFSETS = tuple(sorted(((dx, dy) for dx in range(-REFINE_CELLS, REFINE_CELLS + 1)
+                                for dy in range(-REFINE_CELLS, REFINE_CELLS + 1)
+                                if 0 < dx * dx + dy * dy <= REFINE_CELLS * REFINE_CELLS),
+                               key=lambda o: (o[0] * o[0] + o[1] * o[1], o)))
+
+
+@per_object
+def _edge_maps(board: BoardLike) -> tuple[np.ndarray, np.ndarray]:
+    """(highest, spread) of the heights within one cell of each vertex (3 x 3 windows): the ground
+    a foot sphere there rests on (``footstep.foot_ground``'s map) and how uneven it is."""
+    from scipy import ndimage  # first use only: importing the controller stays light
+
+    h = np.asarray(board.heights, dtype=float)
+    hi = ndimage.maximum_filter(h, size=3, mode="nearest")
+    return hi, hi - ndimage.minimum_filter(h, size=3, mode="nearest")
+
+
+def refine_foothold(board: BoardLike, step: Footstep) -> Footstep:
+    """``step`` moved off a terrain edge: if its vertex is on an edge (spread over EDGE_SPREAD),
+    the foothold shifts by whole cells to the nearest vertex within REFINE_CELLS that is flat
+    (spread at most FLAT_SPREAD) with its ground within REFINE_HEIGHT_TOLERANCE of the planned
+    height, and takes that ground as its height; otherwise (flat already, or no such vertex,
+    or off the board) ``step`` itself."""
+    hi, spread = _edge_maps(board)
+    res = float(board.resolution)
+    ix = int(round(step.x / res))
+    iy = int(round((step.y + float(board.width) / 2.0) / res))
+    nx, ny = spread.shape
+    if not (0 <= ix < nx and 0 <= iy < ny) or spread[ix, iy] <= EDGE_SPREAD:
+        return step
+    for dx, dy in _REFINE_OFFSETS:
+        jx, jy = ix + dx, iy + dy
+        if (0 <= jx < nx and 0 <= jy < ny and spread[jx, jy] <= FLAT_SPREAD
+                and abs(hi[jx, jy] - step.z) <= REFINE_HEIGHT_TOLERANCE):
+            return replace(step, x=step.x + dx * res, y=step.y + dy * res, z=float(hi[jx, jy]))
+    return step
 
 
 MIN_SAFE_MARGIN = R.ADJUST_MARGIN  # m: a trunk closer than this to a support edge triggers foothold adjustment
@@ -626,6 +680,7 @@ class _Events:
     ik_failures: int = 0
     unreachable_steps: int = 0  # footsteps for which no trunk position kept every foot in reach
     adjusted_footholds: int = 0  # footholds pulled towards home because the planned one was unstable
+    refined_footholds: int = 0  # planned footholds on a terrain edge moved onto flat ground nearby (``refine_foothold``)
     fall_reason: str = ""
 
 
@@ -777,6 +832,11 @@ class CrawlController:
     def _begin_step(self) -> None:
         p = self.params
         step = self.queue.pop(0)
+        if p.refine_edge_footholds:
+            refined = refine_foothold(self.sim.board, step)
+            if refined is not step:
+                step = refined
+                self.events.refined_footholds += 1
         if p.resync_stance:  # stance feet that crept since touchdown: stop the legs fighting them
             meas = self.sim.data.geom_xpos[self.sim.idx.foot_geoms]
             down = np.ones(4, dtype=bool)
