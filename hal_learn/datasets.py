@@ -74,7 +74,7 @@ _VERSION = 1
 EXPORTABLE_ENVS = ("hal/MultiRoomGrid-v0", "hal/RoomGrid-v0", "hal/BodyPath-v0", "hal/Footstep-v0", "hal/LittleDogCrossing-v0",
                    "hal/LittleDogJoints-v0")
 #: Time limit of the Joints dataset's env (the registry's 1000 steps are 20 s; the expert's flat
-#: crossing takes 43 s, its training-board crossing about 70 s).
+#: crossing takes 38 s, its training-board crossing 65 s).
 JOINTS_MAX_EPISODE_STEPS = 5000
 DATASETS_EXTRA_HINT = "pip install -e '.[datasets]' (minari[hdf5])"
 
