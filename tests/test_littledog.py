@@ -249,6 +249,26 @@ def test_crossing_env_reports_fall_on_bad_footholds(steps_board):
             break
     assert not info["success"]
     assert info["falls"] + info["slips"] > 0
+    assert info["refined_footholds"] == 0
+
+
+def test_crossing_env_reports_the_footholds_its_gait_moved_off_edges(steps_board):
+    """The default gait puts the edge candidates down on the flat ground beside them and says so in
+    ``info["refined_footholds"]``; ``info["foothold"]`` stays the candidate the action chose."""
+    env = gym.make("hal/LittleDogCrossing-v0", board=steps_board).unwrapped
+    _, info = env.reset(seed=0)
+    assert info["refined_footholds"] == 0
+    edges = np.array(STEP_EDGES)
+    for _ in range(400):
+        cand = env.candidates()
+        near = np.abs(cand[:, 0, None] - edges[None]).min(axis=1)
+        front = env.next_leg in (K.Leg.FL, K.Leg.FR)
+        a = int(np.argmin(near)) if front and near.min() < 0.01 else NOMINAL_CANDIDATE
+        _, _, term, trunc, info = env.step(a)
+        assert np.allclose(info["foothold"], cand[a])
+        if info["refined_footholds"] or term or trunc:
+            break
+    assert info["refined_footholds"] >= 1
 
 
 def test_board_swap_reuploads_and_renders(flat, steps_board):

@@ -178,7 +178,10 @@ class LittleDogCrossingEnv(_LittleDogBase):
     board, leg-terrain collision, or a stance on which the static gait cannot stand
     (``footstep.stance_feasibility``). A masked action is executed anyway (physics judges it)
     and flagged in ``info["infeasible_action"]``; when no candidate is feasible
-    (``info["stuck"]``) the planners put the foot at ``HOME_CANDIDATE``. Anything but an integer
+    (``info["stuck"]``) the planners put the foot at ``HOME_CANDIDATE``. A chosen candidate on a
+    terrain edge (the 1 cm slope between two levels) is put down on the nearest flat vertex
+    within 2 cm at its height, where there is one (``gait.refine_edge_footholds``;
+    ``info["refined_footholds"]``). Anything but an integer
     in 0..48 (a Python or NumPy int, or a 0-d integer array) raises a ValueError naming the
     action space: ``1.7``, ``True``, ``'1'``.
 
@@ -271,13 +274,17 @@ class LittleDogCrossingEnv(_LittleDogBase):
     - ``fall_reason``: why it fell ("" if it has not)
     - ``slips``: stance feet that slid from their touchdown point so far
     - ``missed_touchdowns``: swings that found no ground within the search depth so far
+    - ``refined_footholds``: chosen footholds on a terrain edge that the controller put down on
+      the nearest flat vertex within 2 cm at their height so far (``GaitParams.refine_edge_footholds``;
+      ``foothold`` stays the chosen candidate)
     - ``success``: True once the trunk has passed the goal line
     - ``crossing_time``: simulated seconds at which the trunk passed the goal line (None until then)
 
     ## Version History
     * v0: initial version. Issue 11: the candidates, mask and body path of ``hal/Footstep-v0``
       (before: a grid around a reference trunk of its own), ``weights``, ``body_path`` and the
-      candidates' features in ``info``.
+      candidates' features in ``info``. Issue 11 point 5: the default gait puts a chosen
+      foothold on a terrain edge down on flat ground nearby (``info["refined_footholds"]``).
     """
 
     # About one footstep a second; with a render mode, the gait's measured rate (see Arguments).
@@ -374,6 +381,7 @@ class LittleDogCrossingEnv(_LittleDogBase):
             "fall_reason": ev.fall_reason,
             "slips": ev.slips,
             "missed_touchdowns": ev.missed_touchdowns,
+            "refined_footholds": ev.refined_footholds,
             "success": bool(math.isfinite(self._crossing_time)),
             "crossing_time": self._crossing_time if math.isfinite(self._crossing_time) else None,
         }
