@@ -233,29 +233,11 @@ def test_crossing_env_nominal_actions_cross_flat(flat):
     assert total > 1.0  # 2.3 m of progress minus 0.01 per simulated second (~80 s)
 
 
-def test_crossing_env_reports_fall_on_bad_footholds(steps_board):
-    # The candidates nearest the steps' edges, put down as chosen (the default gait would move
-    # them onto flat ground: test_good_plan_climbs_steps_and_edge_plan_fails).
-    env = gym.make("hal/LittleDogCrossing-v0", board=steps_board, gait=GaitParams(refine_edge_footholds=False)).unwrapped
-    env.reset(seed=0)
-    edges = np.array(STEP_EDGES)
-    for _ in range(400):
-        cand = env.candidates()
-        near = np.abs(cand[:, 0, None] - edges[None]).min(axis=1)
-        front = env.next_leg in (K.Leg.FL, K.Leg.FR)
-        a = int(np.argmin(near)) if front and near.min() < 0.01 else NOMINAL_CANDIDATE
-        _, _, term, trunc, info = env.step(a)
-        if term or trunc:
-            break
-    assert not info["success"]
-    assert info["falls"] + info["slips"] > 0
-    assert info["refined_footholds"] == 0
-
-
-def test_crossing_env_reports_the_footholds_its_gait_moved_off_edges(steps_board):
-    """The default gait puts the edge candidates down on the flat ground beside them and says so in
-    ``info["refined_footholds"]``; ``info["foothold"]`` stays the candidate the action chose."""
-    env = gym.make("hal/LittleDogCrossing-v0", board=steps_board).unwrapped
+def _edge_walk(env, stop_when_refined: bool = False) -> dict:
+    """Step ``env`` choosing, for each front-leg footstep, the candidate nearest a step edge (when
+    one lies within 1 cm) and the nominal one otherwise, until the episode ends (or, with
+    ``stop_when_refined``, until the gait has moved a foothold); the last info. Each step's
+    ``info["foothold"]`` is checked to be the chosen candidate."""
     _, info = env.reset(seed=0)
     assert info["refined_footholds"] == 0
     edges = np.array(STEP_EDGES)
@@ -266,8 +248,26 @@ def test_crossing_env_reports_the_footholds_its_gait_moved_off_edges(steps_board
         a = int(np.argmin(near)) if front and near.min() < 0.01 else NOMINAL_CANDIDATE
         _, _, term, trunc, info = env.step(a)
         assert np.allclose(info["foothold"], cand[a])
-        if info["refined_footholds"] or term or trunc:
+        if term or trunc or (stop_when_refined and info["refined_footholds"]):
             break
+    return info
+
+
+def test_crossing_env_reports_fall_on_bad_footholds(steps_board):
+    # The candidates nearest the steps' edges, put down as chosen (the default gait would move
+    # them onto flat ground: test_good_plan_climbs_steps_and_edge_plan_fails).
+    env = gym.make("hal/LittleDogCrossing-v0", board=steps_board, gait=GaitParams(refine_edge_footholds=False)).unwrapped
+    info = _edge_walk(env)
+    assert not info["success"]
+    assert info["falls"] + info["slips"] > 0
+    assert info["refined_footholds"] == 0
+
+
+def test_crossing_env_reports_the_footholds_its_gait_moved_off_edges(steps_board):
+    """The default gait puts the edge candidates down on the flat ground beside them and says so in
+    ``info["refined_footholds"]``; ``info["foothold"]`` stays the candidate the action chose."""
+    env = gym.make("hal/LittleDogCrossing-v0", board=steps_board).unwrapped
+    info = _edge_walk(env, stop_when_refined=True)
     assert info["refined_footholds"] >= 1
 
 
