@@ -319,12 +319,14 @@ _REFINE_OFFSETS = tuple(sorted(((dx, dy) for dx in range(-REFINE_CELLS, REFINE_C
 @per_object
 def _edge_maps(board: BoardLike) -> tuple[np.ndarray, np.ndarray]:
     """(highest, spread) of the heights within one cell of each vertex (3 x 3 windows): the ground
-    a foot sphere there rests on (``footstep.foot_ground``'s map) and how uneven it is."""
+    a foot sphere there rests on (``footstep.foot_ground``'s map itself, cached per board where
+    the planner made it) and how uneven it is."""
     from scipy import ndimage  # first use only: importing the controller stays light
 
-    h = np.asarray(board.heights, dtype=float)
-    hi = ndimage.maximum_filter(h, size=3, mode="nearest")
-    return hi, hi - ndimage.minimum_filter(h, size=3, mode="nearest")
+    from hal_envs.quadruped.footstep import _ground_maps
+
+    hi = _ground_maps(board)[0]
+    return hi, hi - ndimage.minimum_filter(board.heights, size=3, mode="nearest")
 
 
 def refine_foothold(board: BoardLike, step: Footstep) -> Footstep:
