@@ -107,7 +107,7 @@ def _controller_on_the_lip(board, params, lip):
 
 
 def test_the_controller_aims_the_swing_at_the_refined_foothold():
-    # The block 10 cm ahead of the front-left foot's start, within its reach.
+    # The block's lip 7 cm ahead of the front-left foot's start, within its reach.
     from hal_envs.quadruped.littledog.model import LittleDogSim
 
     probe = LittleDogSim(compose("probe", []))
@@ -121,7 +121,7 @@ def test_the_controller_aims_the_swing_at_the_refined_foothold():
     off, _ = _controller_on_the_lip(board, GaitParams(refine_edge_footholds=False), lip)
     assert off.events.refined_footholds == 0
     assert off.target[:2] == pytest.approx([x, y])
-    assert GaitParams.profile("slow").refine_edge_footholds is False  # the first release's gait, unchanged
+    # (The slow profile, the first release's gait, has it off: tests/test_gait.py's FIRST_RELEASE.)
 
 
 def _worst_feasible_plan(board):

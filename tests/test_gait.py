@@ -23,6 +23,7 @@ FIRST_RELEASE = dict(
     swing_clearance=0.03, lift_speed=0.4, swing_speed=0.6, search_depth=0.03, search_speed=0.12, touch_force=1.0,
     preload=0.002, adjust_footholds=True, use_com=False, resync_stance=True, trunk_feedback=0.0, max_feedback=0.02,
     heading_from_feet=False, overlap=False, pre_lift_reach=False, keep_feet_down=False, placement_slack=False,
+    refine_edge_footholds=False,
 )
 
 
