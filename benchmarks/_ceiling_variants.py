@@ -39,10 +39,9 @@ difference has to stand out of the rollout's own start-shift noise).
   the 8 boards checked): the foot is put down where the plan says even where that is a terrain
   edge (a 1 cm slope between two levels of the height map). With the refinement, same plans,
   three starts: 262 against 255 of 300 on 3100-3199 and 243 against 235 on 8000-8099 at 1.0,
-  291 against 285 on 2000-2099 and 288 against 288 on 7000-7099 at 0.75 (there no
-  run changed); 24 runs crossed only with it and 3 only
-  without (exact McNemar p = 5e-5), and 1 145 of the 1 200 runs end with the same crossing
-  time and slips.
+  291 against 285 on 2000-2099 and 288 against 288 on 7000-7099 at 0.75 (there no run
+  changed); 24 runs crossed only with it and 3 only without (exact McNemar p = 5e-5), and
+  1 145 of the 1 200 runs end with the same crossing time and slips.
 """
 
 from __future__ import annotations
