@@ -42,6 +42,16 @@ difference has to stand out of the rollout's own start-shift noise).
   291 against 285 on 2000-2099 and 288 against 288 on 7000-7099 at 0.75 (there no run
   changed); 24 runs crossed only with it and 3 only without (exact McNemar p = 5e-5), and
   1 145 of the 1 200 runs end with the same crossing time and slips.
+* ``attitude-feedback`` and ``attitude-feedback-0.3``: of the 15 falls on 3100-3199 at 1.0 (one
+  start) 12 are a tilt past 0.6 rad and 3 the trunk touching the terrain; 9 begin (the tilt first
+  past 0.12 rad) while the trunk shifts with four feet down, 6 with a foot in the air, and in
+  the shift the trunk rocks onto two feet while a stance foot rises with it, because the legs
+  are solved for the commanded, level trunk. These variants solve them for a pose that follows
+  the measured roll and pitch error (gain 1: the stance feet stay on their world targets; gain
+  0.3: a third of the tilt). Gain 1, one start: 71 of 100 against 85 on 3100-3199 and 72 against
+  81 on 8000-8099 (slips 643 against 397 on 3100-3199 in a prototype inside the kernel, which
+  crossed the same 71); gain 0.3, three starts: 253 against 262 of 300 on 3100-3199 and 244
+  against 243 on 8000-8099 (McNemar p = 0.12 and 1). Not merged.
 """
 
 from __future__ import annotations
@@ -114,6 +124,64 @@ class LegClearSwing(C.CrawlController):
         self._swing_rows[:7] = best[1]
 
 
+class AttitudeFeedback(C.CrawlController):
+    """Joint targets solved for a trunk pose that follows the measured roll and pitch by ``GAIN``.
+
+    The gait solves the legs' inverse kinematics for the commanded trunk pose (no roll, the gait
+    model's pitch), so when the real trunk rocks the stance feet move with it. Here the pose the
+    legs are solved for takes ``GAIN`` times the measured roll and ``GAIN`` times the measured
+    pitch's error (each bounded by ``LIMIT``, in ``STEP`` steps): at gain 1 the stance feet stay
+    on their world targets however the trunk tilts, and above 1 the legs on the rising side push
+    down. The gait's own kernel has no roll, so the tick runs in Python (``fast_tick = False``, the
+    same motion bit for bit) and the targets are turned about the trunk so that the gait's solver,
+    fed them, returns the legs for the tilted pose.
+    """
+
+    GAIN = 1.0
+    LIMIT = 0.1  # rad
+    STEP = 0.002  # rad: a still trunk keeps the solver's cache
+
+    def __init__(self, sim, footsteps=(), params: C.GaitParams = C.GaitParams()):
+        super().__init__(sim, footsteps, params)
+        self.fast_tick = False
+
+    def _correction(self, v: float) -> float:
+        v = max(-self.LIMIT, min(self.LIMIT, self.GAIN * v))
+        return round(v / self.STEP) * self.STEP
+
+    def joint_targets(self) -> np.ndarray:
+        w, qx, qy, qz = (float(v) for v in self._qpos[3:7])
+        x, y, z, pitch, yaw = self.body
+        roll = self._correction(math.atan2(2.0 * (w * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy)))
+        d_pitch = self._correction(math.asin(max(-1.0, min(1.0, 2.0 * (w * qy - qz * qx)))) - pitch)
+        if roll == 0.0 and d_pitch == 0.0:
+            return super().joint_targets()
+        p, k = self.params, self.params.trunk_feedback
+        if k > 0.0:  # the trunk centre the gait's solver uses (its horizontal feedback, as in the kernel)
+            step, lim = C.FEEDBACK_STEP, p.max_feedback
+            x += round(max(-lim, min(lim, k * (x - self._qpos[0]))) / step) * step
+            y += round(max(-lim, min(lim, k * (y - self._qpos[1]))) / step) * step
+        rot = K.BodyPose(0.0, 0.0, 0.0, yaw=yaw, pitch=pitch + d_pitch).rotation()
+        turn = rot @ K.BodyPose(0.0, 0.0, 0.0, roll=roll).rotation().T @ rot.T
+        centre = np.array([x, y, z])
+        body, feet, swing = list(self.body), self.feet.copy(), list(self.swing_pos)
+        self.body[3] = pitch + d_pitch
+        self.feet[:] = centre + (feet - centre) @ turn.T
+        self.swing_pos = (centre + turn @ (np.asarray(swing, dtype=float) - centre)).tolist()
+        self._last_key[:] = np.nan  # the turned targets are new to the solver's cache
+        try:
+            return super().joint_targets()
+        finally:
+            self.body, self.swing_pos = body, swing
+            self.feet[:] = feet
+
+
+class AttitudeFeedbackSoft(AttitudeFeedback):
+    """``AttitudeFeedback`` at gain 0.3: the solved pose follows a third of the measured tilt."""
+
+    GAIN = 0.3
+
+
 def _gait_before(**fields):
     """A constructor of the default controller with ``fields`` of its params as they were before a
     merged change (whatever profile it is given): ``controller_variant`` and ``run_plan`` call it as
@@ -133,7 +201,8 @@ FootholdsAsPlanned = _gait_before(refine_edge_footholds=False)
 
 VARIANTS = {"leg-clear-swing": LegClearSwing, "feet-not-kept-down": FeetNotKeptDown,
             "placement-from-body-point": PlacementFromBodyPoint, "preload-2mm": Preload2mm,
-            "footholds-as-planned": FootholdsAsPlanned}
+            "footholds-as-planned": FootholdsAsPlanned, "attitude-feedback": AttitudeFeedback,
+            "attitude-feedback-0.3": AttitudeFeedbackSoft}
 
 
 CONTACT_GAP = 0.2  # s without contact after which a leg geom's next contact counts as a new one

@@ -18,12 +18,14 @@ difference between two versions against it: at difficulty 1.0 a 1 mm shift flips
 depend on the start.
 
 ``--variant NAME`` walks the plans with one of the controller variants of
-``benchmarks/_ceiling_variants.py`` (``leg-clear-swing``, measured and not merged;
-``feet-not-kept-down``, ``placement-from-body-point``, ``preload-2mm`` and
-``footholds-as-planned``, the default gait before ``GaitParams.keep_feet_down``,
-``placement_slack``, the 4 mm preload and ``refine_edge_footholds``), so the findings
-recorded for them can be rerun. ``--contacts`` records every thigh or shank contact with the
-terrain and counts the falls that had one in their last 3 s.
+``benchmarks/_ceiling_variants.py`` (``leg-clear-swing``, ``attitude-feedback`` and
+``attitude-feedback-0.3``, measured and not merged; ``feet-not-kept-down``,
+``placement-from-body-point``, ``preload-2mm`` and ``footholds-as-planned``, the default gait
+before ``GaitParams.keep_feet_down``, ``placement_slack``, the 4 mm preload and
+``refine_edge_footholds``), so the findings recorded for them can be rerun. ``--gait
+FIELD=VALUE`` (repeatable) walks them with one of the gait's ``GaitParams`` fields changed, for
+the one-knob findings. ``--contacts`` records every thigh or shank contact with the terrain and
+counts the falls that had one in their last 3 s.
 """
 
 from __future__ import annotations
@@ -44,7 +46,7 @@ TABLE1_JSON = Path(__file__).resolve().parents[1] / "leaderboards" / "littledog-
 CONDITIONS = ("hal", "feet", "path", "none", "maxent")
 # _ceiling_variants.VARIANTS, without importing MuJoCo at parse time
 VARIANT_NAMES = ("leg-clear-swing", "feet-not-kept-down", "placement-from-body-point", "preload-2mm",
-                 "footholds-as-planned")
+                 "footholds-as-planned", "attitude-feedback", "attitude-feedback-0.3")
 
 
 def _seeds(spec: str) -> list[int]:
@@ -90,13 +92,41 @@ def _step_diagnosis(plan, k: int) -> dict:
     }
 
 
-def run_board(args: tuple[int, float, bool, str, float, str, bool]) -> dict:
-    seed, difficulty, diagnose, plan_name, start_y_mm, variant, contacts = args
+def gait_overrides(specs: list[str]) -> dict:
+    """``--gait FIELD=VALUE`` items as ``GaitParams`` keyword overrides, typed by the field."""
+    import dataclasses
+
+    from hal_envs.quadruped.robot import GaitParams
+
+    types = {f.name: str(f.type) for f in dataclasses.fields(GaitParams)}
+    out: dict = {}
+    for spec in specs:
+        name, sep, text = spec.partition("=")
+        if not sep or name not in types:
+            raise ValueError(f"--gait: expected FIELD=VALUE with FIELD one of GaitParams' fields {sorted(types)}, "
+                             f"got {spec!r}")
+        kind = types[name]
+        try:
+            if kind == "bool":
+                if text.lower() not in ("true", "false"):
+                    raise ValueError
+                out[name] = text.lower() == "true"
+            else:
+                out[name] = int(text) if kind == "int" else float(text)
+        except ValueError:
+            raise ValueError(f"--gait {name}: expected a {kind} value, got {text!r}") from None
+    GaitParams(**out)  # its own checks of the values
+    return out
+
+
+def run_board(args: tuple[int, float, bool, str, float, str, bool, dict]) -> dict:
+    seed, difficulty, diagnose, plan_name, start_y_mm, variant, contacts, gait = args
     from _ceiling_variants import controller_variant
     from hal_envs.quadruped.boards import get_board
     from hal_envs.quadruped.expert import expert_crossing
     from hal_envs.quadruped.littledog.rollout import run_plan
     from hal_envs.quadruped.planner import plan_crossing
+    from hal_envs.quadruped.robot import GaitParams
 
     board = get_board(f"procedural-{seed}-{difficulty}")
     if plan_name == "expert":
@@ -110,12 +140,14 @@ def run_board(args: tuple[int, float, bool, str, float, str, bool]) -> dict:
         plan = plan_crossing(board, np.asarray(weights[plan_name], dtype=np.float64))
     log: list | None = [] if contacts else None
     with controller_variant(variant, log):
-        r = run_plan(board, plan, start_y=start_y_mm / 1000.0)
+        r = run_plan(board, plan, start_y=start_y_mm / 1000.0, params=GaitParams(**gait))
     row = {"seed": seed, "difficulty": difficulty, "start_y_mm": start_y_mm, "plan": plan_name, "variant": variant,
            "success": bool(r.success), "falls": int(r.falls),
            "slips": int(r.slips), "footsteps_done": int(r.footsteps_done), "footsteps_planned": int(plan.n_steps),
            "stuck": int(plan.footstep_plan.stuck.sum()),
            "crossing_time": round(float(r.crossing_time), 3) if r.success else None, "fall_reason": r.fall_reason}
+    if gait:
+        row["gait"] = gait
     if log is not None:
         row["sim_time"] = round(float(r.sim_time), 3)
         row["leg_contacts"] = log  # (time, geom, swing leg): a thigh or shank touching the terrain
@@ -180,6 +212,8 @@ def main() -> None:
     ap.add_argument("--contacts", action="store_true",
                     help="record each thigh or shank contact with the terrain, and count the falls with one in their "
                          "last 3 s against 3 s windows of the crossings that made it")
+    ap.add_argument("--gait", action="append", default=[], metavar="FIELD=VALUE",
+                    help="walk with the default gait's GaitParams field overridden (repeatable), e.g. shift_accel=2.0")
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--diagnose", action="store_true", help="describe the footholds around each fall")
     ap.add_argument("--out", help="JSON lines file (default: print)")
@@ -196,7 +230,11 @@ def main() -> None:
         ap.error(f"--start-y-mm must be comma-separated numbers (mm), got {args.start_y_mm!r}")
     if any(abs(v) > 20 for v in offsets):
         ap.error(f"--start-y-mm: offsets are meant to be small perturbations, at most 20 mm; got {args.start_y_mm!r}")
-    jobs = [(s, args.difficulty, args.diagnose, args.plan, v, args.variant, args.contacts)
+    try:
+        gait = gait_overrides(args.gait)
+    except ValueError as exc:
+        ap.error(str(exc))
+    jobs = [(s, args.difficulty, args.diagnose, args.plan, v, args.variant, args.contacts, gait)
             for s in _seeds(args.seeds) for v in offsets]
     if args.workers > 1:
         with ProcessPoolExecutor(args.workers) as ex:

@@ -12,6 +12,8 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import dataclasses
 
+import numpy as np
+
 import pytest
 
 from hal_envs.quadruped.littledog.controller import nominal_footsteps
@@ -68,3 +70,54 @@ def test_recording_leg_contacts_leaves_the_crossing_as_it_is():
     sim = LittleDogSim(board)
     assert log and all(g in sim.idx.leg_geoms and -1 <= sw < 4 for _, g, sw in log)
     assert [t for t, _, _ in log] == sorted(t for t, _, _ in log)
+
+
+@pytest.mark.parametrize("roll, pitch, solved_roll", [(0.05, 0.04, 0.05), (-0.3, -0.02, -0.1)])
+def test_attitude_feedback_solves_the_legs_for_the_measured_tilt(roll, pitch, solved_roll):
+    """Known answer: with the trunk tilted by (roll, pitch), the variant at gain 1 returns the joint
+    angles that put each foot on its world target from the pose with that tilt (the roll bounded
+    at 0.1 rad), i.e. kinematics' own IK of R^T (foot - trunk) for that pose; level, it returns
+    the default gait's targets."""
+    import mujoco
+
+    from hal_envs.quadruped import kinematics as K
+
+    sim = LittleDogSim(flat_board())
+    sim.reset()
+    level = V.AttitudeFeedback(sim).joint_targets().copy()
+    from hal_envs.quadruped.littledog.controller import CrawlController
+
+    assert np.array_equal(level, CrawlController(sim).joint_targets())
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, K.BodyPose(0.0, 0.0, 0.0, pitch=pitch, roll=roll).rotation().ravel())
+    sim.data.qpos[3:7] = quat
+    mujoco.mj_forward(sim.model, sim.data)
+    ctrl = V.AttitudeFeedback(sim)
+    x, y, z, body_pitch, yaw = ctrl.body
+    got = ctrl.joint_targets().copy()
+    pose = K.BodyPose(x, y, z, yaw=yaw, pitch=body_pitch + pitch, roll=solved_roll)
+    body = (ctrl.feet - pose.position) @ pose.rotation()
+    want = np.array([K.inverse_kinematics(leg, body[leg]) for leg in range(4)]).ravel()
+    assert np.allclose(got, want, atol=1e-9)
+    assert not np.allclose(got, level, atol=1e-3)
+
+
+def test_gait_overrides_are_typed_by_the_field_and_refused_by_name():
+    assert CEILING.gait_overrides(["shift_accel=2", "control_decimation=4", "overlap=False"]) == \
+        {"shift_accel": 2.0, "control_decimation": 4, "overlap": False}
+    for bad, says in (("nope=1", "nope=1"), ("shift_accel", "FIELD=VALUE"), ("swing_accel=fast", "swing_accel"),
+                      ("overlap=maybe", "bool"), ("shift_accel=-1", "shift_accel must be > 0")):
+        with pytest.raises(ValueError, match=says):
+            CEILING.gait_overrides([bad])
+
+
+def test_a_gait_override_reaches_the_crossing(monkeypatch):
+    """``--gait`` walks the same plan with the changed gait: half the swing speed, a slower crossing,
+    and the row records the override."""
+    from pathlib import Path
+
+    monkeypatch.syspath_prepend(str(Path(CEILING.__file__).parent))  # as `python benchmarks/...` runs it
+    plain = CEILING.run_board((2000, 0.75, False, "expert", 0.0, "default", False, {}))
+    slower = CEILING.run_board((2000, 0.75, False, "expert", 0.0, "default", False, {"swing_speed": 0.6}))
+    assert plain["success"] and slower["success"] and "gait" not in plain
+    assert slower["gait"] == {"swing_speed": 0.6} and slower["crossing_time"] > plain["crossing_time"]
