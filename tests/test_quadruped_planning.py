@@ -440,3 +440,38 @@ def test_body_path_model_and_terrain_features_match_the_reference(board):
     np.testing.assert_array_equal(fast.positions, ref.positions)
     np.testing.assert_array_equal(fast.mdp.features, ref.mdp.features)
     np.testing.assert_array_equal(fast.mdp.next_states, ref.mdp.next_states)
+
+
+def test_expert_backtracks_out_of_a_dead_end(monkeypatch):
+    """On a development board where the expert's greedy footholds lead into a dead end (a step
+    with no feasible foothold), the expert changes one of the BACKTRACK_STEPS footholds before it
+    to one of its next-best feasible ones, and every step is then feasible; the plan is the greedy
+    one up to there. Where greedy meets no dead end (the training board) the plan is greedy's."""
+    from hal_envs.quadruped import expert as E
+    from hal_envs.quadruped.boards import get_board
+
+    def both(name):
+        board = get_board(name)
+        plan = E.expert_crossing(board)
+        with monkeypatch.context() as m:
+            m.setattr(E, "BACKTRACK_STEPS", 0)  # nothing to reconsider: the plain greedy expert
+            greedy = E.expert_crossing(board)
+        return plan, greedy
+
+    plan, greedy = both("procedural-8061-1.0")
+    fp, gp = plan.footstep_plan, greedy.footstep_plan
+    assert gp.stuck.any() and not fp.stuck.any()
+    for k in range(plan.n_steps):
+        cost, ok = E.expert_footstep_costs(plan.problem, fp.stances[k], k)
+        assert ok[fp.actions[k]]
+    dead_end = int(np.flatnonzero(gp.stuck)[0])
+    j = int(np.flatnonzero(fp.actions != gp.actions)[0])
+    assert dead_end - E.BACKTRACK_STEPS <= j < dead_end
+    cost, ok = E.expert_footstep_costs(plan.problem, gp.stances[j], j)
+    next_best = [int(c) for c in np.argsort(cost, kind="stable") if ok[c]][1:1 + E.BACKTRACK_ALTERNATIVES]
+    assert int(fp.actions[j]) in next_best
+
+    plan, greedy = both("training")
+    assert not greedy.footstep_plan.stuck.any()
+    assert np.array_equal(plan.footstep_plan.actions, greedy.footstep_plan.actions)
+    assert np.array_equal(plan.footstep_plan.footholds, greedy.footstep_plan.footholds)

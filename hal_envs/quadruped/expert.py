@@ -75,6 +75,8 @@ BODY_CLEARANCE_CM = 5.0  # body path: trunk underside clearance (cm) below which
 BODY_BARRIER_TOLERANCE_CM = 3.0  # body path: terrain under the trunk this far above the lowest home foot is fine (cm)
 BODY_BARRIER_WEIGHT = 1.0  # body path: cost per squared cm of barrier above that
 #: Corrections returned by default (the paper's "20 low-level footstep demonstrations").
+BACKTRACK_STEPS = 3  # footsteps the expert reconsiders when no foothold of a step is feasible
+BACKTRACK_ALTERNATIVES = 5  # next-best feasible footholds it tries at each of them
 DEFAULT_N_CORRECTIONS = 20
 
 
@@ -247,8 +249,65 @@ def expert_body_path(board: Board) -> np.ndarray:
     return plan_body_path(board, reward=-expert_body_costs(board))
 
 
+def _greedy_from(problem: FootstepProblem, feet: np.ndarray, j: int, first: int, k: int) -> list[int] | None:
+    """Candidate ``first`` at step j, then the expert's greedy footholds through step k; None if
+    one of those steps has no feasible foothold."""
+    out = [first]
+    for i in range(j, k + 1):
+        if i > j:
+            a = expert_foothold(problem, feet, i)
+            if a < 0:
+                return None
+            out.append(a)
+        feet = apply_footstep(feet, problem.leg(i), candidate_features(problem, feet, i)[1][out[-1]])
+    return out
+
+
+def _expert_choices(problem: FootstepProblem) -> tuple[np.ndarray, np.ndarray]:
+    """The expert's foothold (candidate index) at each step and which steps are stuck.
+
+    Greedy by the expert's cost, step by step; where no foothold of step k is feasible (the
+    previous footholds have led the stance into a dead end, e.g. a front foot left on a step's
+    lip with every lower foothold out of reach), the expert reconsiders the BACKTRACK_STEPS
+    footsteps before it, latest first, each with its BACKTRACK_ALTERNATIVES next-best feasible
+    footholds in cost order, and takes the first that leaves every step through k feasible with
+    greedy footholds after it. Where none does, step k is stuck and takes the home candidate.
+    Plans without a dead end are the greedy plan itself.
+    """
+    K = problem.n_steps
+    choices = np.full(K, HOME_CANDIDATE, dtype=np.int64)
+    stuck = np.zeros(K, dtype=bool)
+    feet = [problem.initial_feet.copy()]  # feet[k]: the stance before step k
+    for k in range(K):
+        a = expert_foothold(problem, feet[k], k)
+        if a < 0:
+            last_stuck = int(np.flatnonzero(stuck[:k])[-1]) if stuck[:k].any() else -1
+            repair = None
+            for j in range(k - 1, max(last_stuck, k - 1 - BACKTRACK_STEPS), -1):
+                cost, ok = expert_footstep_costs(problem, feet[j], j)
+                order = [int(c) for c in np.argsort(cost, kind="stable") if ok[c] and c != choices[j]]
+                for alt in order[:BACKTRACK_ALTERNATIVES]:
+                    repair = _greedy_from(problem, feet[j], j, alt, k)
+                    if repair is not None:
+                        break
+                if repair is not None:
+                    choices[j:k + 1] = repair
+                    del feet[j + 1:]
+                    for i in range(j, k):
+                        feet.append(apply_footstep(feet[i], problem.leg(i),
+                                                   candidate_features(problem, feet[i], i)[1][choices[i]]))
+                    break
+            if repair is None:
+                stuck[k] = True
+        else:
+            choices[k] = a
+        feet.append(apply_footstep(feet[k], problem.leg(k), candidate_features(problem, feet[k], k)[1][choices[k]]))
+    return choices, stuck
+
+
 def expert_crossing(board: Board) -> CrossingPlan:
-    """The expert's own crossing: its body path and its greedy footholds along it. The plan's
+    """The expert's own crossing: its body path and its greedy footholds along it, reconsidered
+    a few footsteps back where they lead into a dead end (:func:`_expert_choices`). The plan's
     ``weights`` (the defaults) only score the steps in ``footstep_plan.rewards``; they chose
     nothing."""
     from .planner import footstep_problem  # the one constructor, shared with the envs (cached per board)
@@ -263,13 +322,11 @@ def expert_crossing(board: Board) -> CrossingPlan:
     footholds = np.empty((K, 3))
     feats = np.empty((K, N_FEATURES))
     stances = np.empty((K, 4, 3))
-    stuck = np.zeros(K, dtype=bool)
+    choices, stuck = _expert_choices(problem)
     feet = problem.initial_feet.copy()
     for k in range(K):
         phi, pos, _ = candidate_features(problem, feet, k)
-        a = expert_foothold(problem, feet, k)
-        stuck[k] = a < 0
-        a = a if a >= 0 else HOME_CANDIDATE
+        a = choices[k]
         legs[k], actions[k], footholds[k], feats[k], stances[k] = problem.leg(k), a, pos[a], phi[a], feet
         feet = apply_footstep(feet, problem.leg(k), pos[a])
     fp = FootstepPlan(legs=legs, actions=np.where(stuck, -1, actions), footholds=footholds, features=feats,
