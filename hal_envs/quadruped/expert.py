@@ -74,9 +74,9 @@ BODY_TILT_SCALE = 0.1  # body path: trunk pitch or roll (rad) that costs as much
 BODY_CLEARANCE_CM = 5.0  # body path: trunk underside clearance (cm) below which each cm lost costs quadratically
 BODY_BARRIER_TOLERANCE_CM = 3.0  # body path: terrain under the trunk this far above the lowest home foot is fine (cm)
 BODY_BARRIER_WEIGHT = 1.0  # body path: cost per squared cm of barrier above that
-#: Corrections returned by default (the paper's "20 low-level footstep demonstrations").
 BACKTRACK_STEPS = 3  # footsteps the expert reconsiders when no foothold of a step is feasible
 BACKTRACK_ALTERNATIVES = 5  # next-best feasible footholds it tries at each of them
+#: Corrections returned by default (the paper's "20 low-level footstep demonstrations").
 DEFAULT_N_CORRECTIONS = 20
 
 

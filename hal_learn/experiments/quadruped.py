@@ -809,9 +809,9 @@ def _table1_markdown(doc: dict, analysis: dict | None) -> str:
         "past it, so a plan walked to its end without a fall crosses (the row *short of the line* counts any that",
         "did not). Crossing times are medians over the column's own successes, with a percentile bootstrap interval",
         f"({BOOTSTRAP_RESAMPLES} resamples, seeded). The foothold rows compare each plan, step by step in its own",
-        "stances, with the synthetic expert's greedy choice there (not measured for the expert's own plan, which agrees with itself by",
-        "construction, bar steps where nothing was feasible); the body path row is the mean distance of each",
-        "point of the plan's body path from the expert's path on the same board.",
+        "stances, with the synthetic expert's greedy choice there (not measured for the expert's own plan, which is that choice by",
+        "construction, bar steps where nothing was feasible and the few footholds it reconsidered to leave a dead end); the body",
+        "path row is the mean distance of each point of the plan's body path from the expert's path on the same board.",
     ]
     lines += ["", "## Why HAL trails (issue 11, point 4; development boards only)", ""]
     if analysis is None:
