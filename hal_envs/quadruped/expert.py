@@ -249,18 +249,41 @@ def expert_body_path(board: Board) -> np.ndarray:
     return plan_body_path(board, reward=-expert_body_costs(board))
 
 
-def _greedy_from(problem: FootstepProblem, feet: np.ndarray, j: int, first: int, k: int) -> list[int] | None:
-    """Candidate ``first`` at step j, then the expert's greedy footholds through step k; None if
-    one of those steps has no feasible foothold."""
-    out = [first]
-    for i in range(j, k + 1):
-        if i > j:
-            a = expert_foothold(problem, feet, i)
-            if a < 0:
-                return None
-            out.append(a)
-        feet = apply_footstep(feet, problem.leg(i), candidate_features(problem, feet, i)[1][out[-1]])
-    return out
+def _step_to(problem: FootstepProblem, feet: np.ndarray, k: int, a: int) -> np.ndarray:
+    """The stance after step k puts its leg on candidate a (the candidates' positions do not
+    depend on the stance, so no features are computed)."""
+    return apply_footstep(feet, problem.leg(k), problem.candidates(k).positions[a])
+
+
+def _greedy_from(problem: FootstepProblem, feet: np.ndarray, j: int, first: int,
+                 k: int) -> tuple[list[int], list[np.ndarray]] | None:
+    """Candidate ``first`` at step j from stance ``feet``, then the expert's greedy footholds
+    through step k: (the choices at steps j..k, the stances after each), or None if one of those
+    steps has no feasible foothold."""
+    choices, stances = [first], [_step_to(problem, feet, j, first)]
+    for i in range(j + 1, k + 1):
+        a = expert_foothold(problem, stances[-1], i)
+        if a < 0:
+            return None
+        choices.append(a)
+        stances.append(_step_to(problem, stances[-1], i, a))
+    return choices, stances
+
+
+def _backtrack(problem: FootstepProblem, feet: list[np.ndarray], choices: np.ndarray, earliest: int,
+               k: int) -> tuple[int, list[int], list[np.ndarray]] | None:
+    """A way out of the dead end at step k: the latest step j (at most BACKTRACK_STEPS back, not
+    before ``earliest``) and the first of its BACKTRACK_ALTERNATIVES next-best feasible footholds
+    (in cost order, from stance ``feet[j]``) after which greedy footholds reach through step k;
+    (j, the choices at steps j..k, the stances after each), or None."""
+    for j in range(k - 1, max(earliest, k - BACKTRACK_STEPS) - 1, -1):
+        cost, ok = expert_footstep_costs(problem, feet[j], j)
+        order = [int(c) for c in np.argsort(cost, kind="stable") if ok[c] and c != choices[j]]
+        for alt in order[:BACKTRACK_ALTERNATIVES]:
+            repair = _greedy_from(problem, feet[j], j, alt, k)
+            if repair is not None:
+                return (j, *repair)
+    return None
 
 
 def _expert_choices(problem: FootstepProblem) -> tuple[np.ndarray, np.ndarray]:
@@ -269,39 +292,29 @@ def _expert_choices(problem: FootstepProblem) -> tuple[np.ndarray, np.ndarray]:
     Greedy by the expert's cost, step by step; where no foothold of step k is feasible (the
     previous footholds have led the stance into a dead end, e.g. a front foot left on a step's
     lip with every lower foothold out of reach), the expert reconsiders the BACKTRACK_STEPS
-    footsteps before it, latest first, each with its BACKTRACK_ALTERNATIVES next-best feasible
-    footholds in cost order, and takes the first that leaves every step through k feasible with
-    greedy footholds after it. Where none does, step k is stuck and takes the home candidate.
-    Plans without a dead end are the greedy plan itself.
+    footsteps before it (:func:`_backtrack`; never back past a stuck step). Where that finds no
+    way out, step k is stuck and takes the home candidate. Plans without a dead end are the
+    greedy plan itself.
     """
     K = problem.n_steps
     choices = np.full(K, HOME_CANDIDATE, dtype=np.int64)
     stuck = np.zeros(K, dtype=bool)
     feet = [problem.initial_feet.copy()]  # feet[k]: the stance before step k
+    earliest = 0  # the first step a backtrack may change: after the last stuck one
     for k in range(K):
         a = expert_foothold(problem, feet[k], k)
-        if a < 0:
-            last_stuck = int(np.flatnonzero(stuck[:k])[-1]) if stuck[:k].any() else -1
-            repair = None
-            for j in range(k - 1, max(last_stuck, k - 1 - BACKTRACK_STEPS), -1):
-                cost, ok = expert_footstep_costs(problem, feet[j], j)
-                order = [int(c) for c in np.argsort(cost, kind="stable") if ok[c] and c != choices[j]]
-                for alt in order[:BACKTRACK_ALTERNATIVES]:
-                    repair = _greedy_from(problem, feet[j], j, alt, k)
-                    if repair is not None:
-                        break
-                if repair is not None:
-                    choices[j:k + 1] = repair
-                    del feet[j + 1:]
-                    for i in range(j, k):
-                        feet.append(apply_footstep(feet[i], problem.leg(i),
-                                                   candidate_features(problem, feet[i], i)[1][choices[i]]))
-                    break
-            if repair is None:
-                stuck[k] = True
-        else:
+        if a >= 0:
             choices[k] = a
-        feet.append(apply_footstep(feet[k], problem.leg(k), candidate_features(problem, feet[k], k)[1][choices[k]]))
+        else:
+            repair = _backtrack(problem, feet, choices, earliest, k)
+            if repair is not None:
+                j, redo, after = repair
+                choices[j:k + 1] = redo
+                feet[j + 1:] = after
+                continue
+            stuck[k] = True
+            earliest = k + 1
+        feet.append(_step_to(problem, feet[k], k, choices[k]))
     return choices, stuck
 
 
