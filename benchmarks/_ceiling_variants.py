@@ -51,7 +51,9 @@ difference has to stand out of the rollout's own start-shift noise).
   0.3: a third of the tilt). Gain 1, one start: 71 of 100 against 85 on 3100-3199 and 72 against
   81 on 8000-8099 (slips 643 against 397 on 3100-3199 in a prototype inside the kernel, which
   crossed the same 71); gain 0.3, three starts: 253 against 262 of 300 on 3100-3199 and 244
-  against 243 on 8000-8099 (McNemar p = 0.12 and 1). Not merged.
+  against 243 on 8000-8099 (McNemar p = 0.12 and 1). Not merged. (Measured on the greedy
+  expert's plans, before ``expert.BACKTRACK_STEPS``; on the plans since, gain 1 from one start:
+  70 against 85 on 3100-3199.)
 """
 
 from __future__ import annotations
@@ -150,17 +152,13 @@ class AttitudeFeedback(C.CrawlController):
         return round(v / self.STEP) * self.STEP
 
     def joint_targets(self) -> np.ndarray:
-        w, qx, qy, qz = (float(v) for v in self._qpos[3:7])
-        x, y, z, pitch, yaw = self.body
-        roll = self._correction(math.atan2(2.0 * (w * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy)))
-        d_pitch = self._correction(math.asin(max(-1.0, min(1.0, 2.0 * (w * qy - qz * qx)))) - pitch)
+        measured_roll, measured_pitch, _ = self.sim.body_rpy()
+        z, pitch, yaw = self.body[2:]
+        roll = self._correction(float(measured_roll))
+        d_pitch = self._correction(float(measured_pitch) - pitch)
         if roll == 0.0 and d_pitch == 0.0:
             return super().joint_targets()
-        p, k = self.params, self.params.trunk_feedback
-        if k > 0.0:  # the trunk centre the gait's solver uses (its horizontal feedback, as in the kernel)
-            step, lim = C.FEEDBACK_STEP, p.max_feedback
-            x += round(max(-lim, min(lim, k * (x - self._qpos[0]))) / step) * step
-            y += round(max(-lim, min(lim, k * (y - self._qpos[1]))) / step) * step
+        x, y = self._fed_back_xy()  # the trunk centre the gait's solver uses
         rot = K.BodyPose(0.0, 0.0, 0.0, yaw=yaw, pitch=pitch + d_pitch).rotation()
         turn = rot @ K.BodyPose(0.0, 0.0, 0.0, roll=roll).rotation().T @ rot.T
         centre = np.array([x, y, z])

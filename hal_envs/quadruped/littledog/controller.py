@@ -1302,16 +1302,23 @@ class CrawlController:
             sw[0], sw[1], sw[2], self._q, self._q_tmp, p.pre_lift_reach)
         return self._q
 
-    def _joint_targets_reference(self, last_key: Optional[tuple]) -> tuple[np.ndarray, int, tuple]:
-        """``joint_targets`` in Python, from the cache key ``last_key`` (None: none) and on a copy
-        of the targets: (targets, IK failures, new key); nothing of the controller changes."""
-        x, y, z, pitch, yaw = self.body
+    def _fed_back_xy(self) -> tuple[float, float]:
+        """The commanded trunk's (x, y) with the trunk feedback added, as ``joint_targets`` solves
+        the legs for it (``_kernels.joint_targets_fb``'s correction, in Python)."""
+        x, y = self.body[0], self.body[1]
         k = self.params.trunk_feedback
         if k > 0.0:
             qpos = self._qpos
             lim = self.params.max_feedback
             x += round(max(-lim, min(lim, k * (x - qpos[0]))) / FEEDBACK_STEP) * FEEDBACK_STEP
             y += round(max(-lim, min(lim, k * (y - qpos[1]))) / FEEDBACK_STEP) * FEEDBACK_STEP
+        return x, y
+
+    def _joint_targets_reference(self, last_key: Optional[tuple]) -> tuple[np.ndarray, int, tuple]:
+        """``joint_targets`` in Python, from the cache key ``last_key`` (None: none) and on a copy
+        of the targets: (targets, IK failures, new key); nothing of the controller changes."""
+        x, y = self._fed_back_xy()
+        z, pitch, yaw = self.body[2:]
         swinging = self.swing_leg >= 0 and self.phase != _SHIFT
         key = (x, y, z, pitch, yaw, self._stance_version, self.swing_leg)
         only_swing = swinging and key == last_key
